@@ -1,0 +1,67 @@
+/* What one FMU model provides to the shared core: its variable table and three callbacks.
+ *
+ * The value reference of a variable is its index in the table; the model description
+ * (FMI 2 and FMI 3) is generated from the same table by describe.c, so the C code and the
+ * XML cannot disagree. Every model file defines exactly one `const ModelSpec MODEL`.
+ */
+#ifndef CORE_MODEL_H
+#define CORE_MODEL_H
+
+#include <stddef.h>
+
+typedef enum { CAUS_INDEPENDENT, CAUS_PARAMETER, CAUS_INPUT, CAUS_OUTPUT } Causality;
+typedef enum { VAR_FIXED, VAR_TUNABLE, VAR_CONTINUOUS } Variability;
+
+typedef struct {
+    const char *name;
+    Causality causality;
+    Variability variability;
+    double start;        /* parameters and inputs; ignored for outputs */
+    double min, max;     /* allowed range, checked on every set; +-HUGE_VAL for none */
+    const char *unit;    /* one of the units in describe.c, or "" */
+    const char *description;
+} VarInfo;
+
+typedef struct Instance Instance;
+
+/* Return codes of the model callbacks. */
+enum { MODEL_OK = 0, MODEL_RECOVERABLE = 1, MODEL_ERROR = -1 };
+
+typedef struct {
+    const char *name;         /* model identifier: the shared object's name */
+    const char *token;        /* FMI 2 guid / FMI 3 instantiationToken */
+    const char *description;
+    const VarInfo *vars;
+    int n_vars;
+    int n_states;             /* CVODE states; 0 for an algebraic model */
+    const double *state_scale; /* typical magnitude of each state: atol_i = rtol * scale_i */
+    int stiff;                /* 1: BDF, 0: Adams-Moulton (both with the dense linear solver) */
+    size_t data_size;         /* bytes of model-private data per instance (zeroed at reset) */
+    double default_stop, default_step, default_tolerance;
+
+    /* At the end of initialisation: check the parameters (fail with a message naming the
+     * offending variable and the allowed range), fill the model data and the initial
+     * state y0. */
+    int (*initialize)(Instance *inst, double t0, double *y0);
+    /* A tunable parameter or input changed between steps: refresh derived data.
+     * May be NULL when nothing derived depends on them. */
+    int (*retune)(Instance *inst);
+    /* CVODE right-hand side. MODEL_RECOVERABLE makes CVODE retry a smaller step; the last
+     * message set with inst_fail is reported if the step fails for good. */
+    int (*rhs)(Instance *inst, double t, const double *y, double *ydot);
+    /* Fill the output variables at time t from the state y (into inst_out(inst)). */
+    int (*outputs)(Instance *inst, double t, const double *y);
+} ModelSpec;
+
+extern const ModelSpec MODEL;
+
+/* Access for model code. */
+const double *inst_values(const Instance *inst); /* every variable, indexed by value reference */
+double *inst_out(Instance *inst);                /* the staging copy outputs are written to */
+void *inst_data(Instance *inst);                 /* model-private data */
+/* Record why the model failed (printf format); returns MODEL_ERROR for convenience. */
+int inst_fail(Instance *inst, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Check a parameter against a bound the variable table cannot state (e.g. a relation). */
+int inst_check(Instance *inst, int ok, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+#endif

@@ -1,0 +1,118 @@
+/* The five-bar case study (A-C-D-E-B, end-effector D) in minimal coordinates chi = (x, y).
+ *
+ * Pure functions on a parameter struct: no globals, no allocation, so any number of FMU
+ * instances can share them. The equations are those of the project README ("Model"):
+ * inverse kinematics by two dyads, the open-chain inertia cut at B, springs on th4 (k_b)
+ * and on q4 (k_t), the minimal form M_chi chi_dd + n_chi + G_chi = B_chi u, its
+ * input-output linearisation and the zero dynamics alpha xdd + beta xd^2 + gamma = 0.
+ *
+ * Every routine exists twice, generated from mechanism_kernel.h: on double (mech_*) and on
+ * double complex (mechcs_*), the latter for complex-step derivatives with respect to the
+ * configuration (exact to rounding, used for Omega and the controller's transverse terms).
+ */
+#ifndef MECHANISM_H
+#define MECHANISM_H
+
+#include <complex.h>
+
+/* Below this |sin q2| or |sin q4| a dyad is treated as singular: the minimal form is left. */
+#define MECH_SIN_MIN 0.02
+#define MECH_PI 3.14159265358979323846
+
+typedef enum {
+    MECH_OK = 0,
+    MECH_IK_DYAD1,    /* |D - A| not reachable by links 1 and 2 */
+    MECH_IK_DYAD2,    /* |B - D| not reachable by links 3 and 4 */
+    MECH_SINGULAR_Q2, /* |sin q2| < MECH_SIN_MIN: dyad A-C-D near a dead point */
+    MECH_SINGULAR_Q4, /* |sin q4| < MECH_SIN_MIN: dyad B-E-D near a dead point */
+    MECH_ALPHA_ZERO,  /* alpha = 0, i.e. g_y = 0: the input cannot act on y */
+    MECH_NO_EQUILIBRIUM /* Newton found no x0 with gamma(x0) = 0 near the guess */
+} MechStatus;
+
+const char *mech_status_text(MechStatus status);
+
+typedef struct {
+    /* geometry and inertia (links 3 and 4 given at depth delta_ref) */
+    double A[2], B[2];
+    double l[4];
+    double m_ref[4];
+    double Jc_ref[4];
+    double delta_ref;
+    /* design */
+    double k_b, k_t, delta_b, delta_t;
+    double theta4_rest, q4_rest;
+    /* derived by mech_params_update */
+    double m[4], Jc[4];
+    double c[4][4]; /* M_th[j][k] = c[j][k] cos(th_j - th_k) */
+} MechParams;
+
+/* SPEC defaults: Table 1 of the paper, the calibrated pivots and rest angles. */
+void mech_params_default(MechParams *p);
+/* Recompute m, Jc and c after changing any field above. */
+void mech_params_update(MechParams *p);
+double mech_total_mass(const MechParams *p);
+
+typedef struct {
+    double th[4], q[4];
+    double C[2], E[2];
+    double Jth[4][2];   /* d th / d chi: rows 0-1 = K1^-1, rows 2-3 = K2^-1 */
+    double K1inv[2][2], K2inv[2][2];
+    double sin_q2, sin_q4;
+} MechPose;
+
+typedef struct {
+    double M[2][2];   /* M_chi */
+    double n[2];      /* n_chi = C_chi chi_d */
+    double G[2];      /* G_chi */
+    double Bc[2];     /* B_chi = grad_chi th1 */
+    double f[2], g[2];
+    double thd[4];    /* absolute link rates */
+    double omega_q[4];
+    double kinetic, potential;
+} MechDynamics;
+
+typedef struct {
+    double alpha, beta, gamma;
+    /* tau_0 on the zero dynamics = (tau_a xd^2 + tau_b) / alpha */
+    double tau_a, tau_b;
+} MechZD;
+
+/* Inverse kinematics; MECH_IK_* on failure, MECH_SINGULAR_* if a dyad is near singular
+ * (the pose is then still filled). */
+MechStatus mech_pose(const MechParams *p, const double chi[2], MechPose *pose);
+void mech_dynamics(const MechParams *p, const MechPose *pose, const double chid[2],
+                   MechDynamics *dyn);
+/* Zero dynamics of the virtual constraint y = ry, at x. */
+MechStatus mech_zd(const MechParams *p, double x, double ry, MechZD *zd);
+/* Omega = d/dx (gamma/alpha) at x0, where gamma(x0) = 0 is found by Newton from x_guess.
+ * With no spring (k_b = k_t = 0) every x is an equilibrium: x0 = x_guess, Omega = 0. */
+MechStatus mech_center(const MechParams *p, double x_guess, double ry, double *x0, double *Omega);
+
+/* Complex-step versions: same equations, complex configuration and rates. */
+typedef struct {
+    double complex th[4], q[4];
+    double complex C[2], E[2];
+    double complex Jth[4][2];
+    double complex K1inv[2][2], K2inv[2][2];
+    double complex sin_q2, sin_q4;
+} MechPoseCS;
+
+typedef struct {
+    double complex M[2][2], n[2], G[2], Bc[2], f[2], g[2];
+    double complex thd[4], omega_q[4];
+    double complex kinetic, potential;
+} MechDynamicsCS;
+
+typedef struct {
+    double complex alpha, beta, gamma, tau_a, tau_b;
+} MechZDCS;
+
+MechStatus mechcs_pose(const MechParams *p, const double complex chi[2], MechPoseCS *pose);
+void mechcs_dynamics(const MechParams *p, const MechPoseCS *pose, const double complex chid[2],
+                     MechDynamicsCS *dyn);
+MechStatus mechcs_zd(const MechParams *p, double complex x, double ry, MechZDCS *zd);
+
+/* Step used for complex-step derivatives: f'(x) = Im f(x + i h) / h. */
+#define MECH_CS_STEP 1e-30
+
+#endif

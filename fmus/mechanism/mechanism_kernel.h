@@ -1,0 +1,175 @@
+/* The mechanism equations, written once over a scalar type MREAL.
+ *
+ * Included by mechanism.c (MREAL = double) and mechanism_cs.c (MREAL = double complex, for
+ * complex-step derivatives). The includer defines:
+ *   MREAL, MPOSE, MDYN, MZD         scalar and struct types
+ *   MF(name)                        the function name for this scalar type
+ *   M_COS M_SIN M_SQRT M_ATAN2 M_ACOS M_RE   elementary functions and the real part
+ * Branch decisions (domain checks, angle wrapping) look at the real part only, so the
+ * complex instantiation differentiates the same branch as the real one.
+ */
+
+static MREAL MF(wrap)(MREAL a) {
+    /* to (-pi, pi] by whole turns; the shift is a constant, so derivatives pass through */
+    double re = M_RE(a);
+    double k = floor((MECH_PI - re) / (2.0 * MECH_PI));
+    return a + 2.0 * MECH_PI * k;
+}
+
+static void MF(inv2)(const MREAL a[2][2], MREAL out[2][2]) {
+    MREAL det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    out[0][0] = a[1][1] / det;
+    out[0][1] = -a[0][1] / det;
+    out[1][0] = -a[1][0] / det;
+    out[1][1] = a[0][0] / det;
+}
+
+/* One dyad: the joint angle at the pivot P of a link of length la, reaching the point Q
+ * through a second link of length lb, with the "+" branch. Returns 0 if unreachable. */
+static int MF(dyad_angle)(const MREAL P[2], const MREAL Q[2], double la, double lb, MREAL *th) {
+    MREAL dx = Q[0] - P[0], dy = Q[1] - P[1];
+    MREAL rho = M_SQRT(dx * dx + dy * dy);
+    if (M_RE(rho) <= 0.0) return 0;
+    MREAL cb = (la * la + rho * rho - lb * lb) / (2.0 * la * rho);
+    if (!(fabs(M_RE(cb)) < 1.0)) return 0;
+    *th = M_ATAN2(dy, dx) + M_ACOS(cb);
+    return 1;
+}
+
+MechStatus MF(pose)(const MechParams *p, const MREAL chi[2], MPOSE *pose) {
+    const double *l = p->l;
+    const MREAL A[2] = {p->A[0], p->A[1]};
+    const MREAL B[2] = {p->B[0], p->B[1]};
+    MREAL th[4];
+
+    /* dyad 1: A -> C -> D */
+    if (!MF(dyad_angle)(A, chi, l[0], l[1], &th[0])) return MECH_IK_DYAD1;
+    pose->C[0] = A[0] + l[0] * M_COS(th[0]);
+    pose->C[1] = A[1] + l[0] * M_SIN(th[0]);
+    th[1] = M_ATAN2(chi[1] - pose->C[1], chi[0] - pose->C[0]);
+
+    /* dyad 2: D -> E -> B (the angle at D points from D towards B) */
+    if (!MF(dyad_angle)(chi, B, l[2], l[3], &th[2])) return MECH_IK_DYAD2;
+    pose->E[0] = chi[0] + l[2] * M_COS(th[2]);
+    pose->E[1] = chi[1] + l[2] * M_SIN(th[2]);
+    th[3] = M_ATAN2(B[1] - pose->E[1], B[0] - pose->E[0]);
+
+    for (int i = 0; i < 4; i++) pose->th[i] = th[i];
+    pose->q[0] = th[0];
+    for (int i = 1; i < 4; i++) pose->q[i] = MF(wrap)(th[i] - th[i - 1]);
+
+    /* dD = K1 (dth1, dth2) = K2 (dth3, dth4) */
+    MREAL K1[2][2] = {{-l[0] * M_SIN(th[0]), -l[1] * M_SIN(th[1])},
+                      {l[0] * M_COS(th[0]), l[1] * M_COS(th[1])}};
+    MREAL K2[2][2] = {{l[2] * M_SIN(th[2]), l[3] * M_SIN(th[3])},
+                      {-l[2] * M_COS(th[2]), -l[3] * M_COS(th[3])}};
+    pose->sin_q2 = M_SIN(th[1] - th[0]);
+    pose->sin_q4 = M_SIN(th[3] - th[2]);
+    MF(inv2)(K1, pose->K1inv);
+    MF(inv2)(K2, pose->K2inv);
+    for (int j = 0; j < 2; j++) {
+        pose->Jth[0][j] = pose->K1inv[0][j];
+        pose->Jth[1][j] = pose->K1inv[1][j];
+        pose->Jth[2][j] = pose->K2inv[0][j];
+        pose->Jth[3][j] = pose->K2inv[1][j];
+    }
+    if (fabs(M_RE(pose->sin_q2)) < MECH_SIN_MIN) return MECH_SINGULAR_Q2;
+    if (fabs(M_RE(pose->sin_q4)) < MECH_SIN_MIN) return MECH_SINGULAR_Q4;
+    return MECH_OK;
+}
+
+void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], MDYN *dyn) {
+    const double *l = p->l;
+    const MREAL *th = pose->th;
+    MREAL thd[4], omega_th[4], h[4], dV[4], Mth[4][4];
+
+    for (int i = 0; i < 4; i++) thd[i] = pose->Jth[i][0] * chid[0] + pose->Jth[i][1] * chid[1];
+
+    /* velocity-product term: th_dd = J_th chi_dd + omega_th */
+    MREAL c[4], s[4];
+    for (int i = 0; i < 4; i++) {
+        c[i] = M_COS(th[i]);
+        s[i] = M_SIN(th[i]);
+    }
+    MREAL w12[2] = {l[0] * c[0] * thd[0] * thd[0] + l[1] * c[1] * thd[1] * thd[1],
+                    l[0] * s[0] * thd[0] * thd[0] + l[1] * s[1] * thd[1] * thd[1]};
+    MREAL w34[2] = {-l[2] * c[2] * thd[2] * thd[2] - l[3] * c[3] * thd[3] * thd[3],
+                    -l[2] * s[2] * thd[2] * thd[2] - l[3] * s[3] * thd[3] * thd[3]};
+    for (int i = 0; i < 2; i++) {
+        omega_th[i] = pose->K1inv[i][0] * w12[0] + pose->K1inv[i][1] * w12[1];
+        omega_th[2 + i] = pose->K2inv[i][0] * w34[0] + pose->K2inv[i][1] * w34[1];
+    }
+
+    /* open chain cut at B, absolute angles: M_th and the centripetal terms */
+    MREAL kinetic = 0.0;
+    for (int j = 0; j < 4; j++) {
+        h[j] = 0.0;
+        for (int k = 0; k < 4; k++) {
+            MREAL d = th[j] - th[k];
+            Mth[j][k] = p->c[j][k] * M_COS(d);
+            h[j] += p->c[j][k] * M_SIN(d) * thd[k] * thd[k];
+        }
+    }
+    for (int j = 0; j < 4; j++) {
+        for (int k = 0; k < 4; k++) {
+            h[j] += Mth[j][k] * omega_th[k];
+            kinetic += 0.5 * thd[j] * Mth[j][k] * thd[k];
+        }
+    }
+
+    /* springs: k_b on the absolute angle of link 4, k_t on the joint angle q4 at E */
+    MREAL wb = MF(wrap)(th[3] - p->theta4_rest);
+    MREAL wt = MF(wrap)(pose->q[3] - p->q4_rest);
+    dV[0] = 0.0;
+    dV[1] = 0.0;
+    dV[2] = -p->k_t * wt;
+    dV[3] = p->k_b * wb + p->k_t * wt;
+
+    for (int a = 0; a < 2; a++) {
+        dyn->n[a] = 0.0;
+        dyn->G[a] = 0.0;
+        for (int j = 0; j < 4; j++) {
+            dyn->n[a] += pose->Jth[j][a] * h[j];
+            dyn->G[a] += pose->Jth[j][a] * dV[j];
+        }
+        for (int b = 0; b < 2; b++) {
+            MREAL acc = 0.0;
+            for (int j = 0; j < 4; j++)
+                for (int k = 0; k < 4; k++) acc += pose->Jth[j][a] * Mth[j][k] * pose->Jth[k][b];
+            dyn->M[a][b] = acc;
+        }
+        dyn->Bc[a] = pose->Jth[0][a];
+    }
+
+    MREAL Minv[2][2];
+    MF(inv2)(dyn->M, Minv);
+    for (int a = 0; a < 2; a++) {
+        dyn->f[a] = -(Minv[a][0] * (dyn->n[0] + dyn->G[0]) + Minv[a][1] * (dyn->n[1] + dyn->G[1]));
+        dyn->g[a] = Minv[a][0] * dyn->Bc[0] + Minv[a][1] * dyn->Bc[1];
+    }
+    for (int i = 0; i < 4; i++) dyn->thd[i] = thd[i];
+    dyn->omega_q[0] = omega_th[0];
+    for (int i = 1; i < 4; i++) dyn->omega_q[i] = omega_th[i] - omega_th[i - 1];
+    dyn->kinetic = kinetic;
+    dyn->potential = 0.5 * p->k_b * wb * wb + 0.5 * p->k_t * wt * wt;
+}
+
+MechStatus MF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
+    MPOSE pose;
+    MDYN dyn;
+    const MREAL chi[2] = {x, ry};
+    const MREAL unit[2] = {1.0, 0.0};
+    MechStatus st = MF(pose)(p, chi, &pose);
+    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) return st;
+    MF(dynamics)(p, &pose, unit, &dyn);
+    /* Bperp = (B2, -B1) annihilates B_chi and fixes the scale of alpha, beta, gamma */
+    MREAL b1 = dyn.Bc[0], b2 = dyn.Bc[1];
+    zd->alpha = b2 * dyn.M[0][0] - b1 * dyn.M[1][0];
+    zd->beta = b2 * dyn.n[0] - b1 * dyn.n[1];
+    zd->gamma = b2 * dyn.G[0] - b1 * dyn.G[1];
+    zd->tau_a = dyn.M[0][0] * dyn.n[1] - dyn.M[1][0] * dyn.n[0];
+    zd->tau_b = dyn.M[0][0] * dyn.G[1] - dyn.M[1][0] * dyn.G[0];
+    if (st != MECH_OK) return st;
+    if (M_RE(zd->alpha) == 0.0) return MECH_ALPHA_ZERO;
+    return MECH_OK;
+}

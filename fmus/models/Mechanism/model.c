@@ -1,0 +1,112 @@
+/* Mechanism: the five-bar plant in minimal coordinates chi = (x, y), driven by u on joint 1.
+ * State (x, y, xdot, ydot); M_chi chi_dd + n_chi + G_chi = B_chi u (fmus/mechanism). */
+#include "../mechanism_params.h"
+
+enum {
+    VR_X_START = VR_MECH_END, VR_Y_START, VR_XDOT_START, VR_YDOT_START,
+    VR_U,
+    VR_X, VR_Y, VR_XDOT, VR_YDOT, VR_Q1, VR_Q2, VR_Q3, VR_Q4, VR_E,
+    N_VARS
+};
+
+static const VarInfo VARS[N_VARS] = {
+    MECH_PARAM_VARS(VAR_TUNABLE),
+    {"x_start", CAUS_PARAMETER, VAR_FIXED, -0.0235, -INF, INF, "m", "initial end-effector position x (joint D)"},
+    {"y_start", CAUS_PARAMETER, VAR_FIXED, 0.175, -INF, INF, "m", "initial end-effector position y (joint D)"},
+    {"xdot_start", CAUS_PARAMETER, VAR_FIXED, 0, -INF, INF, "m/s", "initial end-effector velocity x"},
+    {"ydot_start", CAUS_PARAMETER, VAR_FIXED, 0, -INF, INF, "m/s", "initial end-effector velocity y"},
+    {"u", CAUS_INPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "torque on the actuated joint 1 at A (held over a step)"},
+    {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position x (joint D)"},
+    {"y", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position y (joint D)"},
+    {"xdot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "end-effector velocity x"},
+    {"ydot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "end-effector velocity y"},
+    {"q1", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "rad", "absolute angle of link 1 (actuated)"},
+    {"q2", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "rad", "angle of link 2 relative to link 1"},
+    {"q3", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "rad", "angle of link 3 relative to link 2"},
+    {"q4", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "rad", "angle of link 4 relative to link 3"},
+    {"E", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "J", "total mechanical energy: kinetic + spring"},
+};
+
+static const double SCALE[4] = {1e-2, 1e-2, 1e-1, 1e-1};
+
+static int pose_ok(Instance *inst, const MechParams *p, const double chi[2], MechPose *pose) {
+    MechStatus st = mech_pose(p, chi, pose);
+    if (st == MECH_OK) return 1;
+    inst_fail(inst, "(x, y) = (%.9g, %.9g) leaves the minimal-form domain: %s", chi[0], chi[1],
+              mech_status_text(st));
+    return 0;
+}
+
+static int initialize(Instance *inst, double t0, double *y0) {
+    (void)t0;
+    const double *v = inst_values(inst);
+    MechParams *p = inst_data(inst);
+    MechPose pose;
+    mech_params_from_values(v, p);
+    y0[0] = v[VR_X_START];
+    y0[1] = v[VR_Y_START];
+    y0[2] = v[VR_XDOT_START];
+    y0[3] = v[VR_YDOT_START];
+    if (!pose_ok(inst, p, y0, &pose))
+        return inst_fail(inst, "start state (x_start, y_start) = (%.9g, %.9g) is outside the "
+                         "reachable workspace: %s", y0[0], y0[1], mech_status_text(mech_pose(p, y0, &pose)));
+    return MODEL_OK;
+}
+
+static int retune(Instance *inst) {
+    mech_params_from_values(inst_values(inst), inst_data(inst));
+    return MODEL_OK;
+}
+
+static int rhs(Instance *inst, double t, const double *y, double *ydot) {
+    (void)t;
+    const MechParams *p = inst_data(inst);
+    MechPose pose;
+    MechDynamics dyn;
+    if (!pose_ok(inst, p, y, &pose)) return MODEL_RECOVERABLE;
+    mech_dynamics(p, &pose, y + 2, &dyn);
+    double u = inst_values(inst)[VR_U];
+    ydot[0] = y[2];
+    ydot[1] = y[3];
+    ydot[2] = dyn.f[0] + dyn.g[0] * u;
+    ydot[3] = dyn.f[1] + dyn.g[1] * u;
+    return MODEL_OK;
+}
+
+static int outputs(Instance *inst, double t, const double *y) {
+    (void)t;
+    const MechParams *p = inst_data(inst);
+    double *out = inst_out(inst);
+    MechPose pose;
+    MechDynamics dyn;
+    if (!pose_ok(inst, p, y, &pose)) return MODEL_ERROR;
+    mech_dynamics(p, &pose, y + 2, &dyn);
+    out[VR_X] = y[0];
+    out[VR_Y] = y[1];
+    out[VR_XDOT] = y[2];
+    out[VR_YDOT] = y[3];
+    for (int i = 0; i < 4; i++) out[VR_Q1 + i] = pose.q[i];
+    out[VR_E] = dyn.kinetic + dyn.potential;
+    return MODEL_OK;
+}
+
+const ModelSpec MODEL = {
+    .name = "Mechanism",
+    .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
+    .description = "Five-bar linkage A-C-D-E-B with torsional springs (k_b on link 4 at B, k_t at "
+                   "joint E), end-effector D, torque u on joint 1; minimal coordinates (x, y) of D, "
+                   "no gravity, no damping. Integrated with CVODE (Adams, dense Newton).",
+    .vars = VARS,
+    .n_vars = N_VARS,
+    .n_states = 4,
+    .state_scale = SCALE,
+    .stiff = 0,
+    .data_size = sizeof(MechParams),
+    .default_stop = 1.0,
+    .default_step = 1e-3,
+    .default_tolerance = 1e-10,
+    .initialize = initialize,
+    .retune = retune,
+    .rhs = rhs,
+    .outputs = outputs,
+};

@@ -1,0 +1,22 @@
+#include "mechanism_params.h"
+
+void mech_params_from_values(const double *v, MechParams *p) {
+    mech_params_default(p);
+    p->k_b = v[VR_K_B];
+    p->k_t = v[VR_K_T];
+    p->delta_b = v[VR_DELTA_B];
+    p->delta_t = v[VR_DELTA_T];
+    p->A[0] = v[VR_A_X];
+    p->A[1] = v[VR_A_Y];
+    p->B[0] = v[VR_B_X];
+    p->B[1] = v[VR_B_Y];
+    for (int i = 0; i < 4; i++) {
+        p->l[i] = v[VR_L1 + i];
+        p->m_ref[i] = v[VR_M1 + i];
+        p->Jc_ref[i] = v[VR_JC1 + i];
+    }
+    p->delta_ref = v[VR_DELTA_REF];
+    p->theta4_rest = v[VR_THETA4_REST];
+    p->q4_rest = v[VR_Q4_REST];
+    mech_params_update(p);
+}
