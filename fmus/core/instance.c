@@ -30,6 +30,7 @@ struct Instance {
     double tolerance;
     int tolerance_defined;
     int needs_reinit; /* an input or tunable parameter changed since the last step */
+    int inputs_dirty; /* an input changed since the outputs were computed */
     char message[512];
     /* CVODE, created once and kept across Reset */
     SUNContext ctx;
@@ -124,6 +125,11 @@ static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     return 0;
 }
 
+static int cvode_roots(sunrealtype t, N_Vector y, sunrealtype *g, void *user) {
+    Instance *inst = user;
+    return MODEL.roots(inst, t, N_VGetArrayPointer(y), g) == MODEL_OK ? 0 : -1;
+}
+
 static int cvode_create(Instance *inst) {
     int n = MODEL.n_states;
 #if SUNDIALS_VERSION_MAJOR >= 7
@@ -164,6 +170,7 @@ static int cvode_start(Instance *inst, double t) {
         if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(inst->cvode, inst->ls, inst->jac);
         if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(inst->cvode, MAX_INTERNAL_STEPS);
         if (flag == CV_SUCCESS) flag = CVodeSetMaxHnilWarns(inst->cvode, -1);
+        if (flag == CV_SUCCESS && MODEL.n_roots > 0) flag = CVodeRootInit(inst->cvode, MODEL.n_roots, cvode_roots);
         if (flag != CV_SUCCESS) return flag;
         inst->cvode_ready = 1;
     } else {
@@ -183,11 +190,11 @@ static void load_start_values(Instance *inst) {
         inst->values[i] = (v->causality == CAUS_PARAMETER || v->causality == CAUS_INPUT) ? v->start : 0.0;
     }
     memcpy(inst->out, inst->values, sizeof(double) * (size_t)MODEL.n_vars);
-    if (MODEL.data_size) memset(inst->data, 0, MODEL.data_size);
     inst->time = 0.0;
     inst->tolerance = MODEL.default_tolerance;
     inst->tolerance_defined = 0;
     inst->needs_reinit = 1;
+    inst->inputs_dirty = 0;
     inst->message[0] = '\0';
     inst->mode = MODE_INSTANTIATED;
 }
@@ -225,6 +232,7 @@ Instance *inst_new(const char *instance_name, const char *token, LogFn log, void
 
 void inst_free(Instance *inst) {
     if (!inst) return;
+    if (MODEL.release && inst->data) MODEL.release(inst);
     cvode_destroy(inst);
     free(inst->data);
     free(inst->out);
@@ -321,6 +329,11 @@ Status inst_terminate(Instance *inst) {
 /* ---------------------------------------------------------------- variables */
 
 Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value) {
+    if (MODEL.feedthrough && inst->inputs_dirty && inst->mode == MODE_STEP) {
+        Status st = commit_outputs(inst, inst->time, MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL);
+        if (st != ST_OK) return st;
+        inst->inputs_dirty = 0;
+    }
     for (size_t i = 0; i < n; i++) {
         if (vr[i] >= (unsigned)MODEL.n_vars)
             return fail(inst, "GetReal: value reference %u does not exist (0..%d)", vr[i], MODEL.n_vars - 1);
@@ -348,7 +361,10 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
                         value[i], v->min, v->max, v->unit);
     }
     for (size_t i = 0; i < n; i++) {
-        if (inst->mode == MODE_STEP && inst->values[vr[i]] != value[i]) inst->needs_reinit = 1;
+        if (inst->mode == MODE_STEP && inst->values[vr[i]] != value[i]) {
+            inst->needs_reinit = 1;
+            if (MODEL.vars[vr[i]].causality == CAUS_INPUT) inst->inputs_dirty = 1;
+        }
         inst->values[vr[i]] = value[i];
         inst->out[vr[i]] = value[i];
     }
@@ -380,6 +396,16 @@ Status inst_do_step(Instance *inst, double t, double h) {
         double t_reached = inst->time;
         CVodeSetStopTime(inst->cvode, t_end);
         int flag = CVode(inst->cvode, t_end, inst->y, &t_reached, CV_NORMAL);
+        if (flag == CV_ROOT_RETURN) {
+            int found[16] = {0};
+            CVodeGetRootInfo(inst->cvode, found);
+            inst->message[0] = '\0';
+            for (int i = 0; i < MODEL.n_roots && i < 16; i++)
+                if (found[i]) MODEL.root_failure(inst, t_reached, y, i);
+            inst->mode = MODE_ERROR;
+            inst->time = t_reached;
+            return fail(inst, "stopped at t = %.9g: %s", t_reached, inst->message);
+        }
         if (flag < 0) {
             inst->mode = MODE_ERROR;
             return fail(inst, "integration failed at t = %.9g (CVODE flag %d): %s", t_reached, flag,
@@ -387,6 +413,7 @@ Status inst_do_step(Instance *inst, double t, double h) {
         }
     }
     inst->time = t_end;
+    inst->inputs_dirty = 0;
     Status st = commit_outputs(inst, t_end, y);
     if (st != ST_OK) inst->mode = MODE_ERROR;
     return st;

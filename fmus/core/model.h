@@ -36,7 +36,10 @@ typedef struct {
     int n_states;             /* CVODE states; 0 for an algebraic model */
     const double *state_scale; /* typical magnitude of each state: atol_i = rtol * scale_i */
     int stiff;                /* 1: BDF, 0: Adams-Moulton (both with the dense linear solver) */
-    size_t data_size;         /* bytes of model-private data per instance (zeroed at reset) */
+    size_t data_size;         /* bytes of model-private data per instance: zeroed once at
+                               * instantiation, kept across Reset (initialize must set it up) */
+    int feedthrough;          /* 1: outputs depend on the inputs directly, so GetReal after
+                               * SetReal of an input recomputes them (an algebraic controller) */
     double default_stop, default_step, default_tolerance;
 
     /* At the end of initialisation: check the parameters (fail with a message naming the
@@ -51,6 +54,14 @@ typedef struct {
     int (*rhs)(Instance *inst, double t, const double *y, double *ydot);
     /* Fill the output variables at time t from the state y (into inst_out(inst)). */
     int (*outputs)(Instance *inst, double t, const double *y);
+    /* Root functions that end the run when they cross zero (leaving the model's domain),
+     * evaluated by CVODE between steps. n_roots may be 0. */
+    int n_roots;
+    int (*roots)(Instance *inst, double t, const double *y, double *g);
+    /* Say why root i ended the run (inst_fail); returns MODEL_ERROR. */
+    int (*root_failure)(Instance *inst, double t, const double *y, int i);
+    /* Free what the model allocated in its data (at FreeInstance). May be NULL. */
+    void (*release)(Instance *inst);
 } ModelSpec;
 
 extern const ModelSpec MODEL;

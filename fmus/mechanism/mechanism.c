@@ -69,6 +69,29 @@ void mech_params_update(MechParams *p) {
     }
 }
 
+static double dyad_cos(const double P[2], const double Q[2], double la, double lb) {
+    double dx = Q[0] - P[0], dy = Q[1] - P[1];
+    double rho = sqrt(dx * dx + dy * dy);
+    return rho > 0.0 ? (la * la + rho * rho - lb * lb) / (2.0 * la * rho) : HUGE_VAL;
+}
+
+void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]) {
+    g[0] = 1.0 - fabs(dyad_cos(p->A, chi, p->l[0], p->l[1]));
+    g[1] = 1.0 - fabs(dyad_cos(chi, p->B, p->l[2], p->l[3]));
+    MechPose pose;
+    MechStatus st = mech_pose(p, chi, &pose);
+    int reached = st != MECH_IK_DYAD1 && st != MECH_IK_DYAD2;
+    /* beyond reach the dead-point margins are negative too */
+    g[2] = reached ? fabs(pose.sin_q2) - MECH_SIN_MIN : fmin(g[0], g[1]) - MECH_SIN_MIN;
+    g[3] = reached ? fabs(pose.sin_q4) - MECH_SIN_MIN : fmin(g[0], g[1]) - MECH_SIN_MIN;
+}
+
+MechStatus mech_margin_status(int index) {
+    static const MechStatus STATUS[MECH_N_MARGINS] = {MECH_IK_DYAD1, MECH_IK_DYAD2,
+                                                      MECH_SINGULAR_Q2, MECH_SINGULAR_Q4};
+    return (index >= 0 && index < MECH_N_MARGINS) ? STATUS[index] : MECH_OK;
+}
+
 double mech_total_mass(const MechParams *p) {
     return p->m[0] + p->m[1] + p->m[2] + p->m[3];
 }

@@ -82,6 +82,14 @@ typedef struct {
 MechStatus mech_pose(const MechParams *p, const double chi[2], MechPose *pose);
 void mech_dynamics(const MechParams *p, const MechPose *pose, const double chid[2],
                    MechDynamics *dyn);
+/* Distances to the border of the domain N at chi, positive inside, continuous across it
+ * (CVODE root functions): 1 - |cos b1|, 1 - |cos b2| (reach of the two dyads) and
+ * |sin q2| - MECH_SIN_MIN, |sin q4| - MECH_SIN_MIN (dead points). */
+#define MECH_N_MARGINS 4
+void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]);
+/* Which condition a margin index stands for. */
+MechStatus mech_margin_status(int index);
+
 /* Zero dynamics of the virtual constraint y = ry, at x. */
 MechStatus mech_zd(const MechParams *p, double x, double ry, MechZD *zd);
 /* Omega = d/dx (gamma/alpha) at x0, where gamma(x0) = 0 is found by Newton from x_guess.

@@ -29,9 +29,12 @@ static const VarInfo VARS[N_VARS] = {
 
 static const double SCALE[4] = {1e-2, 1e-2, 1e-1, 1e-1};
 
-static int pose_ok(Instance *inst, const MechParams *p, const double chi[2], MechPose *pose) {
+/* Strict: inside N. Otherwise only where the kinematics close (the root functions end a run
+ * at the border of N, and CVODE may evaluate trial states just beyond it). */
+static int pose_ok(Instance *inst, const MechParams *p, const double chi[2], MechPose *pose,
+                   int strict) {
     MechStatus st = mech_pose(p, chi, pose);
-    if (st == MECH_OK) return 1;
+    if (st == MECH_OK || (!strict && st != MECH_IK_DYAD1 && st != MECH_IK_DYAD2)) return 1;
     inst_fail(inst, "(x, y) = (%.9g, %.9g) leaves the minimal-form domain: %s", chi[0], chi[1],
               mech_status_text(st));
     return 0;
@@ -47,7 +50,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
     y0[1] = v[VR_Y_START];
     y0[2] = v[VR_XDOT_START];
     y0[3] = v[VR_YDOT_START];
-    if (!pose_ok(inst, p, y0, &pose))
+    if (!pose_ok(inst, p, y0, &pose, 1))
         return inst_fail(inst, "start state (x_start, y_start) = (%.9g, %.9g) is outside the "
                          "reachable workspace: %s", y0[0], y0[1], mech_status_text(mech_pose(p, y0, &pose)));
     return MODEL_OK;
@@ -63,7 +66,7 @@ static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     const MechParams *p = inst_data(inst);
     MechPose pose;
     MechDynamics dyn;
-    if (!pose_ok(inst, p, y, &pose)) return MODEL_RECOVERABLE;
+    if (!pose_ok(inst, p, y, &pose, 0)) return MODEL_RECOVERABLE;
     mech_dynamics(p, &pose, y + 2, &dyn);
     double u = inst_values(inst)[VR_U];
     ydot[0] = y[2];
@@ -79,7 +82,7 @@ static int outputs(Instance *inst, double t, const double *y) {
     double *out = inst_out(inst);
     MechPose pose;
     MechDynamics dyn;
-    if (!pose_ok(inst, p, y, &pose)) return MODEL_ERROR;
+    if (!pose_ok(inst, p, y, &pose, 0)) return MODEL_ERROR;
     mech_dynamics(p, &pose, y + 2, &dyn);
     out[VR_X] = y[0];
     out[VR_Y] = y[1];
@@ -88,6 +91,18 @@ static int outputs(Instance *inst, double t, const double *y) {
     for (int i = 0; i < 4; i++) out[VR_Q1 + i] = pose.q[i];
     out[VR_E] = dyn.kinetic + dyn.potential;
     return MODEL_OK;
+}
+
+static int roots(Instance *inst, double t, const double *y, double *g) {
+    (void)t;
+    mech_margins(inst_data(inst), y, g);
+    return MODEL_OK;
+}
+
+static int root_failure(Instance *inst, double t, const double *y, int i) {
+    (void)t;
+    return inst_fail(inst, "(x, y) = (%.9g, %.9g) leaves the minimal-form domain N: %s", y[0],
+                     y[1], mech_status_text(mech_margin_status(i)));
 }
 
 const ModelSpec MODEL = {
@@ -109,4 +124,7 @@ const ModelSpec MODEL = {
     .retune = retune,
     .rhs = rhs,
     .outputs = outputs,
+    .n_roots = MECH_N_MARGINS,
+    .roots = roots,
+    .root_failure = root_failure,
 };

@@ -53,12 +53,19 @@ typedef struct {
     MechParams p;
     double t0, omega_r; /* reference phase origin and 2 pi / T_r */
     double alpha_sign;  /* sign of alpha at the start: a change of sign leaves the domain N */
+    double alpha_start; /* |alpha| at the start */
     double x0, Omega;
 } ZDData;
 
+/* alpha is held away from zero by this fraction of |alpha| at the start: the orbit ends
+ * (infeasible design) when |alpha| falls below it, before g_y = 0 makes xdd blow up. */
+#define ALPHA_MARGIN 1e-3
+
+/* The zero dynamics at x, failing only where it cannot be evaluated (the root functions
+ * end a run at the border of N; CVODE may try states just beyond it). */
 static int zd_at(Instance *inst, const ZDData *d, double x, double ry, MechZD *zd) {
     MechStatus st = mech_zd(&d->p, x, ry, zd);
-    if (st != MECH_OK)
+    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
         return inst_fail(inst, "the orbit leaves the domain N at x = %.9g, y = r_y = %.9g: %s", x,
                          ry, mech_status_text(st));
     if (zd->alpha * d->alpha_sign <= 0.0)
@@ -90,6 +97,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
         return inst_fail(inst, "start (x, y) = (x_c + amplitude, r_y) = (%.9g, %.9g) is outside "
                          "the domain N: %s", y0[0], v[VR_R_Y], mech_status_text(st));
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
+    d->alpha_start = fabs(zd.alpha);
     st = mech_center(&d->p, v[VR_X_C], v[VR_R_Y], &d->x0, &d->Omega);
     if (st != MECH_OK)
         return inst_fail(inst, "equilibrium of the zero dynamics near x_c = %.9g: %s", v[VR_X_C],
@@ -141,6 +149,29 @@ static int outputs(Instance *inst, double t, const double *y) {
     return MODEL_OK;
 }
 
+static int roots(Instance *inst, double t, const double *y, double *g) {
+    (void)t;
+    const ZDData *d = inst_data(inst);
+    const double ry = inst_values(inst)[VR_R_Y];
+    const double chi[2] = {y[0], ry};
+    MechZD zd;
+    mech_margins(&d->p, chi, g);
+    MechStatus st = mech_zd(&d->p, y[0], ry, &zd);
+    g[MECH_N_MARGINS] = (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
+                            ? fmin(g[0], g[1])
+                            : d->alpha_sign * zd.alpha / d->alpha_start - ALPHA_MARGIN;
+    return MODEL_OK;
+}
+
+static int root_failure(Instance *inst, double t, const double *y, int i) {
+    (void)t;
+    if (i == MECH_N_MARGINS)
+        return inst_fail(inst, "alpha reaches zero at x = %.9g (g_y = 0, the input cannot hold y = r_y): "
+                         "the orbit leaves the domain N", y[0]);
+    return inst_fail(inst, "the orbit leaves the domain N at x = %.9g: %s", y[0],
+                     mech_status_text(mech_margin_status(i)));
+}
+
 const ModelSpec MODEL = {
     .name = "ZeroDynamics",
     .token = "{9d4c7b36-2e58-4a0f-b1c3-6f8e2d5a7c02}",
@@ -161,4 +192,7 @@ const ModelSpec MODEL = {
     .retune = NULL,
     .rhs = rhs,
     .outputs = outputs,
+    .n_roots = MECH_N_MARGINS + 1,
+    .roots = roots,
+    .root_failure = root_failure,
 };

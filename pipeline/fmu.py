@@ -1,0 +1,213 @@
+"""FMUs as the pipeline uses them: extract once, one instance per process, reset between runs.
+
+`FMU` is an extracted FMU (its model description, value references by name, the SHA-256
+of the file). `Instance` is one live FMI 2 Co-Simulation instance of it that is reused:
+`start()` resets it (CVODE's memory stays allocated), sets parameters and initialises;
+`step()` advances it; `get()` reads variables. Every FMI error becomes an `FMUError` whose
+message is what the FMU logged, so the caller learns *why* (the offending variable, the
+condition that failed) and can carry on with the next design.
+"""
+
+from __future__ import annotations
+
+import atexit
+import ctypes
+import hashlib
+import os
+import shutil
+import tempfile
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+from fmpy import calloc, extract, free, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
+
+_STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
+
+
+class FMUError(RuntimeError):
+    """An FMI call failed; the message carries what the FMU logged."""
+
+
+def sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 16), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+class FMU:
+    """An FMU file extracted once into a private folder that is removed at exit."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path).resolve()
+        if not self.path.is_file():
+            raise FileNotFoundError(f"FMU {self.path} does not exist (build it with `make fmus`)")
+        self.sha256 = sha256(self.path)
+        self.model_description = read_model_description(str(self.path))
+        if self.model_description.coSimulation is None:
+            raise FMUError(f"{self.path.name} has no Co-Simulation interface")
+        self.unzip_dir = Path(tempfile.mkdtemp(prefix=f"{self.path.stem}-"))
+        extract(str(self.path), unzipdir=str(self.unzip_dir))
+        atexit.register(shutil.rmtree, self.unzip_dir, True)
+        self.variables = {v.name: v for v in self.model_description.modelVariables}
+        self.value_references = {n: v.valueReference for n, v in self.variables.items()}
+        self.parameters = {
+            n: float(v.start) for n, v in self.variables.items() if v.causality == "parameter"
+        }
+        self.inputs = [n for n, v in self.variables.items() if v.causality == "input"]
+        self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]
+        experiment = self.model_description.defaultExperiment
+        self.default_stop = float(experiment.stopTime) if experiment else 1.0
+        self.default_tolerance = float(experiment.tolerance) if experiment else None
+
+    @property
+    def name(self) -> str:
+        return self.model_description.coSimulation.modelIdentifier
+
+    def refs(self, names: Sequence[str]) -> list[int]:
+        """Value references of `names`; an unknown name is an error that lists the known ones."""
+        try:
+            return [self.value_references[n] for n in names]
+        except KeyError as err:
+            known = ", ".join(sorted(self.value_references))
+            raise KeyError(f"{self.name} has no variable {err.args[0]!r}; it has: {known}") from None
+
+    def instantiate(self, instance_name: str | None = None) -> Instance:
+        return Instance(self, instance_name or self.name)
+
+
+class Instance:
+    """One FMI 2 Co-Simulation instance, reused across runs through fmi2Reset."""
+
+    def __init__(self, fmu: FMU, instance_name: str) -> None:
+        self.fmu = fmu
+        self.log: list[str] = []
+        self._slave = FMU2Slave(
+            guid=fmu.model_description.guid,
+            unzipDirectory=str(fmu.unzip_dir),
+            modelIdentifier=fmu.name,
+            instanceName=instance_name,
+        )
+        # the logger must outlive the instance: keep the ctypes objects on self
+        self._logger = fmi2CallbackLoggerTYPE(self._on_log)
+        self._callbacks = fmi2CallbackFunctions()
+        self._callbacks.logger = self._logger
+        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        try:
+            from fmpy.logging import addLoggerProxy
+
+            addLoggerProxy(ctypes.byref(self._callbacks))
+        except ImportError:  # fmpy without its C logger proxy: messages arrive unformatted
+            pass
+        self._slave.instantiate(callbacks=self._callbacks)
+        self._started = False
+        self.time = 0.0
+
+    def _on_log(
+        self, env: object, name: bytes, status: int, category: bytes, message: bytes
+    ) -> None:
+        self.log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+
+    def _call(self, what: str, fn: object, *args: object) -> object:
+        mark = len(self.log)
+        try:
+            return fn(*args)  # type: ignore[operator]
+        except FMICallException as err:
+            said = " | ".join(line for line in self.log[mark:]) or str(err)
+            raise FMUError(f"{self.fmu.name}: {what} failed: {said}") from None
+
+    def start(
+        self,
+        parameters: Mapping[str, float] | None = None,
+        tolerance: float | None = None,
+        start_time: float = 0.0,
+    ) -> None:
+        """Reset (unless fresh), set parameters, initialise at `start_time`."""
+        parameters = parameters or {}
+        refs = self.fmu.refs(list(parameters))
+        if self._started:
+            self._call("reset", self._slave.reset)
+        self._started = True
+        self.log.clear()
+        tol = self.fmu.default_tolerance if tolerance is None else tolerance
+        self._call("setupExperiment", self._slave.setupExperiment, tol, start_time)
+        self._call("enterInitializationMode", self._slave.enterInitializationMode)
+        if refs:
+            values = [float(v) for v in parameters.values()]
+            self._call("setting " + ", ".join(parameters), self._slave.setReal, refs, values)
+        self._call("exitInitializationMode", self._slave.exitInitializationMode)
+        self.time = start_time
+
+    def set(self, names: Sequence[str], values: Sequence[float]) -> None:
+        self._call("setting " + ", ".join(names), self._slave.setReal, self.fmu.refs(names),
+                   [float(v) for v in values])
+
+    def get(self, names: Sequence[str]) -> np.ndarray:
+        return np.array(self._call("getReal", self._slave.getReal, self.fmu.refs(names)))
+
+    def step(self, h: float) -> None:
+        self._call(f"doStep from t = {self.time:.9g}", self._slave.doStep, self.time, h)
+        self.time += h
+
+    def run(
+        self,
+        parameters: Mapping[str, float],
+        stop_time: float,
+        outputs: Sequence[str],
+        tolerance: float | None = None,
+    ) -> np.ndarray:
+        """The end values of `outputs` after one doStep over [0, stop_time]."""
+        self.start(parameters, tolerance)
+        self.step(stop_time)
+        return self.get(outputs)
+
+    def trajectory(
+        self,
+        parameters: Mapping[str, float],
+        stop_time: float,
+        step: float,
+        outputs: Sequence[str],
+        tolerance: float | None = None,
+    ) -> dict[str, np.ndarray]:
+        """`outputs` at every communication point of a fixed step (and `time`)."""
+        n = max(1, round(stop_time / step))
+        h = stop_time / n
+        self.start(parameters, tolerance)
+        rows = [self.get(outputs)]
+        for _ in range(n):
+            self.step(h)
+            rows.append(self.get(outputs))
+        data = np.array(rows)
+        result = {"time": np.linspace(0.0, n * h, n + 1)}
+        result.update({name: data[:, i] for i, name in enumerate(outputs)})
+        return result
+
+    def close(self) -> None:
+        if self._slave is not None:
+            self._slave.freeInstance()
+            self._slave = None  # type: ignore[assignment]
+
+
+# One instance per (process, FMU file): FMU2Slave cannot be pickled, so worker processes
+# build their own on first use and keep it; the pid check makes forked children do the same.
+_instances: dict[tuple[int, str], Instance] = {}
+
+
+def process_instance(path: str | Path) -> Instance:
+    key = (os.getpid(), str(Path(path).resolve()))
+    inst = _instances.get(key)
+    if inst is None:
+        inst = FMU(path).instantiate()
+        _instances[key] = inst
+    return inst
