@@ -80,7 +80,9 @@ class FMU:
             return [self.value_references[n] for n in names]
         except KeyError as err:
             known = ", ".join(sorted(self.value_references))
-            raise KeyError(f"{self.name} has no variable {err.args[0]!r}; it has: {known}") from None
+            raise KeyError(
+                f"{self.name} has no variable {err.args[0]!r}; it has: {known}"
+            ) from None
 
     def instantiate(self, instance_name: str | None = None) -> Instance:
         return Instance(self, instance_name or self.name)
@@ -150,8 +152,12 @@ class Instance:
         self.time = start_time
 
     def set(self, names: Sequence[str], values: Sequence[float]) -> None:
-        self._call("setting " + ", ".join(names), self._slave.setReal, self.fmu.refs(names),
-                   [float(v) for v in values])
+        self._call(
+            "setting " + ", ".join(names),
+            self._slave.setReal,
+            self.fmu.refs(names),
+            [float(v) for v in values],
+        )
 
     def get(self, names: Sequence[str]) -> np.ndarray:
         return np.array(self._call("getReal", self._slave.getReal, self.fmu.refs(names)))

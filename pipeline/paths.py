@@ -1,0 +1,14 @@
+"""Where the pipeline finds the FMUs and puts results (override with environment variables)."""
+
+import os
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+FMU_DIR = Path(os.environ.get("SYNERGY_FMU_DIR", ROOT / "build" / "fmus"))
+RESULTS = Path(os.environ.get("SYNERGY_RESULTS", ROOT / "results"))
+CONFIGS = ROOT / "configs"
+
+
+def fmu_path(name: str, fmi_version: int = 2) -> Path:
+    """The built FMU `name` (e.g. "ZeroDynamics") for FMI 2 or 3."""
+    return FMU_DIR / f"fmi{fmi_version}" / f"{name}.fmu"
