@@ -25,7 +25,7 @@ OBJ := $(OUT)/obj
 
 .PHONY: all clean check-sundials
 .SECONDARY:
-all: check-sundials $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu)
+all: check-sundials $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu) $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop
 
 check-sundials:
 	@test -n "$(SUNDIALS_LIBS)" || { echo "no static CVODE in SUNDIALS_DIR=$(SUNDIALS_DIR) (run tools/build_sundials.sh or set SUNDIALS_DIR)"; exit 1; }
@@ -51,6 +51,15 @@ $(OUT)/fmi2/%.fmu: $(OBJ)/%/fmi2.so $(OBJ)/%/describe models/%/documentation.htm
 	$(OBJ)/$*/describe 2 > $(OBJ)/$*/stage2/modelDescription.xml
 	$(PYTHON) ../tools/make_documentation.py models/$*/documentation.html $(OBJ)/$*/describe $(OBJ)/$*/stage2/documentation/index.html
 	cd $(OBJ)/$*/stage2 && rm -f $(abspath $@) && $(abspath $(PYTHON)) -m zipfile -c $(abspath $@) modelDescription.xml binaries documentation
+
+# test and benchmark helpers: the kernel's numbers as JSON, and the raw C loop over the FMI API
+$(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+
+$(OUT)/bin/fmu_loop: $(OBJ)/tests/fmu_loop.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -ldl -o $@
 
 clean:
 	rm -rf $(OUT)

@@ -1,0 +1,101 @@
+/* The floor of the per-design cost: a raw C loop over the FMI 2 API of the ZeroDynamics
+ * shared object (no Python). Each evaluation is Reset, SetupExperiment, Initialization with
+ * new k_b, k_t, one DoStep over [0, T_r], GetReal(J1). Also the valgrind driver: it runs
+ * failing designs, the Reset that follows, and frees everything.
+ *   fmu_loop UNZIPPED_FMU_DIR N_EVALUATIONS     prints "<seconds per evaluation> <last J1>" */
+#define _POSIX_C_SOURCE 200809L
+#include <dlfcn.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+#include "fmi2Functions.h"
+
+static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
+                   fmi2String category, fmi2String message, ...) {
+    (void)env, (void)name, (void)category;
+    int *errors = env;
+    if (status >= fmi2Error && errors) (*errors)++;
+    (void)message;
+}
+
+#define LOAD(sym) fmi2##sym##TYPE *sym = (fmi2##sym##TYPE *)dlsym(lib, "fmi2" #sym)
+
+int main(int argc, char **argv) {
+    if (argc != 3) {
+        fprintf(stderr, "usage: fmu_loop UNZIPPED_FMU_DIR N\n");
+        return 2;
+    }
+    char so[4096];
+    snprintf(so, sizeof so, "%s/binaries/linux64/ZeroDynamics.so", argv[1]);
+    long n = strtol(argv[2], NULL, 10);
+    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
+    if (!lib) {
+        fprintf(stderr, "%s\n", dlerror());
+        return 1;
+    }
+    LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
+    LOAD(ExitInitializationMode); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(DoStep);
+    if (!Instantiate || !FreeInstance || !DoStep) {
+        fprintf(stderr, "missing FMI symbols\n");
+        return 1;
+    }
+    int errors = 0;
+    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, &errors};
+    fmi2Component c = Instantiate("loop", fmi2CoSimulation, "{9d4c7b36-2e58-4a0f-b1c3-6f8e2d5a7c02}",
+                                  "", &cb, fmi2False, fmi2False);
+    if (!c) return 1;
+    /* value references from the model's table: k_b = 1, k_t = 2, delta_b = 3; J1 looked up */
+    const fmi2ValueReference vr_k[2] = {1, 2}, vr_db = 3;
+    fmi2ValueReference vr_j1 = 0;
+    {
+        /* J1 is the output after accuracy and energy; find it by name in the description */
+        char md[4096];
+        snprintf(md, sizeof md, "%s/modelDescription.xml", argv[1]);
+        FILE *f = fopen(md, "r");
+        char line[2048];
+        while (f && fgets(line, sizeof line, f)) {
+            char *p = strstr(line, "name=\"J1\" valueReference=\"");
+            if (p) vr_j1 = (fmi2ValueReference)strtoul(p + strlen("name=\"J1\" valueReference=\""), NULL, 10);
+        }
+        if (f) fclose(f);
+        if (!vr_j1) return 1;
+    }
+    struct timespec t0, t1;
+    double j1 = 0.0;
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (long i = 0; i < n; i++) {
+        double k[2] = {0.1 + 0.5 * (double)(i % 97) / 97.0, 0.3 * (double)(i % 13) / 13.0};
+        if (i > 0) Reset(c);
+        SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+        EnterInitializationMode(c);
+        SetReal(c, vr_k, 2, k);
+        ExitInitializationMode(c);
+        if (DoStep(c, 0.0, 0.4579, fmi2True) == fmi2OK) GetReal(c, &vr_j1, 1, &j1);
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    /* error paths, for valgrind: a rejected value, an infeasible design, then a good run */
+    double bad = -1.0, light = 0.01, ok[2] = {0.1283, 0.0};
+    Reset(c);
+    SetReal(c, vr_k, 1, &bad);
+    Reset(c);
+    SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    EnterInitializationMode(c);
+    SetReal(c, &vr_db, 1, &light);
+    ExitInitializationMode(c);
+    DoStep(c, 0.0, 0.4579, fmi2True);
+    Reset(c);
+    SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    EnterInitializationMode(c);
+    SetReal(c, vr_k, 2, ok);
+    ExitInitializationMode(c);
+    int status = DoStep(c, 0.0, 0.4579, fmi2True);
+    GetReal(c, &vr_j1, 1, &j1);
+    FreeInstance(c);
+    dlclose(lib);
+    double dt = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+    printf("%.9g %.17g %d\n", n > 0 ? dt / (double)n : 0.0, j1, status);
+    return status == fmi2OK && errors == 2 ? 0 : 1;
+}
