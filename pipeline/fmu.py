@@ -208,12 +208,25 @@ class Instance:
 # One instance per (process, FMU file): FMU2Slave cannot be pickled, so worker processes
 # build their own on first use and keep it; the pid check makes forked children do the same.
 _instances: dict[tuple[int, str], Instance] = {}
+# Extracted FMUs of this process. A forked child inherits them and instantiates from the
+# parent's folder instead of extracting again (pool workers exit without running atexit,
+# so their own extraction would be left behind in the temp directory).
+_extracted: dict[str, FMU] = {}
+
+
+def extracted(path: str | Path) -> FMU:
+    """The FMU at `path`, extracted once per process tree (forked children share it)."""
+    key = str(Path(path).resolve())
+    fmu = _extracted.get(key)
+    if fmu is None or not fmu.unzip_dir.is_dir():
+        fmu = _extracted[key] = FMU(path)
+    return fmu
 
 
 def process_instance(path: str | Path) -> Instance:
     key = (os.getpid(), str(Path(path).resolve()))
     inst = _instances.get(key)
     if inst is None:
-        inst = FMU(path).instantiate()
+        inst = extracted(path).instantiate()
         _instances[key] = inst
     return inst

@@ -1,0 +1,330 @@
+"""Design -> outputs through the ZeroDynamics FMU, one design or a whole batch.
+
+An `Evaluator` knows the FMU, the names of the design variables (e.g. k_b, k_t) and the
+parameters held fixed (weights, depths, ...). Calling it on a design runs one `doStep` over
+[0, T_r] on this process's reused FMU instance and returns an `Evaluation`: the cost terms,
+the masses, Omega, and whether the design is feasible. A design is infeasible when the FMU
+refuses it (the orbit leaves the domain N: the FMU's reason is kept) or when Omega <= 0;
+an infeasible design is a value, never an exception.
+
+`evaluate_many` spreads a batch over a `Backend`: `SerialBackend` (this process) or
+`PoolBackend` (a fork `multiprocessing` pool, one FMU instance per worker process). A backend
+only has to map a picklable function over batches of designs (`map_batches`), so a Dask
+backend plugs in the same way. Every evaluation resets the instance, so the numbers do not
+depend on the backend, the number of workers or the chunking.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Any, Protocol, TypeVar
+
+import numpy as np
+
+from .fmu import FMUError, extracted, process_instance
+
+OUTPUTS = ("J1", "J2", "accuracy", "energy", "mass", "m3", "m4", "Omega")
+TRAJECTORY_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The outputs of one design; NaN where the FMU could not compute them."""
+
+    design: tuple[float, ...]
+    J1: float
+    J2: float
+    accuracy: float
+    energy: float
+    mass: float
+    m3: float
+    m4: float
+    Omega: float
+    feasible: bool
+    reason: str = ""
+
+    def value(self, name: str, penalty: float = math.inf) -> float:
+        """Output `name`, or `penalty` for an infeasible design (what an optimizer sees)."""
+        return float(getattr(self, name)) if self.feasible else penalty
+
+    def as_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class EvaluatorSpec:
+    """Everything a worker process needs to evaluate designs (small and picklable)."""
+
+    fmu_path: str
+    names: tuple[str, ...]
+    fixed: tuple[tuple[str, float], ...]
+    stop_time: float
+    tolerance: float | None
+
+    def parameters(self, design: Sequence[float]) -> dict[str, float]:
+        if len(design) != len(self.names):
+            raise ValueError(f"a design has {len(self.names)} values {self.names}, got {design!r}")
+        params = dict(self.fixed)
+        params.update(zip(self.names, (float(v) for v in design), strict=True))
+        return params
+
+
+def evaluate_one(spec: EvaluatorSpec, design: Sequence[float]) -> Evaluation:
+    """One design on this process's FMU instance; FMU errors become infeasible results."""
+    inst = process_instance(spec.fmu_path)
+    values = dict.fromkeys(OUTPUTS, math.nan)
+    point = tuple(float(v) for v in design)
+    try:
+        inst.start(spec.parameters(point), spec.tolerance)
+        # Omega and the masses are known after initialisation: keep them even if the orbit fails
+        for name, v in zip(
+            ("Omega", "mass", "m3", "m4"), inst.get(["Omega", "mass", "m3", "m4"]), strict=True
+        ):
+            values[name] = float(v)
+        inst.step(spec.stop_time)
+        values.update(zip(OUTPUTS, (float(v) for v in inst.get(list(OUTPUTS))), strict=True))
+    except FMUError as err:
+        return Evaluation(point, **values, feasible=False, reason=_short_reason(str(err)))
+    if not values["Omega"] > 0.0:
+        reason = f"Omega = {values['Omega']:.6g} <= 0 (no center at x0)"
+        return Evaluation(point, **values, feasible=False, reason=reason)
+    if not all(math.isfinite(values[n]) for n in OUTPUTS):
+        return Evaluation(point, **values, feasible=False, reason="non-finite FMU output")
+    return Evaluation(point, **values, feasible=True)
+
+
+def _short_reason(message: str) -> str:
+    """The FMU's own words: drop the 'ZeroDynamics: doStep ... failed: [ERROR]' prefix."""
+    text = message.split(" failed: ", 1)[-1]
+    return text.removeprefix("[ERROR] ").strip()
+
+
+def evaluate_batch(spec: EvaluatorSpec, designs: Sequence[Sequence[float]]) -> list[Evaluation]:
+    """A batch of designs in one process (the unit of work a backend ships to a worker)."""
+    return [evaluate_one(spec, d) for d in designs]
+
+
+def trajectory(spec: EvaluatorSpec, design: Sequence[float], n_steps: int) -> dict[str, np.ndarray]:
+    """x, xdot, tau, r_x, r_xdot (and time) at n_steps + 1 points of [0, T_r]."""
+    inst = process_instance(spec.fmu_path)
+    return inst.trajectory(
+        spec.parameters(design),
+        spec.stop_time,
+        spec.stop_time / n_steps,
+        list(TRAJECTORY_OUTPUTS),
+        spec.tolerance,
+    )
+
+
+# ----------------------------------------------------------------------------- backends
+
+
+class Backend(Protocol):
+    """Maps a picklable function over batches; results come back in the batches' order."""
+
+    workers: int
+
+    def map_batches(
+        self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
+    ) -> list[list[R]]: ...
+
+    def close(self) -> None: ...
+
+
+class SerialBackend:
+    workers = 1
+
+    def map_batches(
+        self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
+    ) -> list[list[R]]:
+        return [fn(b) for b in batches]
+
+    def close(self) -> None:
+        pass
+
+
+class PoolBackend:
+    """A fork `multiprocessing` pool, created on first use and kept until `close()`.
+
+    Fork (not spawn): workers inherit the extracted FMU and the imported modules, and build
+    their own FMU instance on first use (`process_instance`, pid-checked).
+    """
+
+    def __init__(self, workers: int) -> None:
+        if workers < 1:
+            raise ValueError(f"workers must be >= 1, got {workers}")
+        self.workers = workers
+        self._pool: Any = None
+
+    def map_batches(
+        self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
+    ) -> list[list[R]]:
+        if self._pool is None:
+            self._pool = multiprocessing.get_context("fork").Pool(self.workers)
+        return self._pool.map(fn, batches, chunksize=1)
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.close()
+            self._pool.join()
+            self._pool = None
+
+
+def make_backend(workers: int) -> Backend:
+    """workers <= 1: this process; otherwise a fork pool (0 means one per CPU)."""
+    if workers == 0:
+        workers = os.cpu_count() or 1
+    return SerialBackend() if workers <= 1 else PoolBackend(workers)
+
+
+def chunks(items: Sequence[T], size: int) -> list[list[T]]:
+    return [list(items[i : i + size]) for i in range(0, len(items), size)]
+
+
+# ----------------------------------------------------------------------------- evaluator
+
+
+@dataclass
+class Counts:
+    evaluations: int = 0
+    infeasible: int = 0
+    reasons: dict[str, int] = field(default_factory=dict)
+
+    def add(self, results: Iterable[Evaluation]) -> None:
+        for r in results:
+            self.evaluations += 1
+            if not r.feasible:
+                self.infeasible += 1
+                # group reasons by their kind, not by the exact time/x where they happened
+                kind = "Omega <= 0" if r.reason.startswith("Omega") else r.reason.split(": ")[-1]
+                self.reasons[kind] = self.reasons.get(kind, 0) + 1
+
+
+class Evaluator:
+    """Designs -> `Evaluation`s through the ZeroDynamics FMU (serial, pool, or any backend).
+
+    `names` are the FMU parameters that make up a design vector, in order; `fixed` sets
+    other FMU parameters (weights, depths, the reference) for every evaluation. A design is
+    a sequence of len(names) numbers or a mapping name -> value.
+    """
+
+    def __init__(
+        self,
+        fmu_path: str | Path,
+        names: Sequence[str],
+        fixed: Mapping[str, float] | None = None,
+        *,
+        stop_time: float | None = None,
+        tolerance: float | None = None,
+        workers: int = 1,
+        chunk_size: int | None = None,
+    ) -> None:
+        fmu = extracted(fmu_path)  # extract once, here, before any worker is forked
+        fixed = dict(fixed or {})
+        fmu.refs([*names, *fixed])  # unknown names fail now, naming the known ones
+        overlap = set(names) & set(fixed)
+        if overlap:
+            raise ValueError(f"{sorted(overlap)} are both design variables and fixed")
+        self.fmu = fmu
+        self.spec = EvaluatorSpec(
+            fmu_path=str(fmu.path),
+            names=tuple(names),
+            fixed=tuple(sorted((k, float(v)) for k, v in fixed.items())),
+            stop_time=float(
+                stop_time if stop_time is not None else fixed.get("T_r", fmu.default_stop)
+            ),
+            tolerance=tolerance,
+        )
+        self.workers = workers
+        self.chunk_size = chunk_size
+        self.counts = Counts()
+        self._backends: dict[int, Backend] = {}
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return self.spec.names
+
+    def _vector(
+        self, design: Sequence[float] | Mapping[str, float] | np.ndarray
+    ) -> tuple[float, ...]:
+        if isinstance(design, Mapping):
+            missing = [n for n in self.names if n not in design]
+            extra = [n for n in design if n not in self.names]
+            if missing or extra:
+                raise ValueError(
+                    f"design keys must be {self.names}; missing {missing}, extra {extra}"
+                )
+            return tuple(float(design[n]) for n in self.names)
+        return tuple(float(v) for v in np.asarray(design, dtype=float).ravel())
+
+    def __call__(self, design: Sequence[float] | Mapping[str, float] | np.ndarray) -> Evaluation:
+        result = evaluate_one(self.spec, self._vector(design))
+        self.counts.add([result])
+        return result
+
+    def backend(self, workers: int | None = None) -> Backend:
+        n = self.workers if workers is None else workers
+        if n == 0:
+            n = os.cpu_count() or 1
+        if n not in self._backends:
+            self._backends[n] = make_backend(n)
+        return self._backends[n]
+
+    def evaluate_many(
+        self,
+        designs: Iterable[Sequence[float] | Mapping[str, float]] | np.ndarray,
+        workers: int | None = None,
+        *,
+        backend: Backend | None = None,
+        chunk_size: int | None = None,
+    ) -> list[Evaluation]:
+        """Evaluate a batch, in order. `backend` (e.g. a Dask one) overrides `workers`."""
+        points = [self._vector(d) for d in designs]
+        if not points:
+            return []
+        be = backend or self.backend(workers)
+        size = chunk_size or self.chunk_size
+        if size is None:  # a few chunks per worker balance the load; one chunk when serial
+            size = (
+                len(points)
+                if be.workers <= 1
+                else max(1, math.ceil(len(points) / (4 * be.workers)))
+            )
+        batches = be.map_batches(partial(evaluate_batch, self.spec), chunks(points, size))
+        results = [r for batch in batches for r in batch]
+        self.counts.add(results)
+        return results
+
+    def trajectory(
+        self, design: Sequence[float] | Mapping[str, float] | np.ndarray, n_steps: int = 458
+    ) -> dict[str, np.ndarray]:
+        return trajectory(self.spec, self._vector(design), n_steps)
+
+    def close(self) -> None:
+        for be in self._backends.values():
+            be.close()
+        self._backends.clear()
+
+    def __enter__(self) -> Evaluator:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def as_arrays(results: Sequence[Evaluation]) -> dict[str, np.ndarray]:
+    """Column arrays (design, each output, feasible) of a list of evaluations."""
+    out: dict[str, np.ndarray] = {"design": np.array([r.design for r in results], dtype=float)}
+    for name in OUTPUTS:
+        out[name] = np.array([getattr(r, name) for r in results], dtype=float)
+    out["feasible"] = np.array([r.feasible for r in results], dtype=bool)
+    return out
