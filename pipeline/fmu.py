@@ -13,6 +13,7 @@ from __future__ import annotations
 import atexit
 import ctypes
 import hashlib
+import itertools
 import os
 import shutil
 import tempfile
@@ -94,18 +95,21 @@ class Instance:
     def __init__(self, fmu: FMU, instance_name: str) -> None:
         self.fmu = fmu
         self.log: list[str] = []
+        self._key = f"{instance_name}#{next(_instance_ids)}"
         self._slave = FMU2Slave(
             guid=fmu.model_description.guid,
             unzipDirectory=str(fmu.unzip_dir),
             modelIdentifier=fmu.name,
-            instanceName=instance_name,
+            instanceName=self._key,
         )
-        # the logger must outlive the instance: keep the ctypes objects on self
-        self._logger = fmi2CallbackLoggerTYPE(self._on_log)
+        # fmpy's C logger proxy (which formats the variadic message) keeps one Python logger
+        # for the whole process, so every instance logs through one dispatcher, keyed by a
+        # unique instance name
+        _logs[self._key] = self.log
         self._callbacks = fmi2CallbackFunctions()
-        self._callbacks.logger = self._logger
-        self._callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        self._callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks.logger = _dispatch_logger
+        self._callbacks.allocateMemory = _allocate
+        self._callbacks.freeMemory = _free
         try:
             from fmpy.logging import addLoggerProxy
 
@@ -115,11 +119,6 @@ class Instance:
         self._slave.instantiate(callbacks=self._callbacks)
         self._started = False
         self.time = 0.0
-
-    def _on_log(
-        self, env: object, name: bytes, status: int, category: bytes, message: bytes
-    ) -> None:
-        self.log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
 
     def _call(self, what: str, fn: object, *args: object) -> object:
         mark = len(self.log)
@@ -203,7 +202,22 @@ class Instance:
         if self._slave is not None:
             self._slave.freeInstance()
             self._slave = None  # type: ignore[assignment]
+            _logs.pop(self._key, None)
 
+
+_logs: dict[str, list[str]] = {}
+_instance_ids = itertools.count()
+
+
+def _on_log(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
+    log = _logs.get(name.decode(errors="replace"))
+    if log is not None:
+        log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+
+
+_dispatch_logger = fmi2CallbackLoggerTYPE(_on_log)
+_allocate = fmi2CallbackAllocateMemoryTYPE(calloc)
+_free = fmi2CallbackFreeMemoryTYPE(free)
 
 # One instance per (process, FMU file): FMU2Slave cannot be pickled, so worker processes
 # build their own on first use and keep it; the pid check makes forked children do the same.

@@ -27,7 +27,7 @@ static const VarInfo VARS[N_VARS] = {
     {"E", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "J", "total mechanical energy: kinetic + spring"},
 };
 
-static const double SCALE[4] = {1e-2, 1e-2, 1e-1, 1e-1};
+static const double SCALE[4] = {1e-4, 1e-4, 1e-3, 1e-3}; /* atol = rtol * scale: tight, for energy conservation */
 
 /* Strict: inside N. Otherwise only where the kinematics close (the root functions end a run
  * at the border of N, and CVODE may evaluate trial states just beyond it). */
