@@ -92,7 +92,11 @@ class ClosedLoop:
     def design(self, controller_parameters: Mapping[str, float]) -> dict[str, float]:
         """Initialise the controller alone and read its design (T_q, P(0), multipliers...)."""
         self.controller.start(controller_parameters)
-        return dict(zip(DESIGN_SCALARS, self.controller.get(DESIGN_SCALARS).tolist(), strict=True))
+        return self._design_scalars()
+
+    def _design_scalars(self) -> dict[str, float]:
+        values = self.controller.get(DESIGN_SCALARS).tolist()
+        return dict(zip(DESIGN_SCALARS, values, strict=True))
 
     def simulate(
         self,
