@@ -69,21 +69,29 @@ void mech_params_update(MechParams *p) {
     }
 }
 
-static double dyad_cos(const double P[2], const double Q[2], double la, double lb) {
+/* |sin| of the relative angle between two links of a dyad spanning the distance rho,
+ * signed so that it is negative when rho is out of reach (law of cosines:
+ * rho^2 = la^2 + lb^2 + 2 la lb cos q). */
+static double dyad_sin(double rho2, double la, double lb) {
+    double cq = (rho2 - la * la - lb * lb) / (2.0 * la * lb);
+    double s2 = 1.0 - cq * cq;
+    return s2 >= 0.0 ? sqrt(s2) : -sqrt(-s2);
+}
+
+static double dist2(const double P[2], const double Q[2]) {
     double dx = Q[0] - P[0], dy = Q[1] - P[1];
-    double rho = sqrt(dx * dx + dy * dy);
-    return rho > 0.0 ? (la * la + rho * rho - lb * lb) / (2.0 * la * rho) : HUGE_VAL;
+    return dx * dx + dy * dy;
 }
 
 void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]) {
-    g[0] = 1.0 - fabs(dyad_cos(p->A, chi, p->l[0], p->l[1]));
-    g[1] = 1.0 - fabs(dyad_cos(chi, p->B, p->l[2], p->l[3]));
-    MechPose pose;
-    MechStatus st = mech_pose(p, chi, &pose);
-    int reached = st != MECH_IK_DYAD1 && st != MECH_IK_DYAD2;
-    /* beyond reach the dead-point margins are negative too */
-    g[2] = reached ? fabs(pose.sin_q2) - MECH_SIN_MIN : fmin(g[0], g[1]) - MECH_SIN_MIN;
-    g[3] = reached ? fabs(pose.sin_q4) - MECH_SIN_MIN : fmin(g[0], g[1]) - MECH_SIN_MIN;
+    /* closed form from the two distances |D - A| and |B - D|: no inverse kinematics */
+    double rho1 = dist2(p->A, chi), rho2 = dist2(chi, p->B);
+    double sq2 = dyad_sin(rho1, p->l[0], p->l[1]);
+    double sq4 = dyad_sin(rho2, p->l[2], p->l[3]);
+    g[0] = sq2;
+    g[1] = sq4;
+    g[2] = fabs(sq2) - MECH_SIN_MIN + (sq2 < 0.0 ? 2.0 * sq2 : 0.0);
+    g[3] = fabs(sq4) - MECH_SIN_MIN + (sq4 < 0.0 ? 2.0 * sq4 : 0.0);
 }
 
 MechStatus mech_margin_status(int index) {

@@ -54,6 +54,7 @@ double mech_total_mass(const MechParams *p);
 
 typedef struct {
     double th[4], q[4];
+    double cos_th[4], sin_th[4];
     double C[2], E[2];
     double Jth[4][2];   /* d th / d chi: rows 0-1 = K1^-1, rows 2-3 = K2^-1 */
     double K1inv[2][2], K2inv[2][2];
@@ -83,13 +84,16 @@ MechStatus mech_pose(const MechParams *p, const double chi[2], MechPose *pose);
 void mech_dynamics(const MechParams *p, const MechPose *pose, const double chid[2],
                    MechDynamics *dyn);
 /* Distances to the border of the domain N at chi, positive inside, continuous across it
- * (CVODE root functions): 1 - |cos b1|, 1 - |cos b2| (reach of the two dyads) and
- * |sin q2| - MECH_SIN_MIN, |sin q4| - MECH_SIN_MIN (dead points). */
+ * (CVODE root functions): sin q2, sin q4 up to sign (negative when a dyad cannot reach:
+ * the inverse kinematics fails) and |sin q2| - MECH_SIN_MIN, |sin q4| - MECH_SIN_MIN (dead
+ * points, negative beyond reach too). */
 #define MECH_N_MARGINS 4
 void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]);
 /* Which condition a margin index stands for. */
 MechStatus mech_margin_status(int index);
 
+/* alpha alone (the input's authority on y, for the root function of g_y = 0). */
+MechStatus mech_alpha(const MechParams *p, double x, double ry, double *alpha);
 /* Zero dynamics of the virtual constraint y = ry, at x. */
 MechStatus mech_zd(const MechParams *p, double x, double ry, MechZD *zd);
 /* Omega = d/dx (gamma/alpha) at x0, where gamma(x0) = 0 is found by Newton from x_guess.
@@ -99,6 +103,7 @@ MechStatus mech_center(const MechParams *p, double x_guess, double ry, double *x
 /* Complex-step versions: same equations, complex configuration and rates. */
 typedef struct {
     double complex th[4], q[4];
+    double complex cos_th[4], sin_th[4];
     double complex C[2], E[2];
     double complex Jth[4][2];
     double complex K1inv[2][2], K2inv[2][2];
@@ -119,6 +124,7 @@ MechStatus mechcs_pose(const MechParams *p, const double complex chi[2], MechPos
 void mechcs_dynamics(const MechParams *p, const MechPoseCS *pose, const double complex chid[2],
                      MechDynamicsCS *dyn);
 MechStatus mechcs_zd(const MechParams *p, double complex x, double ry, MechZDCS *zd);
+MechStatus mechcs_alpha(const MechParams *p, double complex x, double ry, double complex *alpha);
 
 /* Step used for complex-step derivatives: f'(x) = Im f(x + i h) / h. */
 #define MECH_CS_STEP 1e-30

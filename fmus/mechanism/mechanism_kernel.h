@@ -44,27 +44,32 @@ MechStatus MF(pose)(const MechParams *p, const MREAL chi[2], MPOSE *pose) {
 
     /* dyad 1: A -> C -> D */
     if (!MF(dyad_angle)(A, chi, l[0], l[1], &th[0])) return MECH_IK_DYAD1;
-    pose->C[0] = A[0] + l[0] * M_COS(th[0]);
-    pose->C[1] = A[1] + l[0] * M_SIN(th[0]);
+    MREAL c0 = M_COS(th[0]), s0 = M_SIN(th[0]);
+    pose->C[0] = A[0] + l[0] * c0;
+    pose->C[1] = A[1] + l[0] * s0;
     th[1] = M_ATAN2(chi[1] - pose->C[1], chi[0] - pose->C[0]);
 
     /* dyad 2: D -> E -> B (the angle at D points from D towards B) */
     if (!MF(dyad_angle)(chi, B, l[2], l[3], &th[2])) return MECH_IK_DYAD2;
-    pose->E[0] = chi[0] + l[2] * M_COS(th[2]);
-    pose->E[1] = chi[1] + l[2] * M_SIN(th[2]);
+    MREAL c2 = M_COS(th[2]), s2 = M_SIN(th[2]);
+    pose->E[0] = chi[0] + l[2] * c2;
+    pose->E[1] = chi[1] + l[2] * s2;
     th[3] = M_ATAN2(B[1] - pose->E[1], B[0] - pose->E[0]);
 
+    /* every later trigonometric term is a product of these four pairs */
+    MREAL *c = pose->cos_th, *s = pose->sin_th;
+    c[0] = c0, s[0] = s0, c[2] = c2, s[2] = s2;
+    c[1] = M_COS(th[1]), s[1] = M_SIN(th[1]);
+    c[3] = M_COS(th[3]), s[3] = M_SIN(th[3]);
     for (int i = 0; i < 4; i++) pose->th[i] = th[i];
     pose->q[0] = th[0];
     for (int i = 1; i < 4; i++) pose->q[i] = MF(wrap)(th[i] - th[i - 1]);
 
     /* dD = K1 (dth1, dth2) = K2 (dth3, dth4) */
-    MREAL K1[2][2] = {{-l[0] * M_SIN(th[0]), -l[1] * M_SIN(th[1])},
-                      {l[0] * M_COS(th[0]), l[1] * M_COS(th[1])}};
-    MREAL K2[2][2] = {{l[2] * M_SIN(th[2]), l[3] * M_SIN(th[3])},
-                      {-l[2] * M_COS(th[2]), -l[3] * M_COS(th[3])}};
-    pose->sin_q2 = M_SIN(th[1] - th[0]);
-    pose->sin_q4 = M_SIN(th[3] - th[2]);
+    MREAL K1[2][2] = {{-l[0] * s[0], -l[1] * s[1]}, {l[0] * c[0], l[1] * c[1]}};
+    MREAL K2[2][2] = {{l[2] * s[2], l[3] * s[3]}, {-l[2] * c[2], -l[3] * c[3]}};
+    pose->sin_q2 = s[1] * c[0] - c[1] * s[0];
+    pose->sin_q4 = s[3] * c[2] - c[3] * s[2];
     MF(inv2)(K1, pose->K1inv);
     MF(inv2)(K2, pose->K2inv);
     for (int j = 0; j < 2; j++) {
@@ -86,11 +91,7 @@ void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], M
     for (int i = 0; i < 4; i++) thd[i] = pose->Jth[i][0] * chid[0] + pose->Jth[i][1] * chid[1];
 
     /* velocity-product term: th_dd = J_th chi_dd + omega_th */
-    MREAL c[4], s[4];
-    for (int i = 0; i < 4; i++) {
-        c[i] = M_COS(th[i]);
-        s[i] = M_SIN(th[i]);
-    }
+    const MREAL *c = pose->cos_th, *s = pose->sin_th;
     MREAL w12[2] = {l[0] * c[0] * thd[0] * thd[0] + l[1] * c[1] * thd[1] * thd[1],
                     l[0] * s[0] * thd[0] * thd[0] + l[1] * s[1] * thd[1] * thd[1]};
     MREAL w34[2] = {-l[2] * c[2] * thd[2] * thd[2] - l[3] * c[3] * thd[3] * thd[3],
@@ -105,9 +106,10 @@ void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], M
     for (int j = 0; j < 4; j++) {
         h[j] = 0.0;
         for (int k = 0; k < 4; k++) {
-            MREAL d = th[j] - th[k];
-            Mth[j][k] = p->c[j][k] * M_COS(d);
-            h[j] += p->c[j][k] * M_SIN(d) * thd[k] * thd[k];
+            /* cos and sin of th_j - th_k from the products of the pairs */
+            MREAL cd = c[j] * c[k] + s[j] * s[k], sd = s[j] * c[k] - c[j] * s[k];
+            Mth[j][k] = p->c[j][k] * cd;
+            h[j] += p->c[j][k] * sd * thd[k] * thd[k];
         }
     }
     for (int j = 0; j < 4; j++) {
@@ -171,5 +173,25 @@ MechStatus MF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
     zd->tau_b = dyn.M[0][0] * dyn.G[1] - dyn.M[1][0] * dyn.G[0];
     if (st != MECH_OK) return st;
     if (M_RE(zd->alpha) == 0.0) return MECH_ALPHA_ZERO;
+    return MECH_OK;
+}
+
+MechStatus MF(alpha)(const MechParams *p, MREAL x, double ry, MREAL *alpha) {
+    MPOSE pose;
+    const MREAL chi[2] = {x, ry};
+    MechStatus st = MF(pose)(p, chi, &pose);
+    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) return st;
+    const MREAL *c = pose.cos_th, *s = pose.sin_th;
+    /* first column of M_chi = J_th^T M_th J_th e1 */
+    MREAL v[4], m0[2] = {0.0, 0.0};
+    for (int j = 0; j < 4; j++) {
+        v[j] = 0.0;
+        for (int k = 0; k < 4; k++) v[j] += p->c[j][k] * (c[j] * c[k] + s[j] * s[k]) * pose.Jth[k][0];
+    }
+    for (int j = 0; j < 4; j++) {
+        m0[0] += pose.Jth[j][0] * v[j];
+        m0[1] += pose.Jth[j][1] * v[j];
+    }
+    *alpha = pose.Jth[0][1] * m0[0] - pose.Jth[0][0] * m0[1];
     return MECH_OK;
 }

@@ -154,12 +154,12 @@ static int roots(Instance *inst, double t, const double *y, double *g) {
     const ZDData *d = inst_data(inst);
     const double ry = inst_values(inst)[VR_R_Y];
     const double chi[2] = {y[0], ry};
-    MechZD zd;
+    double alpha;
     mech_margins(&d->p, chi, g);
-    MechStatus st = mech_zd(&d->p, y[0], ry, &zd);
+    MechStatus st = mech_alpha(&d->p, y[0], ry, &alpha);
     g[MECH_N_MARGINS] = (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
                             ? fmin(g[0], g[1])
-                            : d->alpha_sign * zd.alpha / d->alpha_start - ALPHA_MARGIN;
+                            : d->alpha_sign * alpha / d->alpha_start - ALPHA_MARGIN;
     return MODEL_OK;
 }
 

@@ -1,0 +1,20 @@
+"""Memory safety of the FMU binaries: the raw C FMI driver under valgrind (no errors, no leaks)."""
+
+import subprocess
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_zero_dynamics_fmu_is_clean_under_valgrind():
+    run = subprocess.run(
+        ["bash", str(ROOT / "tools" / "valgrind_check.sh")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "no errors, no leaks" in run.stdout
+    seconds, j1, status = run.stdout.split()[:3]
+    # the run it checked is a real one: the last design's J1 (SPEC: 0.02051507143558639)
+    assert abs(float(j1) - 0.02051507143558639) < 1e-6 * 0.0205 and status == "0"
