@@ -1,7 +1,8 @@
 """FMUs as the pipeline uses them: extract once, one instance per process, reset between runs.
 
 `FMU` is an extracted FMU (its model description, value references by name, the SHA-256
-of the file). `Instance` is one live FMI 2 Co-Simulation instance of it that is reused:
+of the file). `Instance` is one live Co-Simulation instance of it (FMI 2, or FMI 3 through
+`_Slave3`, which offers the FMI 2 calls the instance makes) that is reused:
 `start()` resets it (CVODE's memory stays allocated), sets parameters and initialises;
 `step()` advances it; `get()` reads variables. Every FMI error becomes an `FMUError` whose
 message is what the FMU logged, so the caller learns *why* (the offending variable, the
@@ -30,6 +31,7 @@ from fmpy.fmi2 import (
     fmi2CallbackFunctions,
     fmi2CallbackLoggerTYPE,
 )
+from fmpy.fmi3 import FMU3Slave
 
 _STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
@@ -55,6 +57,7 @@ class FMU:
             raise FileNotFoundError(f"FMU {self.path} does not exist (build it with `make fmus`)")
         self.sha256 = sha256(self.path)
         self.model_description = read_model_description(str(self.path))
+        self.fmi_version = int(self.model_description.fmiVersion.split(".")[0])
         if self.model_description.coSimulation is None:
             raise FMUError(f"{self.path.name} has no Co-Simulation interface")
         self.unzip_dir = Path(tempfile.mkdtemp(prefix=f"{self.path.stem}-"))
@@ -89,13 +92,63 @@ class FMU:
         return Instance(self, instance_name or self.name)
 
 
+class _Slave3:
+    """An FMI 3 Co-Simulation instance (fmpy's FMU3Slave) behind the FMI 2 calls `Instance`
+    makes: setupExperiment's tolerance and start time go to fmi3EnterInitializationMode,
+    Real is Float64. The FMI 3 logger has no instance name, so each instance has its own."""
+
+    def __init__(self, fmu: FMU, instance_name: str, log: list[str]) -> None:
+        self._slave = FMU3Slave(
+            guid=fmu.model_description.guid,
+            unzipDirectory=str(fmu.unzip_dir),
+            modelIdentifier=fmu.name,
+            instanceName=instance_name,
+        )
+
+        def on_log(env: object, status: int, category: bytes, message: bytes) -> None:
+            log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+
+        self._slave.instantiate(logMessage=on_log)
+        self._experiment: tuple[float | None, float] = (None, 0.0)
+
+    def setupExperiment(self, tolerance: float | None, startTime: float) -> None:
+        self._experiment = (tolerance, startTime)
+
+    def enterInitializationMode(self) -> None:
+        tolerance, start_time = self._experiment
+        self._slave.enterInitializationMode(tolerance=tolerance, startTime=start_time)
+
+    def exitInitializationMode(self) -> None:
+        self._slave.exitInitializationMode()
+
+    def setReal(self, vr: Sequence[int], values: Sequence[float]) -> None:
+        self._slave.setFloat64(vr, values)
+
+    def getReal(self, vr: Sequence[int]) -> list[float]:
+        return self._slave.getFloat64(vr)
+
+    def doStep(self, t: float, h: float) -> None:
+        self._slave.doStep(t, h)
+
+    def reset(self) -> None:
+        self._slave.reset()
+
+    def freeInstance(self) -> None:
+        self._slave.freeInstance()
+
+
 class Instance:
-    """One FMI 2 Co-Simulation instance, reused across runs through fmi2Reset."""
+    """One Co-Simulation instance (FMI 2 or 3), reused across runs through Reset."""
 
     def __init__(self, fmu: FMU, instance_name: str) -> None:
         self.fmu = fmu
         self.log: list[str] = []
         self._key = f"{instance_name}#{next(_instance_ids)}"
+        self._started = False
+        self.time = 0.0
+        if fmu.fmi_version == 3:
+            self._slave = _Slave3(fmu, self._key, self.log)  # type: ignore[assignment]
+            return
         self._slave = FMU2Slave(
             guid=fmu.model_description.guid,
             unzipDirectory=str(fmu.unzip_dir),
