@@ -1,0 +1,354 @@
+"""Pieces the optimization studies share: config tables, objectives, pymoo runs, polish.
+
+An optimizer never knows how an evaluation is computed: it sees a pymoo `Problem` whose
+`_evaluate` hands the population to `Evaluator.evaluate_many` and turns each `Evaluation`
+into an objective value (and a constraint value for the GA).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.algorithms.soo.nonconvex.pso import PSO
+from pymoo.core.callback import Callback
+from pymoo.core.problem import Problem
+from pymoo.optimize import minimize as pymoo_minimize
+from scipy.optimize import minimize as scipy_minimize
+from tqdm import tqdm
+
+from ..config import boolean, integer, number, string
+from ..evaluate import Evaluation, Evaluator
+from ..paths import RESULTS
+
+# ----------------------------------------------------------------------------- config tables
+
+MODEL_SCHEMA = {
+    "Q": number(100.0, min=0.0, doc="weight of eps in the running cost (Q = Q I2)"),
+    "R": number(10.0, min=0.0, doc="weight of tau^2 in the running cost"),
+    "S": number(10.0, min=0.0, doc="terminal weight (S = S I2)"),
+    "L": number(200.0, min=0.0, doc="mass penalty of J2 (L = L I2)"),
+    "tolerance": number(1e-10, min=1e-14, max=1e-3, doc="CVODE relative tolerance"),
+}
+
+CONSTRAINT_SCHEMA = {
+    "omega_margin": number(1e-9, min=0.0, doc="feasible means Omega >= omega_margin (> 0)"),
+    "penalty": number(1e4, min=0.0, doc="cost an optimizer sees for an infeasible design"),
+}
+
+
+def ga_schema(pop: int, gens: int, seed: int) -> dict[str, Any]:
+    return {
+        "pop_size": integer(pop, min=2),
+        "n_gen": integer(gens, min=1),
+        "seed": integer(seed, min=0),
+    }
+
+
+def pso_schema(pop: int, gens: int, seed: int) -> dict[str, Any]:
+    return {
+        "pop_size": integer(pop, min=2),
+        "n_gen": integer(gens, min=1),
+        "seed": integer(seed, min=0),
+        "barrier_c": number(0.1, min=0.0, doc="B(p) = -c log(Omega / (1 + Omega))"),
+    }
+
+
+POLISH_SCHEMA = {
+    "method": string("L-BFGS-B", choices=("L-BFGS-B", "Nelder-Mead", "none")),
+    "fd_step": number(1e-6, min=1e-12, max=1e-2, doc="finite-difference step (L-BFGS-B)"),
+    "maxiter": integer(200, min=1),
+}
+
+COMMON_SCHEMA = {
+    "output": string(doc="results folder (relative to results/ or absolute)"),
+    "workers": integer(2, min=0, doc="worker processes (0: one per CPU, 1: serial)"),
+    "progress": boolean(True, doc="progress bars with an estimate of the time left"),
+}
+
+
+def model_parameters(model: Mapping[str, float]) -> dict[str, float]:
+    """The FMU parameters of the [model] table (weights)."""
+    return {
+        "Q_x": model["Q"],
+        "Q_v": model["Q"],
+        "R": model["R"],
+        "S_x": model["S"],
+        "S_v": model["S"],
+        "L_b": model["L"],
+        "L_t": model["L"],
+    }
+
+
+def output_dir(config: Mapping[str, Any]) -> Path:
+    out = Path(config["output"])
+    return out if out.is_absolute() else RESULTS / out
+
+
+# ----------------------------------------------------------------------------- objectives
+
+
+@dataclass(frozen=True)
+class Objective:
+    """How an evaluation becomes a number to minimise.
+
+    cost: the FMU output to minimise ("J1" or "J2"). barrier_c > 0 adds the paper's barrier
+    -c log(Omega / (1 + Omega)). Infeasible designs (FMU error, Omega below the margin) cost
+    `penalty`, except in `constrained` mode (the GA), where the constraint handles Omega and
+    only designs the FMU could not run cost `penalty`.
+    """
+
+    cost: str
+    penalty: float = 1e4
+    omega_margin: float = 1e-9
+    barrier_c: float = 0.0
+
+    def feasible(self, e: Evaluation) -> bool:
+        return e.feasible and e.Omega >= self.omega_margin
+
+    def value(self, e: Evaluation) -> float:
+        """Cost (+ barrier) of a feasible design, `penalty` otherwise."""
+        if not self.feasible(e):
+            return self.penalty
+        return float(getattr(e, self.cost)) + self.barrier(e.Omega)
+
+    def constrained_value(self, e: Evaluation) -> float:
+        """The cost whenever the FMU computed it (the GA's F; G carries Omega > 0)."""
+        v = float(getattr(e, self.cost))
+        return v if math.isfinite(v) else self.penalty
+
+    def constraint(self, e: Evaluation) -> float:
+        """G <= 0 means Omega >= margin (pymoo's convention); NaN Omega counts as violated."""
+        return self.omega_margin - e.Omega if math.isfinite(e.Omega) else 1.0
+
+    def barrier(self, omega: float) -> float:
+        if self.barrier_c == 0.0:
+            return 0.0
+        return -self.barrier_c * math.log(omega / (1.0 + omega))
+
+
+class DesignProblem(Problem):
+    """A pymoo problem over a box whose objective comes from the evaluator."""
+
+    def __init__(
+        self,
+        evaluator: Evaluator,
+        bounds: Sequence[Sequence[float]],
+        objective: Objective,
+        constrained: bool,
+    ) -> None:
+        lo, hi = np.array(bounds, dtype=float).T
+        super().__init__(
+            n_var=len(bounds), n_obj=1, n_ieq_constr=1 if constrained else 0, xl=lo, xu=hi
+        )
+        self.evaluator = evaluator
+        self.objective = objective
+        self.constrained = constrained
+
+    def _evaluate(self, x: np.ndarray, out: dict[str, Any], *args: Any, **kwargs: Any) -> None:
+        results = self.evaluator.evaluate_many(x)
+        if self.constrained:
+            out["F"] = np.array([self.objective.constrained_value(r) for r in results])
+            out["G"] = np.array([self.objective.constraint(r) for r in results])
+        else:
+            out["F"] = np.array([self.objective.value(r) for r in results])
+
+
+class GenerationBar(Callback):
+    """One tqdm step per generation; keeps the best objective of every generation."""
+
+    def __init__(self, bar: tqdm) -> None:
+        super().__init__()
+        self.bar = bar
+        self.best: list[float] = []
+
+    def notify(self, algorithm: Any) -> None:
+        f = float(algorithm.opt.get("F").min())
+        self.best.append(f)
+        self.bar.update(1)
+        self.bar.set_postfix(best=f"{f:.6g}", evals=algorithm.evaluator.n_eval)
+
+
+@dataclass
+class SearchResult:
+    """The outcome of one global search and its polish."""
+
+    algorithm: str
+    seed: int
+    x: list[float]
+    f: float
+    evaluations: int
+    infeasible: int
+    generations: int
+    best_per_generation: list[float]
+    wall_time_s: float
+    polished_x: list[float] = field(default_factory=list)
+    polished_f: float = math.nan
+    polish_evaluations: int = 0
+    polish_message: str = ""
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+
+def run_search(
+    kind: str,
+    evaluator: Evaluator,
+    bounds: Sequence[Sequence[float]],
+    objective: Objective,
+    settings: Mapping[str, Any],
+    progress: bool,
+    label: str,
+) -> SearchResult:
+    """pymoo GA (Omega > 0 as an inequality constraint) or PSO (objective with barrier)."""
+    if kind == "GA":
+        algorithm: Any = GA(pop_size=settings["pop_size"], eliminate_duplicates=True)
+        problem = DesignProblem(evaluator, bounds, objective, constrained=True)
+    elif kind == "PSO":
+        algorithm = PSO(pop_size=settings["pop_size"])
+        problem = DesignProblem(evaluator, bounds, objective, constrained=False)
+    else:
+        raise ValueError(f"unknown search {kind!r}")
+    before = (evaluator.counts.evaluations, evaluator.counts.infeasible)
+    start = time.perf_counter()
+    with tqdm(total=settings["n_gen"], desc=label, unit="gen", disable=not progress) as bar:
+        callback = GenerationBar(bar)
+        res = pymoo_minimize(
+            problem,
+            algorithm,
+            ("n_gen", settings["n_gen"]),
+            seed=settings["seed"],
+            callback=callback,
+            verbose=False,
+        )
+    x = np.atleast_2d(res.X)[0] if res.X is not None else np.full(len(bounds), np.nan)
+    f = float(np.atleast_1d(res.F)[0]) if res.F is not None else math.nan
+    return SearchResult(
+        algorithm=kind,
+        seed=settings["seed"],
+        x=[float(v) for v in x],
+        f=f,
+        evaluations=evaluator.counts.evaluations - before[0],
+        infeasible=evaluator.counts.infeasible - before[1],
+        generations=len(callback.best),
+        best_per_generation=callback.best,
+        wall_time_s=time.perf_counter() - start,
+    )
+
+
+@dataclass
+class LocalResult:
+    x: list[float]
+    f: float
+    evaluations: int
+    path: list[list[float]]
+    message: str
+    success: bool
+
+
+def local_solve(
+    evaluator: Evaluator,
+    objective: Objective,
+    x0: Sequence[float],
+    bounds: Sequence[Sequence[float]],
+    method: str,
+    fd_step: float,
+    maxiter: int,
+) -> LocalResult:
+    """A bounded local solve of `objective` from x0 (the polish after a global search)."""
+    before = evaluator.counts.evaluations
+    path: list[list[float]] = [[float(v) for v in x0]]
+
+    def fun(x: np.ndarray) -> float:
+        return objective.value(evaluator(np.clip(x, lo, hi)))
+
+    def record(xk: Any) -> None:
+        path.append([float(v) for v in np.asarray(getattr(xk, "x", xk))])
+
+    lo, hi = np.array(bounds, dtype=float).T
+    options: dict[str, Any] = {"maxiter": maxiter}
+    if method == "L-BFGS-B":
+        options.update(eps=fd_step, ftol=1e-15, gtol=1e-12)
+    elif method == "Nelder-Mead":
+        options.update(xatol=1e-9, fatol=1e-14)
+    res = scipy_minimize(
+        fun,
+        np.asarray(x0, dtype=float),
+        method=method,
+        bounds=list(zip(lo, hi, strict=True)),
+        callback=record,
+        options=options,
+    )
+    x = np.clip(res.x, lo, hi)
+    return LocalResult(
+        x=[float(v) for v in x],
+        f=float(res.fun),
+        evaluations=evaluator.counts.evaluations - before,
+        path=path,
+        message=str(res.message),
+        success=bool(res.success),
+    )
+
+
+def polish(
+    result: SearchResult,
+    evaluator: Evaluator,
+    objective: Objective,
+    bounds: Sequence[Sequence[float]],
+    settings: Mapping[str, Any],
+) -> None:
+    """Refine a global search's best point with a bounded local solve of the true cost."""
+    if settings["method"] == "none" or not all(math.isfinite(v) for v in result.x):
+        result.polished_x, result.polished_f = list(result.x), objective.value(evaluator(result.x))
+        result.polish_message = "no polish"
+        return
+    local = local_solve(
+        evaluator,
+        objective,
+        result.x,
+        bounds,
+        settings["method"],
+        settings["fd_step"],
+        settings["maxiter"],
+    )
+    start_f = objective.value(evaluator(result.x))
+    if local.f <= start_f:
+        result.polished_x, result.polished_f = local.x, local.f
+    else:  # never let the polish make things worse
+        result.polished_x, result.polished_f = list(result.x), start_f
+    result.polish_evaluations = local.evaluations + 1
+    result.polish_message = f"{settings['method']}: {local.message}"
+
+
+def evaluation_summary(e: Evaluation, names: Sequence[str]) -> dict[str, Any]:
+    """An evaluation as JSON: the design by name, every output, feasibility and reason."""
+    out: dict[str, Any] = {"p": dict(zip(names, e.design, strict=True))}
+    out.update({k: v for k, v in e.as_dict().items() if k != "design"})
+    return out
+
+
+def timed(fn: Callable[[], Any]) -> tuple[Any, float]:
+    start = time.perf_counter()
+    value = fn()
+    return value, time.perf_counter() - start
+
+
+def grid_local_minima(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """Indices (i, j) of grid points no 8-neighbour of which is lower (valid points only)."""
+    v = np.where(valid, values, np.inf)
+    padded = np.pad(v, 1, constant_values=np.inf)
+    n, m = v.shape
+    is_min = valid.copy()
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            neighbour = padded[1 + di : 1 + di + n, 1 + dj : 1 + dj + m]
+            is_min &= v <= neighbour
+    return np.argwhere(is_min)

@@ -1,0 +1,333 @@
+"""Study 1 (paper Sec. 3.1): the spring stiffness p = (k_b, k_t) at delta_b = delta_t = 0.02 m.
+
+1. The cost map J1(k_b, k_t) on a grid (saved as map.npz) and its grid-local minima.
+2. pymoo GA (Omega > 0 as an inequality constraint) and PSO (J1 + B, B = -c log(Omega/(1+Omega))),
+   each polished by a bounded local solve of J1 from its best point.
+3. SciPy trust-constr (interior point, Omega > 0 as a constraint) from (0.8, 0.8): its path,
+   end point, cost ratio to the global optimum, and whether its end is a local minimum.
+4. The optimal orbit (Fig. 4 layout), the map figures (Fig. 3), summary.json.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.optimize import Bounds, NonlinearConstraint
+from scipy.optimize import minimize as scipy_minimize
+from tqdm import tqdm
+
+from .. import plots
+from ..config import ConfigError, bounds, integer, load_config, number, vector
+from ..evaluate import Evaluation, Evaluator, as_arrays
+from ..io import provenance, write_json_atomic
+from ..paths import fmu_path
+from . import _common as c
+
+NAMES = ("k_b", "k_t")
+
+SCHEMA: dict[str, Any] = {
+    **c.COMMON_SCHEMA,
+    "model": {
+        **c.MODEL_SCHEMA,
+        "delta_b": number(0.02, min=0.001, doc="depth of link 4 [m]"),
+        "delta_t": number(0.02, min=0.001, doc="depth of link 3 [m]"),
+    },
+    "design": {"bounds": bounds(2, [[0.0, 1.0], [0.0, 1.0]], doc="box for (k_b, k_t)")},
+    "constraint": c.CONSTRAINT_SCHEMA,
+    "map": {
+        "n_kb": integer(201, min=3),
+        "n_kt": integer(201, min=3),
+        "zoom": bounds(2, [[0.0, 0.3], [0.0, 0.3]], doc="window of the 3-D surface"),
+        "block": integer(2000, min=1, doc="designs per progress update"),
+    },
+    "ga": c.ga_schema(40, 40, 1),
+    "pso": c.pso_schema(40, 40, 2),
+    "polish": c.POLISH_SCHEMA,
+    "local": {
+        "x0": vector(2, [0.8, 0.8]),
+        "maxiter": integer(300, min=1),
+        "gtol": number(1e-8, min=0.0),
+        "xtol": number(1e-10, min=0.0),
+        "fd_step": number(1e-5, min=0.0, max=1e-2, doc="relative FD step (0: SciPy's)"),
+        "barrier0": number(0.1, min=0.0, doc="initial barrier parameter (SciPy: 0.1)"),
+    },
+    "orbit": {"n_steps": integer(458, min=10, doc="communication points of the Fig. 4 orbit")},
+}
+
+
+def check(config: dict[str, Any]) -> None:
+    box = config["design"]["bounds"]
+    for key, x in (("local.x0", config["local"]["x0"]),):
+        if not all(lo <= v <= hi for v, (lo, hi) in zip(x, box, strict=True)):
+            raise ConfigError(f"{key} = {x} lies outside design.bounds = {box}")
+
+
+def load(path: str | Path) -> dict[str, Any]:
+    return load_config(path, SCHEMA, check)
+
+
+def make_evaluator(config: dict[str, Any]) -> Evaluator:
+    model = config["model"]
+    fixed = c.model_parameters(model) | {"delta_b": model["delta_b"], "delta_t": model["delta_t"]}
+    return Evaluator(
+        fmu_path("ZeroDynamics"),
+        NAMES,
+        fixed,
+        tolerance=model["tolerance"],
+        workers=config["workers"],
+    )
+
+
+def cost_map(ev: Evaluator, config: dict[str, Any]) -> dict[str, np.ndarray]:
+    (b0, b1), (t0, t1) = config["design"]["bounds"]
+    kb = np.linspace(b0, b1, config["map"]["n_kb"])
+    kt = np.linspace(t0, t1, config["map"]["n_kt"])
+    grid = np.stack(np.meshgrid(kb, kt, indexing="ij"), axis=-1).reshape(-1, 2)
+    block = config["map"]["block"]
+    results: list[Evaluation] = []
+    with tqdm(
+        total=len(grid), desc="cost map", unit="design", disable=not config["progress"]
+    ) as bar:
+        for i in range(0, len(grid), block):
+            part = ev.evaluate_many(grid[i : i + block])
+            results.extend(part)
+            bar.update(len(part))
+    cols = as_arrays(results)
+    shape = (len(kb), len(kt))
+    return {
+        "k_b": kb,
+        "k_t": kt,
+        "J1": cols["J1"].reshape(shape),
+        "Omega": cols["Omega"].reshape(shape),
+        "feasible": cols["feasible"].reshape(shape),
+    }
+
+
+def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) -> dict[str, Any]:
+    """SciPy's interior-point trust-constr with Omega >= margin as a nonlinear constraint."""
+    cache: dict[tuple[float, ...], Evaluation] = {}
+    box = np.array(config["design"]["bounds"])
+
+    def evaluate(x: np.ndarray) -> Evaluation:
+        key = tuple(float(v) for v in np.clip(x, box[:, 0], box[:, 1]))
+        if key not in cache:
+            cache[key] = ev(key)
+        return cache[key]
+
+    path: list[list[float]] = [list(config["local"]["x0"])]
+
+    def callback(intermediate_result: Any) -> None:
+        path.append([float(v) for v in intermediate_result.x])
+
+    local = config["local"]
+    before = ev.counts.evaluations
+    res = scipy_minimize(
+        lambda x: objective.constrained_value(evaluate(x)),
+        np.array(local["x0"]),
+        method="trust-constr",
+        bounds=Bounds(box[:, 0], box[:, 1]),
+        constraints=[
+            NonlinearConstraint(lambda x: evaluate(x).Omega, objective.omega_margin, np.inf)
+        ],
+        options={
+            "maxiter": local["maxiter"],
+            "gtol": local["gtol"],
+            "xtol": local["xtol"],
+            "finite_diff_rel_step": local["fd_step"] or None,
+            "initial_barrier_parameter": local["barrier0"],
+        },
+        callback=callback,
+    )
+    end = np.clip(res.x, box[:, 0], box[:, 1])
+    return {
+        "x0": list(local["x0"]),
+        "x": [float(v) for v in end],
+        "J1": float(res.fun),
+        "path": path,
+        "iterations": int(res.nit),
+        "evaluations": ev.counts.evaluations - before,
+        "message": str(res.message),
+        "status": int(res.status),
+    }
+
+
+def neighbour_check(
+    ev: Evaluator, x: list[float], steps: tuple[float, float], box: list[list[float]]
+) -> dict[str, Any]:
+    """J1 at x and at its 8 neighbours one grid step away (inside the box)."""
+    centre = ev(x)
+    lower = []
+    values = []
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == dj == 0:
+                continue
+            p = [
+                min(max(x[0] + di * steps[0], box[0][0]), box[0][1]),
+                min(max(x[1] + dj * steps[1], box[1][0]), box[1][1]),
+            ]
+            if p == list(x):
+                continue
+            e = ev(p)
+            values.append({"p": p, "J1": e.J1})
+            if e.feasible and e.J1 < centre.J1:
+                lower.append(p)
+    return {
+        "J1": centre.J1,
+        "neighbours": values,
+        "lower_neighbours": lower,
+        "is_local_minimum": not lower,
+    }
+
+
+def orbit(ev: Evaluator, p: list[float], n_steps: int) -> dict[str, np.ndarray]:
+    """The Fig. 4 signals: xbar, r_x, their rates, eps_1, eps_2 and tau over [0, T_r]."""
+    tr = ev.trajectory(p, n_steps)
+    tr["eps1"] = tr["x"] - tr["r_x"]
+    tr["eps2"] = tr["xdot"] - tr["r_xdot"]
+    return tr
+
+
+def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
+    """Run study 1 from a config; returns the summary (also written to summary.json)."""
+    config = load(config_path)
+    t_start = time.perf_counter()
+    out = c.output_dir(config)
+    out.mkdir(parents=True, exist_ok=True)
+    box = config["design"]["bounds"]
+    cons = config["constraint"]
+    true_cost = c.Objective("J1", cons["penalty"], cons["omega_margin"])
+    barrier_cost = c.Objective(
+        "J1", cons["penalty"], cons["omega_margin"], config["pso"]["barrier_c"]
+    )
+    phases: dict[str, float] = {}
+
+    with make_evaluator(config) as ev:
+        # 1. cost map and its local minima
+        t = time.perf_counter()
+        cmap = cost_map(ev, config)
+        np.savez_compressed(out / "map.npz", **cmap)
+        minima = c.grid_local_minima(cmap["J1"], cmap["feasible"])
+        i, j = np.unravel_index(
+            np.argmin(np.where(cmap["feasible"], cmap["J1"], np.inf)), cmap["J1"].shape
+        )
+        grid_best = {
+            "p": [float(cmap["k_b"][i]), float(cmap["k_t"][j])],
+            "J1": float(cmap["J1"][i, j]),
+        }
+        map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
+        phases["map"] = time.perf_counter() - t
+
+        # 2. global searches, each polished on the true cost J1
+        t = time.perf_counter()
+        ga = c.run_search("GA", ev, box, true_cost, config["ga"], config["progress"], "GA")
+        c.polish(ga, ev, true_cost, box, config["polish"])
+        pso = c.run_search("PSO", ev, box, barrier_cost, config["pso"], config["progress"], "PSO")
+        c.polish(pso, ev, true_cost, box, config["polish"])
+        phases["global"] = time.perf_counter() - t
+        best = min((ga, pso), key=lambda r: r.polished_f)
+        optimum = ev(best.polished_x)
+
+        # 3. the interior-point local solver from (0.8, 0.8)
+        t = time.perf_counter()
+        local = trust_constr(ev, true_cost, config)
+        steps = (float(cmap["k_b"][1] - cmap["k_b"][0]), float(cmap["k_t"][1] - cmap["k_t"][0]))
+        local["neighbour_check"] = neighbour_check(ev, local["x"], steps, box)
+        ki = int(np.argmin(np.abs(cmap["k_b"] - local["x"][0])))
+        kj = int(np.argmin(np.abs(cmap["k_t"] - local["x"][1])))
+        local["nearest_grid_node"] = [float(cmap["k_b"][ki]), float(cmap["k_t"][kj])]
+        local["nearest_grid_node_is_grid_local_minimum"] = bool(
+            any((m == (ki, kj)).all() for m in minima)
+        )
+        local["cost_ratio_to_global"] = local["J1"] / optimum.J1
+        local["distance_to_global"] = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
+        phases["local"] = time.perf_counter() - t
+
+        # 4. the optimal orbit
+        t = time.perf_counter()
+        traj = orbit(ev, list(optimum.design), config["orbit"]["n_steps"])
+        np.savez_compressed(out / "orbit.npz", **traj)
+        phases["orbit"] = time.perf_counter() - t
+        counts = ev.counts
+        wall = time.perf_counter() - t_start
+
+        summary: dict[str, Any] = {
+            "study": "stiffness",
+            "design_variables": list(NAMES),
+            "wall_time_s": wall,
+            "wall_time_excluding_figures_s": wall,
+            "phase_times_s": phases,
+            "workers": ev.backend().workers,
+            "evaluations": counts.evaluations,
+            "infeasible": counts.infeasible,
+            "infeasible_reasons": counts.reasons,
+            "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
+            "optimum": c.evaluation_summary(optimum, NAMES) | {"found_by": best.algorithm},
+            "ga": ga.as_dict(),
+            "pso": pso.as_dict(),
+            "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
+            "distance_ga_pso_polished": float(
+                np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
+            ),
+            "map": {
+                "file": "map.npz",
+                "shape": list(cmap["J1"].shape),
+                "bounds": box,
+                "local_minima": len(minima),
+                "local_minima_points": [
+                    [float(cmap["k_b"][a]), float(cmap["k_t"][b]), float(cmap["J1"][a, b])]
+                    for a, b in minima
+                ],
+                "grid_minimum": grid_best,
+                **map_counts,
+            },
+            "local": local,
+            "orbit": {"file": "orbit.npz", "p": list(optimum.design)},
+        }
+
+    # figures (not part of the timed computation above)
+    t = time.perf_counter()
+    figures = []
+    figures += plots.cost_map_figure(
+        out / "fig3_cost_map",
+        cmap["k_b"],
+        cmap["k_t"],
+        np.where(cmap["feasible"], cmap["J1"], np.nan),
+        optimum=list(optimum.design),
+        path=np.array(local["path"]),
+        zoom=config["map"]["zoom"],
+        local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
+    )
+    figures += plots.orbit_figure(
+        out / "fig4_orbit", [("J1 optimum", traj)], title=_orbit_title(optimum)
+    )
+    summary["phase_times_s"]["figures"] = time.perf_counter() - t
+    summary["wall_time_s"] = time.perf_counter() - t_start
+    summary["figures"] = [p.name for p in figures]
+    summary["provenance"] = provenance(config, {"ZeroDynamics": ev.fmu})
+    write_json_atomic(out / "summary.json", summary)
+    _report(summary, out)
+    return summary
+
+
+def _orbit_title(e: Evaluation) -> str:
+    return f"k_b = {e.design[0]:.6f}, k_t = {e.design[1]:.6f} Nm/rad, J1 = {e.J1:.7g}"
+
+
+def _report(s: dict[str, Any], out: Path) -> None:
+    o = s["optimum"]
+    print(
+        f"stiffness: optimum k_b = {o['p']['k_b']:.6f}, k_t = {o['p']['k_t']:.6f}, "
+        f"J1 = {o['J1']:.7g} ({o['found_by']}); GA-PSO distance {s['distance_ga_pso']:.2e} "
+        f"(polished {s['distance_ga_pso_polished']:.2e}); trust-constr from "
+        f"{s['local']['x0']} -> ({s['local']['x'][0]:.4f}, {s['local']['x'][1]:.4f}), "
+        f"J1 = {s['local']['J1']:.5g} (x{s['local']['cost_ratio_to_global']:.1f}); "
+        f"{s['map']['local_minima']} grid-local minima; {s['evaluations']} evaluations "
+        f"({s['infeasible']} infeasible); {s['wall_time_s']:.1f} s -> {out}"
+    )
+    if not math.isfinite(o["J1"]):
+        print("warning: the optimum is not finite")
