@@ -355,3 +355,30 @@ def test_no_memory_growth_over_10000_reset_cycles(zd):
         zd.run({"k_b": 0.1 + 1e-5 * i, "k_t": 0.05}, 0.4579, ["J1"])
     growth = rss_kib() - before
     assert growth < 256, f"resident memory grew by {growth} KiB over 10000 cycles"
+
+
+# ------------------------------------------------------------------ packaging
+
+
+@pytest.mark.parametrize("name", ["Mechanism", "ZeroDynamics"])
+def test_fmu_validates_and_is_self_contained(name, tmp_path):
+    import subprocess
+    import zipfile
+
+    from fmpy.validation import validate_fmu
+
+    from pipeline.paths import fmu_path
+
+    path = fmu_path(name)
+    assert validate_fmu(str(path)) == []
+    zipfile.ZipFile(path).extractall(tmp_path)
+    so = tmp_path / "binaries" / "linux64" / f"{name}.so"
+    libs = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+    needed = sorted(line.split()[0] for line in libs.splitlines() if "=>" in line)
+    assert needed == ["libc.so.6", "libm.so.6"], libs
+    nm = subprocess.run(
+        ["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True, check=True
+    ).stdout
+    exported = [line.split()[-1] for line in nm.splitlines() if line.strip()]
+    assert exported and all(sym.startswith("fmi2") for sym in exported), exported
+    assert (tmp_path / "documentation" / "index.html").read_text().count("<tr>") > 20
