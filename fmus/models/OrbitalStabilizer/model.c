@@ -561,11 +561,11 @@ static int build_orbit(Instance *inst, OSData *d) {
     double closure = fabs(y[0] - d->xs);
     d->Delta1 = fabs(d->x_turn - d->xs);
     d->Delta2 = vmax - vmin;
+    if (d->Delta1 < 1e-9)
+        return inst_fail(inst, "x_start = %.9g is the centre of the zero dynamics: no orbit", d->xs);
     if (closure > 1e-6 * d->Delta1)
         return inst_fail(inst, "the zero-dynamics orbit does not close: it returns to xdot = 0 at "
                          "x = %.12g, not x_start = %.12g", y[0], d->xs);
-    if (d->Delta1 < 1e-9)
-        return inst_fail(inst, "x_start = %.9g is the centre of the zero dynamics: no orbit", d->xs);
     /* the table: a second pass, output at t_k = k T / N */
     d->h = d->T / N_ORBIT;
     flag = cv_start(d, PB_ORBIT, 0.0, y0, 2, 1e-12, atol, 0);
@@ -740,6 +740,8 @@ static int initialize(Instance *inst, double t0, double *y0) {
         return inst_fail(inst, "the zero dynamics has no centre: Omega = %.6g <= 0 at x0 = %.9g "
                          "(k_b = %g, k_t = %g); there is no periodic orbit to stabilize",
                          d->Omega, d->x0, d->p.k_b, d->p.k_t);
+    if (fabs(d->xs - d->x0) <= 1e-9 * fmax(1e-3, fabs(d->x0)))
+        return inst_fail(inst, "x_start = %.9g is the centre x0 of the zero dynamics: there is no orbit", d->xs);
     int rc = build_orbit(inst, d);
     if (rc == MODEL_OK) rc = build_shiriaev(inst, d);
     if (rc == MODEL_OK) rc = solve_riccati(inst, d, v[VR_RIC_TOL], (int)v[VR_MAX_PASSES]);
