@@ -31,6 +31,8 @@ struct Instance {
     int tolerance_defined;
     int needs_reinit; /* an input or tunable parameter changed since the last step */
     int inputs_dirty; /* an input changed since the outputs were computed */
+    int initial_outputs_stale; /* Initialization Mode: a value was set since the initial
+                                * outputs were computed (or they never were) */
     char message[512];
     /* CVODE, created once and kept across Reset */
     SUNContext ctx;
@@ -195,6 +197,7 @@ static void load_start_values(Instance *inst) {
     inst->tolerance_defined = 0;
     inst->needs_reinit = 1;
     inst->inputs_dirty = 0;
+    inst->initial_outputs_stale = 1;
     inst->message[0] = '\0';
     inst->mode = MODE_INSTANTIATED;
 }
@@ -328,7 +331,28 @@ Status inst_terminate(Instance *inst) {
 
 /* ---------------------------------------------------------------- variables */
 
+/* The outputs are initial unknowns: in Initialization Mode GetReal returns them as they
+ * follow from the values set so far (importers such as Ecos exchange them before
+ * ExitInitializationMode). ExitInitializationMode initialises again from scratch. */
+static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
+    int wanted = 0;
+    for (size_t i = 0; i < n && !wanted; i++)
+        wanted = vr[i] < (unsigned)MODEL.n_vars && MODEL.vars[vr[i]].causality == CAUS_OUTPUT;
+    if (!wanted || !inst->initial_outputs_stale) return ST_OK;
+    double *y0 = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
+    inst->message[0] = '\0';
+    if (MODEL.initialize(inst, inst->time, y0) != MODEL_OK)
+        return fail(inst, "initial outputs: %s", inst->message);
+    Status st = commit_outputs(inst, inst->time, y0);
+    if (st == ST_OK) inst->initial_outputs_stale = 0;
+    return st;
+}
+
 Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value) {
+    if (inst->mode == MODE_INITIALIZATION) {
+        Status st = initial_outputs(inst, vr, n);
+        if (st != ST_OK) return st;
+    }
     if (MODEL.feedthrough && inst->inputs_dirty && inst->mode == MODE_STEP) {
         Status st = commit_outputs(inst, inst->time, MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL);
         if (st != ST_OK) return st;
@@ -368,6 +392,7 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
         inst->values[vr[i]] = value[i];
         inst->out[vr[i]] = value[i];
     }
+    if (n > 0 && inst->mode != MODE_STEP) inst->initial_outputs_stale = 1;
     return ST_OK;
 }
 
