@@ -43,13 +43,6 @@ def write_reference(result: np.ndarray, path: Path) -> None:
     path.write_text(header + "\n" + "\n".join(rows) + "\n")
 
 
-def read_reference(path: Path) -> dict[str, np.ndarray]:
-    lines = path.read_text().splitlines()
-    names = [n.strip('"') for n in lines[0].split(",")]
-    data = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
-    return {n: data[:, i] for i, n in enumerate(names)}
-
-
 def main() -> None:
     fmu, output = sys.argv[1:3]
     write_reference(simulate_default(fmu), Path(output))
