@@ -50,7 +50,6 @@ def run(config_path: Path, resume: bool = False) -> None:
         out / "orbit.png",
     )
     write_csv_atomic(out / "orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
-    turning = int(traj["xdot"][1:].argmax() + 1)
     summary = {
         "design": design,
         "period_T_r": period,
@@ -59,7 +58,7 @@ def run(config_path: Path, resume: bool = False) -> None:
         "orbit": {
             "x_min": float(traj["x"].min()),
             "x_max": float(traj["x"].max()),
-            "xdot_max": float(traj["xdot"][turning]),
+            "xdot_max": float(traj["xdot"].max()),
             "tau_peak": float(abs(traj["tau"]).max()),
             "end_state": [float(traj["x"][-1]), float(traj["xdot"][-1])],
         },
