@@ -62,7 +62,8 @@ def pso_schema(pop: int, gens: int, seed: int) -> dict[str, Any]:
 
 POLISH_SCHEMA = {
     "method": string("L-BFGS-B", choices=("L-BFGS-B", "Nelder-Mead", "none")),
-    "fd_step": number(1e-6, min=1e-12, max=1e-2, doc="finite-difference step (L-BFGS-B)"),
+    "gradient": string("3-point", choices=("3-point", "2-point"), doc="L-BFGS-B gradient"),
+    "fd_step": number(0.0, min=0.0, max=1e-2, doc="relative FD step (0: SciPy's default)"),
     "maxiter": integer(200, min=1),
 }
 
@@ -260,6 +261,7 @@ def local_solve(
     method: str,
     fd_step: float,
     maxiter: int,
+    gradient: str = "3-point",
 ) -> LocalResult:
     """A bounded local solve of `objective` from x0 (the polish after a global search)."""
     before = evaluator.counts.evaluations
@@ -273,14 +275,19 @@ def local_solve(
 
     lo, hi = np.array(bounds, dtype=float).T
     options: dict[str, Any] = {"maxiter": maxiter}
+    jac: str | None = None
     if method == "L-BFGS-B":
-        options.update(eps=fd_step, ftol=1e-15, gtol=1e-12)
+        # central differences: a forward difference's O(h J'') bias moves the stationary
+        # point along the stiff depth directions by more than the tolerance we want
+        jac = gradient
+        options.update(ftol=1e-15, gtol=1e-12, finite_diff_rel_step=fd_step or None)
     elif method == "Nelder-Mead":
-        options.update(xatol=1e-9, fatol=1e-14)
+        options.update(xatol=1e-9, fatol=1e-14, adaptive=True)
     res = scipy_minimize(
         fun,
         np.asarray(x0, dtype=float),
         method=method,
+        jac=jac,
         bounds=list(zip(lo, hi, strict=True)),
         callback=record,
         options=options,
@@ -316,6 +323,7 @@ def polish(
         settings["method"],
         settings["fd_step"],
         settings["maxiter"],
+        settings["gradient"],
     )
     start_f = objective.value(evaluator(result.x))
     if local.f <= start_f:
