@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -125,23 +126,25 @@ def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) 
 
     local = config["local"]
     before = ev.counts.evaluations
-    res = scipy_minimize(
-        lambda x: objective.constrained_value(evaluate(x)),
-        np.array(local["x0"]),
-        method="trust-constr",
-        bounds=Bounds(box[:, 0], box[:, 1]),
-        constraints=[
-            NonlinearConstraint(lambda x: evaluate(x).Omega, objective.omega_margin, np.inf)
-        ],
-        options={
-            "maxiter": local["maxiter"],
-            "gtol": local["gtol"],
-            "xtol": local["xtol"],
-            "finite_diff_rel_step": local["fd_step"] or None,
-            "initial_barrier_parameter": local["barrier0"],
-        },
-        callback=callback,
-    )
+    with warnings.catch_warnings():  # "delta_grad == 0": Omega is linear in p, as expected
+        warnings.simplefilter("ignore", UserWarning)
+        res = scipy_minimize(
+            lambda x: objective.constrained_value(evaluate(x)),
+            np.array(local["x0"]),
+            method="trust-constr",
+            bounds=Bounds(box[:, 0], box[:, 1]),
+            constraints=[
+                NonlinearConstraint(lambda x: evaluate(x).Omega, objective.omega_margin, np.inf)
+            ],
+            options={
+                "maxiter": local["maxiter"],
+                "gtol": local["gtol"],
+                "xtol": local["xtol"],
+                "finite_diff_rel_step": local["fd_step"] or None,
+                "initial_barrier_parameter": local["barrier0"],
+            },
+            callback=callback,
+        )
     end = np.clip(res.x, box[:, 0], box[:, 1])
     return {
         "x0": list(local["x0"]),
