@@ -299,3 +299,19 @@ def test_initialisation_failures_are_errors_with_a_message(controller_fmu, param
     inst.start(DESIGN)
     assert inst.get(["T_q"])[0] == pytest.approx(SPEC_T_Q, abs=5e-8)
     inst.close()
+
+
+def test_controller_fmu_is_clean_under_valgrind():
+    """The raw C driver fmus/tests/stabilizer_loop.c: designs with Reset, error paths, the
+    prediction, FreeInstance; valgrind reports no error and no leak."""
+    import subprocess
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "tools" / "valgrind_stabilizer.sh"
+    run = subprocess.run(["bash", str(script)], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "no errors, no leaks" in run.stdout
+    u, t_q, errors = run.stdout.split()[:3]
+    assert float(t_q) == pytest.approx(SPEC_T_Q, abs=5e-8)
+    assert errors == "3"  # the three error paths, each an fmi2Error with a log line
+    assert abs(float(u) + 0.0430) < 1e-3  # u at the perturbed start (cf. the closed loop)
