@@ -1,0 +1,254 @@
+"""`make crosscheck`: every comparison of the project's FMUs with other tools, as one table.
+
+  tool                          model                            max deviation  tolerance  pass
+  FMI 2 vs FMI 3 (fmpy)         Mechanism, ZeroDynamics, the closed loop            1e-10
+  Ecos vs fmpy                  ZeroDynamics (FMI 2, 3), the closed loop (FMI 2, 3)  1e-6
+  rumoca Modelica vs C FMU      Mechanism unforced, ZeroDynamics                     1e-6
+  Ecos vs pipeline.closed_loop  the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
+(the closed loop = Mechanism + OrbitalStabilizer at the design of the config)
+
+Deviation = max over the compared signals of max_t |a - b| / max_t |a|. A comparison that
+raises is a failed row carrying the error. Writes results/crosscheck/summary.json; exits 1
+if any row fails.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..closed_loop import ClosedLoop
+from ..config import integer, load_config, number, string, vector
+from ..ecos import ecos_closed_loop, ecos_single, fmpy_jacobi_loop, max_relative_deviation
+from ..fmu import FMU
+from ..io import provenance, write_json_atomic
+from ..paths import ROOT, fmu_path
+
+SCHEMA = {
+    "output": string("results/crosscheck"),
+    "design": {
+        "k_b": number(min=0.0),
+        "k_t": number(min=0.0),
+        "delta_b": number(0.02, min=1e-4),
+        "delta_t": number(0.02, min=1e-4),
+    },
+    "closed_loop": {
+        "t_end": number(1.0, min=1e-3, max=100.0),
+        "step": number(1e-3, min=1e-5, max=0.1),
+        "start": vector(4, [-0.02, 0.176, 0.0, 0.0]),
+    },
+    "mechanism_unforced": {
+        "k_b": number(0.3, min=0.0),
+        "k_t": number(0.3, min=0.0),
+        "x_start": number(-0.0105),
+        "y_start": number(0.175),
+        "t_end": number(1.0, min=1e-3, max=100.0),
+        "dt": number(0.01, min=1e-5, max=1.0),
+    },
+    "zero_dynamics": {"samples": integer(100, min=2, max=100_000)},
+    "tolerances": {
+        "fmi2_vs_fmi3": number(1e-10, min=0.0),
+        "ecos_vs_fmpy": number(1e-6, min=0.0),
+        "modelica_vs_fmu": number(1e-6, min=0.0),
+        "integration_rtol": number(1e-12, min=1e-14, max=1e-6),
+    },
+}
+
+MECH = ["x", "y", "xdot", "ydot", "q1", "q2", "q3", "q4", "E"]
+ZD = ["x", "xdot", "tau", "r_x", "r_xdot", "accuracy", "energy", "J1", "J2", "Omega", "x0"]
+LOOP = ["x", "y", "xdot", "ydot", "u"]
+
+
+@dataclass
+class Row:
+    tool: str
+    model: str
+    max_deviation: float
+    worst_signal: str
+    tolerance: float | None  # None: reported, not judged
+    passed: bool | None
+    seconds: float
+    error: str = ""
+
+    @property
+    def verdict(self) -> str:
+        if self.passed is None:
+            return "info"
+        return "pass" if self.passed else "FAIL"
+
+
+Comparison = Callable[[], tuple[float, str]]
+
+
+def _row(tool: str, model: str, tolerance: float | None, compare: Comparison) -> Row:
+    started = time.perf_counter()
+    try:
+        deviation, where = compare()
+        error = ""
+    except Exception as err:  # a comparison that cannot run is a failed row, not a crash
+        deviation, where, error = float("inf"), "", f"{type(err).__name__}: {err}"
+    passed = None if tolerance is None else bool(not error and deviation <= tolerance)
+    seconds = time.perf_counter() - started
+    return Row(tool, model, deviation, where, tolerance, passed, seconds, error)
+
+
+def _trajectory(
+    path: Path,
+    params: Mapping[str, float],
+    t_end: float,
+    step: float,
+    names: list[str],
+    tolerance: float | None = None,
+) -> dict[str, np.ndarray]:
+    inst = FMU(path).instantiate()
+    try:
+        return inst.trajectory(params, t_end, step, names, tolerance)
+    finally:
+        inst.close()
+
+
+def _gauss_seidel(version: int, design: Mapping[str, float], loop: Mapping[str, Any]) -> dict:
+    cl = ClosedLoop(
+        FMU(fmu_path("Mechanism", version)), FMU(fmu_path("OrbitalStabilizer", version))
+    )
+    try:
+        result = cl.simulate(design, design, loop["start"], loop["t_end"], loop["step"])
+    finally:
+        cl.close()
+    if not result.ok:
+        raise RuntimeError(result.failure)
+    return {"time": result.series["time"], **{f"plant::{n}": result.series[n] for n in LOOP}}
+
+
+def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None, Comparison]]:
+    design = config["design"]
+    loop = config["closed_loop"]
+    mech = dict(config["mechanism_unforced"])
+    tol = config["tolerances"]
+    rtol = tol["integration_rtol"]
+    zd_fmu = FMU(fmu_path("ZeroDynamics"))
+    period = zd_fmu.parameters["T_r"]
+    zd_step = period / config["zero_dynamics"]["samples"]
+    plant_params = {**design, **dict(zip(("x_start", "y_start", "xdot_start", "ydot_start"),
+                                         loop["start"], strict=True))}  # fmt: skip
+    loop_names = [f"plant::{n}" for n in LOOP]
+    mech_t, mech_dt = mech.pop("t_end"), mech.pop("dt")
+
+    def fmi_versions(model: str, params: Mapping[str, float], t_end: float, step: float,
+                     names: list[str]) -> Comparison:  # fmt: skip
+        return lambda: max_relative_deviation(
+            _trajectory(fmu_path(model, 2), params, t_end, step, names),
+            _trajectory(fmu_path(model, 3), params, t_end, step, names),
+            names,
+        )
+
+    def fmi_loop() -> tuple[float, str]:
+        return max_relative_deviation(
+            _gauss_seidel(2, design, loop), _gauss_seidel(3, design, loop), loop_names
+        )
+
+    def ecos_zd(version: int) -> Comparison:
+        path = fmu_path("ZeroDynamics", version)
+        return lambda: max_relative_deviation(
+            _trajectory(path, design, period, zd_step, ZD),
+            ecos_single(path, design, period, zd_step, ZD),
+            ZD,
+        )
+
+    def ecos_loop(version: int, reference: str) -> Comparison:
+        plant, controller = fmu_path("Mechanism", version), fmu_path("OrbitalStabilizer", version)
+
+        def compare() -> tuple[float, str]:
+            ecos = ecos_closed_loop(plant, controller, plant_params, design, loop["t_end"],
+                                    loop["step"])  # fmt: skip
+            if reference == "jacobi":
+                ref = fmpy_jacobi_loop(FMU(plant), FMU(controller), plant_params, design,
+                                       loop["t_end"], loop["step"])  # fmt: skip
+                return max_relative_deviation(ref, ecos, loop_names)
+            return max_relative_deviation(_gauss_seidel(version, design, loop), ecos,
+                                          loop_names[:4])  # fmt: skip
+
+        return compare
+
+    def modelica_mech() -> tuple[float, str]:
+        from ..modelica import simulate
+
+        ref = simulate("MechanismUnforced", mech_t, mech_dt, mech, component="mechanism",
+                       rtol=rtol)  # fmt: skip
+        fmu = _trajectory(fmu_path("Mechanism"), mech, mech_t, mech_dt, MECH, rtol)
+        return max_relative_deviation(fmu, ref, MECH)
+
+    def modelica_zd() -> tuple[float, str]:
+        from ..modelica import simulate
+
+        ref = simulate("ZeroDynamics", period, zd_step, design, rtol=rtol)
+        fmu = _trajectory(fmu_path("ZeroDynamics"), design, period, zd_step, ZD, rtol)
+        return max_relative_deviation(fmu, ref, ZD)
+
+    f23, ecos, mo = "FMI 2 vs FMI 3 (fmpy)", "Ecos vs fmpy", "rumoca Modelica vs C FMU"
+    loop_label = f"closed loop, h = {loop['step']:g} s"
+    return [
+        (f23, "Mechanism (default experiment)", tol["fmi2_vs_fmi3"],
+         fmi_versions("Mechanism", {}, 1.0, 1e-3, MECH)),
+        (f23, "ZeroDynamics", tol["fmi2_vs_fmi3"],
+         fmi_versions("ZeroDynamics", design, period, zd_step, ZD)),
+        (f23, loop_label, tol["fmi2_vs_fmi3"], fmi_loop),
+        (ecos, "ZeroDynamics (FMI 2)", tol["ecos_vs_fmpy"], ecos_zd(2)),
+        (ecos, "ZeroDynamics (FMI 3)", tol["ecos_vs_fmpy"], ecos_zd(3)),
+        (ecos, loop_label + " (FMI 2)", tol["ecos_vs_fmpy"], ecos_loop(2, "jacobi")),
+        (ecos, loop_label + " (FMI 3)", tol["ecos_vs_fmpy"], ecos_loop(3, "jacobi")),
+        ("Ecos vs pipeline.closed_loop", loop_label + ": Jacobi vs Gauss-Seidel",
+         None, ecos_loop(2, "gauss-seidel")),
+        (mo, "Mechanism, unforced", tol["modelica_vs_fmu"], modelica_mech),
+        (mo, "ZeroDynamics", tol["modelica_vs_fmu"], modelica_zd),
+    ]  # fmt: skip
+
+
+def table(rows: list[Row]) -> str:
+    head = ("tool", "model", "max deviation", "tolerance", "pass/fail")
+    body = [
+        (
+            r.tool,
+            r.model,
+            f"{r.max_deviation:.3g}" + (f" ({r.worst_signal})" if r.max_deviation else ""),
+            "-" if r.tolerance is None else f"{r.tolerance:g}",
+            r.verdict,
+        )
+        for r in rows
+    ]
+    widths = [max(len(line[i]) for line in [head, *body]) for i in range(len(head))]
+    fmt = " | ".join(f"{{:<{w}}}" for w in widths)
+    lines = [fmt.format(*head), "-+-".join("-" * w for w in widths)]
+    lines += [fmt.format(*line) for line in body]
+    lines += [f"  {r.tool} / {r.model}: {r.error}" for r in rows if r.error]
+    return "\n".join(lines)
+
+
+def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
+    config = load_config(config_path, SCHEMA)
+    out = ROOT / config["output"]
+    rows = [_row(*c) for c in comparisons(config)]
+    print(table(rows))
+    names = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
+    fmus = {
+        f"{n} (FMI {v})": FMU(fmu_path(n, v))
+        for n in names
+        for v in (2, 3)
+        if fmu_path(n, v).is_file()
+    }
+    summary = {
+        "deviation": "max over the signals of max_t |a - b| / max_t |a|",
+        "rows": [{**asdict(r), "verdict": r.verdict} for r in rows],
+        "all_passed": all(r.passed is not False for r in rows),
+        "provenance": provenance(config, fmus),
+    }
+    write_json_atomic(out / "summary.json", summary)
+    print(f"wrote {out / 'summary.json'}")
+    if not summary["all_passed"]:
+        raise SystemExit(1)
+    return summary

@@ -1,0 +1,56 @@
+"""`make crosscheck` (pipeline/studies/crosscheck.py): the table and summary.json, and a
+tolerance it cannot meet turning into a failed row and exit status 1."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.paths import CONFIGS
+from pipeline.studies import crosscheck
+
+
+def config(tmp_path: Path, **tolerances: float) -> Path:
+    text = (CONFIGS / "crosscheck.toml").read_text()
+    text = text.replace('output = "results/crosscheck"', f'output = "{tmp_path}"')
+    for key, value in tolerances.items():
+        lines = [
+            f"{key} = {value!r}" if line.startswith(f"{key} =") else line
+            for line in text.splitlines()
+        ]
+        text = "\n".join(lines)
+    path = tmp_path / "crosscheck.toml"
+    path.write_text(text)
+    return path
+
+
+def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys):
+    crosscheck.run(config(tmp_path))
+    printed = capsys.readouterr().out
+    assert "tool" in printed and "max deviation" in printed and "pass/fail" in printed
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    rows = summary["rows"]
+    tools = {r["tool"] for r in rows}
+    assert {"FMI 2 vs FMI 3 (fmpy)", "Ecos vs fmpy", "rumoca Modelica vs C FMU"} <= tools
+    assert summary["all_passed"] is True
+    for r in rows:
+        assert r["error"] == ""
+        if r["tolerance"] is not None:
+            assert r["passed"] is True and r["max_deviation"] <= r["tolerance"], r
+    modelica = [r for r in rows if r["tool"] == "rumoca Modelica vs C FMU"]
+    assert len(modelica) == 2 and all(0 < r["max_deviation"] < 1e-6 for r in modelica)
+    # the Jacobi vs Gauss-Seidel row shows the coupling delay, O(h) = O(1e-3) relative
+    info = [r for r in rows if r["passed"] is None]
+    assert len(info) == 1 and 1e-3 < info[0]["max_deviation"] < 0.5
+
+
+def test_crosscheck_fails_a_tolerance_it_cannot_meet(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        crosscheck.run(config(tmp_path, modelica_vs_fmu=1e-13))
+    assert exit_info.value.code == 1
+    assert "FAIL" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    failed = [r for r in summary["rows"] if r["passed"] is False]
+    assert {r["tool"] for r in failed} == {"rumoca Modelica vs C FMU"}
