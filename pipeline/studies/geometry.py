@@ -72,7 +72,10 @@ def design_report(ev: Evaluator, e: Evaluation, nominal: list[float]) -> dict[st
 
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
-    """Run study 2 from a config; returns the summary (also written to summary.json)."""
+    """Run study 2 from a config; returns the summary (also written to summary.json).
+
+    `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
+    """
     config = load(config_path)
     t_start = time.perf_counter()
     out = c.output_dir(config)
@@ -124,6 +127,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             "infeasible": counts.infeasible,
             "infeasible_reasons": counts.reasons,
             "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
+            "notes": [
+                "GA and PSO results are polished by a bounded L-BFGS-B solve (central-"
+                "difference gradient) of the true cost from each one's best point; "
+                "x/f are the raw search results, polished_x/polished_f after the polish.",
+                "PSO minimises cost + B with B = -c log(Omega/(1+Omega)); its polish does not "
+                "use the barrier.",
+            ],
             **problems,
         }
         fmu = ev.fmu
