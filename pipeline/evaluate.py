@@ -114,15 +114,19 @@ def evaluate_batch(spec: EvaluatorSpec, designs: Sequence[Sequence[float]]) -> l
 
 
 def trajectory(spec: EvaluatorSpec, design: Sequence[float], n_steps: int) -> dict[str, np.ndarray]:
-    """x, xdot, tau, r_x, r_xdot (and time) at n_steps + 1 points of [0, T_r]."""
+    """x, xdot, tau, r_x, r_xdot (and time) at n_steps + 1 points of [0, T_r], and the errors
+    eps1 = x - r_x, eps2 = xdot - r_xdot of the paper's cost."""
     inst = process_instance(spec.fmu_path)
-    return inst.trajectory(
+    tr = inst.trajectory(
         spec.parameters(design),
         spec.stop_time,
         spec.stop_time / n_steps,
         list(TRAJECTORY_OUTPUTS),
         spec.tolerance,
     )
+    tr["eps1"] = tr["x"] - tr["r_x"]
+    tr["eps2"] = tr["xdot"] - tr["r_xdot"]
+    return tr
 
 
 # ----------------------------------------------------------------------------- backends

@@ -6,10 +6,10 @@ import time
 from pathlib import Path
 
 from ..config import integer, load_config, number, string
-from ..fmu import FMU
+from ..evaluate import Evaluator
 from ..io import provenance, write_csv_atomic, write_json_atomic
 from ..paths import ROOT, fmu_path
-from ..plots_orbit import orbit_figure
+from ..plots import orbit_figure
 
 SCHEMA = {
     "output": string("results/demo"),
@@ -25,36 +25,33 @@ SCHEMA = {
     },
 }
 
-OUTPUTS = ["x", "xdot", "tau", "r_x", "r_xdot", "accuracy", "energy", "J1", "J2"]
-SCALARS = ["J1", "J2", "accuracy", "energy", "mass", "m3", "m4", "Omega", "x0"]
-
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA)
     out = ROOT / config["output"]
-    fmu = FMU(fmu_path("ZeroDynamics"))
-    inst = fmu.instantiate()
-    period = fmu.parameters["T_r"]
     design = config["design"]
-    sim = config["simulation"]
     started = time.perf_counter()
-    traj = inst.trajectory(design, period, period / sim["samples"], OUTPUTS, sim["tolerance"])
-    end = dict(zip(SCALARS, inst.get(SCALARS).tolist(), strict=True))
+    with Evaluator(
+        fmu_path("ZeroDynamics"), list(design), tolerance=config["simulation"]["tolerance"]
+    ) as ev:
+        result = ev(design)
+        if not result.feasible:
+            raise SystemExit(f"the design {design} is infeasible: {result.reason}")
+        traj = ev.trajectory(design, config["simulation"]["samples"])
+        fmu = ev.fmu
     wall = time.perf_counter() - started
-    inst.close()
 
     label = ", ".join(f"{k} = {v:.6g}" for k, v in design.items())
-    orbit_figure(
-        traj,
-        f"Zero dynamics at {label}   (J1 = {end['J1']:.6g}, Omega = {end['Omega']:.5g} 1/s$^2$)",
-        out / "orbit.png",
+    figures = orbit_figure(
+        out / "orbit",
+        [("design", traj)],
+        f"{label}: J1 = {result.J1:.6g}, Omega = {result.Omega:.5g} 1/s²",
     )
     write_csv_atomic(out / "orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
     summary = {
         "design": design,
-        "period_T_r": period,
-        "costs_at_T_r": end,
-        "center": {"x0": end["x0"], "Omega": end["Omega"], "is_center": end["Omega"] > 0},
+        "evaluation": result.as_dict(),
+        "center": {"Omega": result.Omega, "is_center": result.Omega > 0},
         "orbit": {
             "x_min": float(traj["x"].min()),
             "x_max": float(traj["x"].max()),
@@ -63,11 +60,11 @@ def run(config_path: Path, resume: bool = False) -> None:
             "end_state": [float(traj["x"][-1]), float(traj["xdot"][-1])],
         },
         "wall_time_s": wall,
-        "files": ["orbit.png", "orbit.pdf", "orbit.csv"],
+        "files": [p.name for p in figures] + ["orbit.csv"],
         "provenance": provenance(config, {"ZeroDynamics": fmu}),
     }
     write_json_atomic(out / "summary.json", summary)
     print(
-        f"J1 = {end['J1']:.10g}, J2 = {end['J2']:.10g}, Omega = {end['Omega']:.8g}; "
+        f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
         f"wrote {out.relative_to(ROOT)}/summary.json, orbit.png"
     )

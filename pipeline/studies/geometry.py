@@ -20,7 +20,6 @@ from ..evaluate import Evaluation, Evaluator
 from ..io import provenance, write_json_atomic
 from ..paths import fmu_path
 from . import _common as c
-from .stiffness import orbit
 
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 COSTS = ("J1", "J2")
@@ -113,7 +112,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
                     np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
                 ),
             }
-            orbits[cost] = orbit(ev, list(optimum.design), config["orbit"]["n_steps"])
+            orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
             np.savez_compressed(out / f"orbit_{cost}.npz", **orbits[cost])
             phases[cost] = time.perf_counter() - t
         counts = ev.counts

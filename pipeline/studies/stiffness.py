@@ -187,14 +187,6 @@ def neighbour_check(
     }
 
 
-def orbit(ev: Evaluator, p: list[float], n_steps: int) -> dict[str, np.ndarray]:
-    """The Fig. 4 signals: xbar, r_x, their rates, eps_1, eps_2 and tau over [0, T_r]."""
-    tr = ev.trajectory(p, n_steps)
-    tr["eps1"] = tr["x"] - tr["r_x"]
-    tr["eps2"] = tr["xdot"] - tr["r_xdot"]
-    return tr
-
-
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     """Run study 1 from a config; returns the summary (also written to summary.json).
 
@@ -255,7 +247,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
 
         # 4. the optimal orbit
         t = time.perf_counter()
-        traj = orbit(ev, list(optimum.design), config["orbit"]["n_steps"])
+        traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
         np.savez_compressed(out / "orbit.npz", **traj)
         phases["orbit"] = time.perf_counter() - t
         counts = ev.counts
