@@ -4,6 +4,7 @@
   FMI 2 vs FMI 3 (fmpy)         Mechanism, ZeroDynamics, the closed loop            1e-10
   Ecos vs fmpy                  ZeroDynamics (FMI 2, 3), the closed loop (FMI 2, 3)  1e-6
   rumoca Modelica vs C FMU      Mechanism unforced, ZeroDynamics                     1e-6
+  SSP file (pipeline/ssp.py)    the closed loop in fmpy.ssp and in Ecos vs fmpy      1e-6
   Ecos vs pipeline.closed_loop  the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
 (the closed loop = Mechanism + OrbitalStabilizer at the design of the config)
 
@@ -125,6 +126,21 @@ def _gauss_seidel(version: int, design: Mapping[str, float], loop: Mapping[str, 
     return {"time": result.series["time"], **{f"plant::{n}": result.series[n] for n in LOOP}}
 
 
+def _ecos_ssp(path: Path, step: float, n: int) -> dict[str, np.ndarray]:
+    from ecospy import EcosSimulation
+
+    names = [f"plant::{s}" for s in LOOP]
+    with EcosSimulation(ssp_path=str(path), step_size=step) as sim:
+        sim.init(parameter_set="ClosedLoop")
+        rows = [[sim.get_time(), *(sim.get_real(v) for v in names)]]
+        for _ in range(n):
+            sim.step(1)
+            rows.append([sim.get_time(), *(sim.get_real(v) for v in names)])
+        sim.terminate()
+    data = np.array(rows)
+    return {"time": data[:, 0], **{v: data[:, i + 1] for i, v in enumerate(names)}}
+
+
 def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None, Comparison]]:
     design = config["design"]
     loop = config["closed_loop"]
@@ -175,6 +191,28 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
 
         return compare
 
+    def ssp_run(engine: str) -> Comparison:
+        def compare() -> tuple[float, str]:
+            import tempfile
+
+            from ..ssp import export, simulate
+
+            plant, controller = fmu_path("Mechanism"), fmu_path("OrbitalStabilizer")
+            ref = fmpy_jacobi_loop(FMU(plant), FMU(controller), plant_params, design,
+                                   loop["t_end"], loop["step"])  # fmt: skip
+            with tempfile.TemporaryDirectory() as tmp:
+                path = export(Path(tmp) / "ClosedLoop.ssp", plant, controller, plant_params,
+                              design, loop["t_end"], loop["step"])  # fmt: skip
+                if engine == "fmpy":
+                    result = simulate(path, step=loop["step"])
+                    got = {"time": result["time"]}
+                    got.update({f"plant::{n}": result[f"plant.{n}"] for n in LOOP})
+                else:
+                    got = _ecos_ssp(path, loop["step"], round(loop["t_end"] / loop["step"]))
+            return max_relative_deviation(ref, got, loop_names)
+
+        return compare
+
     def modelica_mech() -> tuple[float, str]:
         from ..modelica import simulate
 
@@ -202,6 +240,8 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
         (ecos, "ZeroDynamics (FMI 3)", tol["ecos_vs_fmpy"], ecos_zd(3)),
         (ecos, loop_label + " (FMI 2)", tol["ecos_vs_fmpy"], ecos_loop(2, "jacobi")),
         (ecos, loop_label + " (FMI 3)", tol["ecos_vs_fmpy"], ecos_loop(3, "jacobi")),
+        ("SSP file: fmpy.ssp vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("fmpy")),
+        ("SSP file: Ecos vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("ecos")),
         ("Ecos vs pipeline.closed_loop", loop_label + ": Jacobi vs Gauss-Seidel",
          None, ecos_loop(2, "gauss-seidel")),
         (mo, "Mechanism, unforced", tol["modelica_vs_fmu"], modelica_mech),
