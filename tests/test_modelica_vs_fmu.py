@@ -6,7 +6,8 @@ Modelica ZeroDynamics is written from the package's functions. rumoca runs BDF a
 atol 1e-14; the FMUs CVODE at rtol 1e-12.
 
 Tolerance 1e-6, relative to each signal's peak over the run (max_t |a - b| / max_t |a|).
-Measured: mechanism unforced 1.6e-9 (ydot), zero dynamics 2.3e-10 (accuracy).
+Measured at (k_b, k_t) = (0.3, 0.3): mechanism unforced 6.9e-9 (E; the states 1.6e-9, ydot);
+zero dynamics at the 2-parameter optimum 2.3e-10 (accuracy).
 """
 
 from __future__ import annotations
