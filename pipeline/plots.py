@@ -21,7 +21,8 @@ REFERENCE_COLOR = "tab:red"
 DESIGN_COLORS = ("tab:blue", "goldenrod", "tab:green", "tab:purple")
 
 
-def _save(fig: Figure, base: Path) -> list[Path]:
+def save(fig: Figure, base: Path) -> list[Path]:
+    """Write `base`.png and `base`.pdf and close the figure."""
     base.parent.mkdir(parents=True, exist_ok=True)
     paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
     fig.savefig(paths[0], dpi=150)
@@ -94,7 +95,7 @@ def cost_map_figure(
     ax3.set_zlabel(r"$J(k_b, k_t)$")
     ax3.view_init(elev=28, azim=-125)
     ax3.set_title("Surface around the global minimum")
-    return _save(fig, base)
+    return save(fig, base)
 
 
 def orbit_figure(
@@ -142,4 +143,4 @@ def orbit_figure(
         f.legend(fontsize=7)
     if title:
         fig.suptitle(title, fontsize=10)
-    return _save(fig, base)
+    return save(fig, base)

@@ -16,20 +16,12 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+
+from .plots import save  # noqa: E402
 
 PLANT = {"color": "tab:blue", "lw": 1.2}
 TARGET = {"color": "tab:red", "lw": 1.2}
 Q_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
-
-
-def _save(fig: Figure, base: Path) -> list[Path]:
-    base.parent.mkdir(parents=True, exist_ok=True)
-    paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
-    plt.close(fig)
-    return paths
 
 
 def closed_loop_figure(
@@ -72,7 +64,7 @@ def closed_loop_figure(
     for ax in a:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    return _save(fig, base)
+    return save(fig, base)
 
 
 def step_sweep_figure(
@@ -88,7 +80,7 @@ def step_sweep_figure(
     ax.grid(alpha=0.3)
     ax.grid(alpha=0.08, which="minor")
     ax.legend(fontsize=8, ncol=2)
-    return _save(fig, base)
+    return save(fig, base)
 
 
 def robustness_figure(
@@ -120,4 +112,4 @@ def robustness_figure(
     ax.grid(alpha=0.3)
     ax.grid(alpha=0.08, which="minor")
     ax.legend(fontsize=8)
-    return _save(fig, base)
+    return save(fig, base)

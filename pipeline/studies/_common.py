@@ -360,3 +360,35 @@ def grid_local_minima(values: np.ndarray, valid: np.ndarray) -> np.ndarray:
             neighbour = padded[1 + di : 1 + di + n, 1 + dj : 1 + dj + m]
             is_min &= v <= neighbour
     return np.argwhere(is_min)
+
+
+POLISH_NOTES = [
+    "GA and PSO results are polished by a bounded L-BFGS-B solve (central-difference gradient) "
+    "of the true cost from each one's best point; x/f are the raw search results, "
+    "polished_x/polished_f after the polish.",
+    "PSO minimises cost + B with B = -c log(Omega/(1+Omega)); its polish does not use the barrier.",
+]
+
+
+def summary_header(
+    study: str,
+    names: Sequence[str],
+    ev: Evaluator,
+    config: Mapping[str, Any],
+    phases: Mapping[str, float],
+    wall: float,
+) -> dict[str, Any]:
+    """The part of a weighted-sum study's summary.json that every such study shares."""
+    counts = ev.counts
+    return {
+        "study": study,
+        "design_variables": list(names),
+        "wall_time_excluding_figures_s": wall,
+        "phase_times_s": dict(phases),
+        "workers": ev.backend().workers,
+        "evaluations": counts.evaluations,
+        "infeasible": counts.infeasible,
+        "infeasible_reasons": counts.reasons,
+        "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
+        "notes": POLISH_NOTES,
+    }

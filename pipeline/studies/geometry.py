@@ -115,24 +115,10 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
             np.savez_compressed(out / f"orbit_{cost}.npz", **orbits[cost])
             phases[cost] = time.perf_counter() - t
-        counts = ev.counts
         summary: dict[str, Any] = {
-            "study": "geometry",
-            "design_variables": list(NAMES),
-            "wall_time_excluding_figures_s": time.perf_counter() - t_start,
-            "phase_times_s": phases,
-            "workers": ev.backend().workers,
-            "evaluations": counts.evaluations,
-            "infeasible": counts.infeasible,
-            "infeasible_reasons": counts.reasons,
-            "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
-            "notes": [
-                "GA and PSO results are polished by a bounded L-BFGS-B solve (central-"
-                "difference gradient) of the true cost from each one's best point; "
-                "x/f are the raw search results, polished_x/polished_f after the polish.",
-                "PSO minimises cost + B with B = -c log(Omega/(1+Omega)); its polish does not "
-                "use the barrier.",
-            ],
+            **c.summary_header(
+                "geometry", NAMES, ev, config, phases, time.perf_counter() - t_start
+            ),
             **problems,
         }
         fmu = ev.fmu

@@ -250,27 +250,11 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
         np.savez_compressed(out / "orbit.npz", **traj)
         phases["orbit"] = time.perf_counter() - t
-        counts = ev.counts
         wall = time.perf_counter() - t_start
 
         summary: dict[str, Any] = {
-            "study": "stiffness",
-            "design_variables": list(NAMES),
+            **c.summary_header("stiffness", NAMES, ev, config, phases, wall),
             "wall_time_s": wall,
-            "wall_time_excluding_figures_s": wall,
-            "phase_times_s": phases,
-            "workers": ev.backend().workers,
-            "evaluations": counts.evaluations,
-            "infeasible": counts.infeasible,
-            "infeasible_reasons": counts.reasons,
-            "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
-            "notes": [
-                "GA and PSO results are polished by a bounded L-BFGS-B solve (central-"
-                "difference gradient) of the true cost from each one's best point; "
-                "x/f are the raw search results, polished_x/polished_f after the polish.",
-                "PSO minimises cost + B with B = -c log(Omega/(1+Omega)); its polish does not "
-                "use the barrier.",
-            ],
             "optimum": c.evaluation_summary(optimum, NAMES) | {"found_by": best.algorithm},
             "ga": ga.as_dict(),
             "pso": pso.as_dict(),
