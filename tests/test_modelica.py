@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rumoca
-from modelica_tools import PACKAGE_FILE, load_file, load_model, simulate
+
+from pipeline.modelica import PACKAGE_FILE, load_file, load_model, simulate
 
 # ---------------------------------------------------------------------------------------
 # SPEC reference values

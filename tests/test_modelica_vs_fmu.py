@@ -1,4 +1,4 @@
-"""The Modelica sources (rumoca, tests/modelica_tools.py) against the C FMUs.
+"""The Modelica sources (rumoca, pipeline/modelica.py) against the C FMUs.
 
 Two independent implementations: the Modelica Mechanism is the constrained index-3 DAE in the
 four joint angles (rumoca reduces the index itself), the C FMU the minimal form in (x, y); the
@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from fmu_files import built
-from modelica_tools import simulate
 
 from pipeline.fmu import FMU
+from pipeline.modelica import simulate
 
 TOL = 1e-6
 K_B_OPT = 0.12832292992290736
