@@ -7,11 +7,12 @@ the masses, Omega, and whether the design is feasible. A design is infeasible wh
 refuses it (the orbit leaves the domain N: the FMU's reason is kept) or when Omega <= 0;
 an infeasible design is a value, never an exception.
 
-`evaluate_many` spreads a batch over a `Backend`: `SerialBackend` (this process) or
-`PoolBackend` (a fork `multiprocessing` pool, one FMU instance per worker process). A backend
-only has to map a picklable function over batches of designs (`map_batches`), so a Dask
-backend plugs in the same way. Every evaluation resets the instance, so the numbers do not
-depend on the backend, the number of workers or the chunking.
+`evaluate_many` spreads a batch over a `Backend`: `SerialBackend` (this process),
+`PoolBackend` (a fork `multiprocessing` pool, one FMU instance per worker process) or
+`DaskBackend` (a Dask cluster: a scheduler address, or a `LocalCluster`). A backend only has
+to map a picklable function over batches of designs (`map_batches`). Every evaluation
+resets the instance, so the numbers do not depend on the backend, the number of workers or
+the chunking.
 """
 
 from __future__ import annotations
@@ -19,6 +20,9 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import shutil
+import tempfile
+import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from functools import partial
@@ -181,6 +185,73 @@ class PoolBackend:
             self._pool.close()
             self._pool.join()
             self._pool = None
+
+
+_WORKER_LOCK = threading.Lock()
+
+
+def _one_at_a_time(fn: Callable[[list[T]], list[R]], batch: list[T]) -> list[R]:
+    """A Dask task: a worker with several threads shares one FMU instance, so take turns."""
+    with _WORKER_LOCK:
+        return fn(batch)
+
+
+class DaskBackend:
+    """Batches as Dask tasks (one task per batch: ~5 ms scheduler overhead each, so make
+    the batches large) on the cluster at `address`, or on a `LocalCluster` of
+    `local_workers` single-threaded worker processes when the address is "local".
+
+    address None means the environment variable DASK_SCHEDULER, and "local" if that is unset
+    or empty. Workers of a remote cluster need this package installed and the FMU file at
+    the same path (a shared file system); each worker process extracts it once. A
+    LocalCluster keeps its scratch files in a temporary folder that `close()` removes.
+    """
+
+    def __init__(self, address: str | None = None, *, local_workers: int = 2) -> None:
+        import dask
+        from distributed import Client, LocalCluster
+
+        if address is None:
+            address = os.environ.get("DASK_SCHEDULER", "")
+        self.address = address.strip() or "local"
+        self._cluster: Any = None
+        self._scratch: str | None = None
+        self._dask_config: Any = None
+        if self.address == "local":
+            if local_workers < 1:
+                raise ValueError(f"local_workers must be >= 1, got {local_workers}")
+            # Dask writes dask-scratch-space into the temp folder unless told otherwise
+            self._scratch = tempfile.mkdtemp(prefix="synergy-dask-")
+            self._dask_config = dask.config.set({"temporary-directory": self._scratch})
+            self._cluster = LocalCluster(
+                n_workers=local_workers,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                local_directory=self._scratch,
+            )
+            self.client = Client(self._cluster)
+        else:
+            self.client = Client(self.address)
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+
+    def map_batches(
+        self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
+    ) -> list[list[R]]:
+        futures = self.client.map(partial(_one_at_a_time, fn), batches, pure=False)
+        return self.client.gather(futures)
+
+    def close(self) -> None:
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+            self._cluster = None
+        if self._dask_config is not None:
+            self._dask_config.__exit__(None, None, None)
+            self._dask_config = None
+        if self._scratch is not None:
+            shutil.rmtree(self._scratch, ignore_errors=True)
+            self._scratch = None
 
 
 def make_backend(workers: int) -> Backend:

@@ -1,0 +1,358 @@
+"""The Pareto study (NSGA-II over accuracy, energy, mass) on a reduced config: the front is
+nondominated and reproducible through the FMU, the hypervolume never decreases, a resumed
+run ends with the same front, a Dask LocalCluster gives the same front as the local pool,
+config errors name their key, and a reduced run already reaches the J2 design's region.
+
+The reduced run: population 60, 30 generations (1800 evaluations), seed 1, the default
+config otherwise. The full default run (100 x 200) is `make pareto`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import tempfile
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline import cli
+from pipeline.config import ConfigError
+from pipeline.evaluate import Evaluator
+from pipeline.paths import CONFIGS, fmu_path
+from pipeline.studies import pareto
+
+NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
+OBJ = ["accuracy", "energy", "mass"]
+COLUMNS = [*NAMES, *OBJ, "J1", "J2", "m3", "m4", "Omega"]
+M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
+POP, GENS = 60, 30
+EVALS = POP * GENS
+# what the reduced run reaches of the J2 design: a front design within this relative margin
+# in every objective (measured +1.91 %; the full default run gets below +1 %, see README)
+REDUCED_J2_MARGIN = 0.03
+
+
+def toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return f'"{v}"'
+    if isinstance(v, list):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def write_config(path: Path, config: dict) -> Path:
+    lines = [f"{k} = {toml_value(v)}" for k, v in config.items() if not isinstance(v, dict)]
+    for table, values in config.items():
+        if isinstance(values, dict):
+            lines.append(f"[{table}]")
+            lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def reduced(out: Path, **tables) -> dict:
+    """The default config, reduced: population POP, GENS generations, checkpoint every 4."""
+    config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
+    config.update(output=str(out), progress=False, workers=2)
+    config["nsga2"]["pop_size"] = POP
+    config["termination"]["n_gen"] = GENS
+    config["checkpoint"]["every"] = 4
+    for table, values in tables.items():
+        if isinstance(values, dict):
+            config[table] = {**config.get(table, {}), **values}
+        else:
+            config[table] = values
+    return config
+
+
+def read_front(out: Path) -> pd.DataFrame:
+    return pd.read_csv(out / "front.csv", comment="#")
+
+
+@pytest.fixture(scope="module")
+def local_run(tmp_path_factory):
+    """The reduced run on the local fork pool (2 workers), uninterrupted."""
+    root = tmp_path_factory.mktemp("pareto")
+    out = root / "local"
+    path = write_config(root / "local.toml", reduced(out))
+    summary = pareto.run(path)
+    return {"out": out, "summary": summary, "front": read_front(out), "config": path}
+
+
+# ----------------------------------------------------------------------------- the front
+
+
+def test_front_csv_is_readable_with_provenance(local_run):
+    out, front, s = local_run["out"], local_run["front"], local_run["summary"]
+    assert list(front.columns) == COLUMNS
+    assert len(front) == s["front_size"] >= 20
+    header = [ln for ln in (out / "front.csv").read_text().splitlines() if ln.startswith("# ")]
+    text = "\n".join(header)
+    assert "seed = 1" in text and f"generations = {GENS}" in text
+    assert f"evaluations = {s['evaluations']}" in text and s["evaluations"] == EVALS
+    sha = s["provenance"]["fmu_sha256"]["ZeroDynamics"]
+    assert len(sha) == 64 and sha in text
+    assert f"config hash = {s['provenance']['config_hash']}" in text
+    assert "pymoo 0.6.2" in text and "date = " in text
+    # sorted by accuracy; every design in the box and feasible (Omega > 0)
+    assert np.all(np.diff(front["accuracy"].to_numpy()) >= 0)
+    box = np.array([[0, 1], [0, 1], [0.01, 0.03], [0.01, 0.03]])
+    x = front[NAMES].to_numpy()
+    assert np.all((x >= box[:, 0]) & (x <= box[:, 1]))
+    assert front["Omega"].min() > 0
+
+
+def test_front_rows_are_mutually_nondominated(local_run):
+    f = local_run["front"][OBJ].to_numpy()
+    le = np.all(f[:, None, :] <= f[None, :, :], axis=2)
+    lt = np.any(f[:, None, :] < f[None, :, :], axis=2)
+    np.fill_diagonal(le, False)
+    assert not np.any(le & lt), "a row dominates another"
+    assert not np.any(le & le.T), "two rows have equal objectives"
+
+
+def test_archive_equals_brute_force_nondominated_set():
+    """Archive.add in batches == the nondominated set of everything added (with ties)."""
+    rng = np.random.default_rng(7)
+    n = 600
+    f = rng.integers(0, 12, size=(n, 3)).astype(float)  # coarse grid: many ties
+    rows = np.zeros((n, len(COLUMNS)))
+    rows[:, 0] = np.arange(n)
+    rows[:, 4:7] = f
+    archive = pareto.Archive()
+    for i in range(0, n, 37):
+        archive.add(rows[i : i + 37])
+    dominated = np.array(
+        [np.any(np.all(f <= f[i], axis=1) & np.any(f < f[i], axis=1)) for i in range(n)]
+    )
+    expected = {tuple(v) for v in f[~dominated]}
+    got = [tuple(v) for v in archive.F]
+    assert len(got) == len(set(got)) == len(expected)
+    assert set(got) == expected
+
+
+def test_rows_reproduce_through_the_fmu(local_run):
+    """Re-evaluating every row through a fresh serial evaluator: 1e-9 relative."""
+    front = local_run["front"]
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-10) as ev:
+        results = ev.evaluate_many(front[NAMES].to_numpy(), workers=1)
+    assert all(r.feasible for r in results)
+    for name in [*OBJ, "J1", "J2", "m3", "m4", "Omega"]:
+        again = np.array([getattr(r, name) for r in results])
+        stored = front[name].to_numpy()
+        np.testing.assert_allclose(again, stored, rtol=1e-9, atol=0, err_msg=name)
+    np.testing.assert_allclose(front["mass"], M12 + front["m3"] + front["m4"], rtol=1e-12)
+
+
+# ----------------------------------------------------------------------------- hypervolume
+
+
+def hv2d(points: np.ndarray, ref: np.ndarray) -> float:
+    """Area dominated by 2-D points (minimisation) up to ref."""
+    p = points[np.all(points < ref, axis=1)]
+    if len(p) == 0:
+        return 0.0
+    p = p[np.lexsort((p[:, 1], p[:, 0]))]
+    area, best_y = 0.0, ref[1]
+    for i, (x, y) in enumerate(p):
+        x_next = p[i + 1, 0] if i + 1 < len(p) else ref[0]
+        best_y = min(best_y, y)
+        area += (x_next - x) * (ref[1] - best_y)
+    return area
+
+
+def hv3d(points: np.ndarray, ref: np.ndarray) -> float:
+    """Volume dominated by 3-D points up to ref, by slicing along the third objective."""
+    p = points[np.all(points < ref, axis=1)]
+    p = p[np.argsort(p[:, 2])]
+    volume = 0.0
+    for i in range(len(p)):
+        z_next = p[i + 1, 2] if i + 1 < len(p) else ref[2]
+        volume += hv2d(p[: i + 1, :2], ref[:2]) * (z_next - p[i, 2])
+    return volume
+
+
+def test_hypervolume_never_decreases_and_matches_an_independent_count(local_run):
+    s, front = local_run["summary"], local_run["front"]
+    hv = np.array(s["hypervolume"]["history"])
+    assert len(hv) == GENS
+    assert np.all(np.diff(hv) >= 0.0)
+    assert hv[-1] > 1.5 * hv[0] > 0
+    raw = np.array(s["hypervolume"]["raw_history"])
+    assert np.all(np.diff(raw) >= 0.0)
+    # the final values against a slicing hypervolume of front.csv (scaled and raw)
+    config = tomllib.loads(local_run["config"].read_text())
+    log_scale = np.array(config["objectives"]["log_scale"])
+    ref = np.array(config["hypervolume"]["reference"])
+
+    def scaled(f):
+        return np.where(log_scale > 0, np.log1p(f / np.where(log_scale > 0, log_scale, 1)), f)
+
+    f = front[OBJ].to_numpy()
+    assert hv3d(scaled(f), scaled(ref)) == pytest.approx(hv[-1], rel=1e-9)
+    assert hv3d(f, ref) == pytest.approx(raw[-1], rel=1e-9)
+
+
+# ----------------------------------------------------------------------------- resume
+
+
+def test_resume_after_an_interruption_gives_the_identical_front(local_run, tmp_path, monkeypatch):
+    """Interrupted in generation 11 (after NSGA-II's ask advanced its random generator);
+    the checkpoint of generation 8 (every 4) resumes to the uninterrupted front."""
+    out = tmp_path / "resumed"
+    path = write_config(tmp_path / "resumed.toml", reduced(out, workers=1))
+    calls = {"n": 0}
+    original = Evaluator.evaluate_many
+
+    def interrupt(self, *args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 11:
+            raise KeyboardInterrupt("simulated kill")
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(Evaluator, "evaluate_many", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        pareto.run(path)
+    monkeypatch.setattr(Evaluator, "evaluate_many", original)
+    assert not (out / "front.csv").exists()
+    state = pickle.loads((out / "checkpoint.pkl").read_bytes())
+    assert state.generation == 8 and state.counts.evaluations == 8 * POP
+
+    summary = pareto.run(path, resume=True)
+    assert summary["session"]["resumed_at_generation"] == 8
+    assert summary["session"]["evaluations"] == EVALS - 8 * POP
+    assert summary["evaluations"] == EVALS
+    resumed = read_front(out)
+    pd.testing.assert_frame_equal(resumed, local_run["front"], check_exact=True)
+    assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
+    assert summary["infeasible_reasons"] == local_run["summary"]["infeasible_reasons"]
+
+
+def test_resume_refuses_a_checkpoint_of_another_config(local_run, tmp_path):
+    config = tomllib.loads(local_run["config"].read_text())
+    config["nsga2"]["seed"] = 2
+    path = write_config(tmp_path / "other_seed.toml", config)  # same output folder
+    with pytest.raises(ValueError, match="different config"):
+        pareto.run(path, resume=True)
+
+
+# ----------------------------------------------------------------------------- Dask
+
+
+def test_dask_local_cluster_gives_the_same_front(local_run, tmp_path, monkeypatch):
+    """DASK_SCHEDULER=local: a LocalCluster of 2 workers, batches of 10; the same front,
+    and nothing left in the temporary folder (no dask-scratch-space, no extracted FMUs)."""
+    tmp = tmp_path / "tmpdir"
+    tmp.mkdir()
+    monkeypatch.setenv("TMPDIR", str(tmp))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    monkeypatch.setenv("DASK_SCHEDULER", "local")
+    out = tmp_path / "dask"
+    config = reduced(out, dask={"scheduler": "", "local_workers": 2, "batch_size": 10})
+    summary = pareto.run(write_config(tmp_path / "dask.toml", config))
+    assert summary["evaluated_on"] == "dask local (2 workers)"
+    pd.testing.assert_frame_equal(read_front(out), local_run["front"], check_exact=True)
+    assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
+    assert sorted(os.listdir(tmp)) == []
+
+
+# ----------------------------------------------------------------------------- config
+
+
+@pytest.mark.parametrize(
+    "change, key",
+    [
+        ({"nsga2": {"popsize": POP}}, "nsga2.popsize"),
+        ({"termination": {"n_gen": "many"}}, "termination.n_gen"),
+        ({"nsga2": {"pop_size": 2}}, "nsga2.pop_size"),
+        ({"design": {"bounds": [[0, 1], [0, 1], [0.03, 0.01], [0.01, 0.03]]}}, "design.bounds"),
+        ({"hypervolume": {"reference": [1.0, 100.0]}}, "hypervolume.reference"),
+        ({"hypervolume": {"reference": [1.0, -1.0, 0.52]}}, "hypervolume.reference"),
+        ({"decision": {"pseudo_weights": [0.5, -0.5, 0.5]}}, "decision.pseudo_weights"),
+        ({"objectives": {"log_scale": [1e-3, -1.0, 0.0]}}, "objectives.log_scale"),
+        ({"reference_designs": {"J2": [0.1, 0.0, 0.005, 0.02]}}, "reference_designs.J2"),
+        ({"dask": {"batch_size": 0}}, "dask.batch_size"),
+        ({"checkpoint": {"every": -1}}, "checkpoint.every"),
+        ({"workers": 1.5}, "workers"),
+    ],
+)
+def test_config_errors_name_the_key(tmp_path, change, key):
+    path = write_config(tmp_path / "bad.toml", reduced(tmp_path / "out", **change))
+    with pytest.raises(ConfigError, match=rf"\b{key.replace('.', '[.]')}\b"):
+        pareto.load(path)
+    assert not (tmp_path / "out").exists()
+
+
+def test_cli_reports_a_config_error_with_exit_code_2(tmp_path, capsys):
+    path = write_config(tmp_path / "bad.toml", reduced(tmp_path / "out", colour="blue"))
+    assert cli.main(["pareto", "--config", str(path)]) == 2
+    assert "unknown key 'colour'" in capsys.readouterr().err
+
+
+def test_default_config_is_valid_and_is_the_full_run():
+    config = pareto.load(CONFIGS / "pareto.toml")
+    assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 200
+    assert config["reference_designs"]["margin"] == 0.01
+
+
+# ----------------------------------------------------------------------------- decisions
+
+
+def test_reduced_run_reaches_the_j2_design_region(local_run, spec):
+    """The paper's J2 design (SPEC opt4_J2) against the front: the summary's margin is
+    recomputed from front.csv, and a reduced run gets within REDUCED_J2_MARGIN."""
+    opt = spec["optima"]["opt4_J2"]
+    ref = local_run["summary"]["reference_designs"]["J2"]
+    assert ref["J1"] == pytest.approx(opt["J1"], rel=1e-6)
+    assert ref["J2"] == pytest.approx(opt["J2"], rel=1e-6)
+    assert ref["objectives"]["mass"] == pytest.approx(M12 + opt["m3"] + opt["m4"], rel=1e-6)
+    target = np.array([ref["objectives"][o] for o in OBJ])
+    f = local_run["front"][OBJ].to_numpy()
+    margins = np.max(f / target - 1.0, axis=1)
+    assert margins.min() == pytest.approx(ref["closest_margin"], rel=1e-12)
+    assert ref["closest_margin"] < REDUCED_J2_MARGIN
+    best = ref["closest_front_design"]
+    assert all(best[o] <= (1 + REDUCED_J2_MARGIN) * target[i] for i, o in enumerate(OBJ))
+    assert ref["within_margin"] == (ref["closest_margin"] <= 0.01)
+
+
+def test_picks_are_front_designs_and_the_pseudo_weight_pick_is_the_closest(local_run):
+    import json
+
+    out, front = local_run["out"], local_run["front"]
+    picks = json.loads((out / "picks.json").read_text())
+    rows = {tuple(r) for r in front[NAMES].to_numpy()}
+    assert 1 <= len(picks["knees"]) <= 10
+    for knee in picks["knees"]:
+        assert tuple(knee["p"][n] for n in NAMES) in rows
+    # pseudo-weights recomputed here: w_i = (nadir_i - f_i) / (nadir_i - ideal_i), normalized
+    s = np.log1p(front[OBJ].to_numpy() / np.array([1e-3, 1e-4, 1.0]))
+    s[:, 2] = front["mass"].to_numpy()
+    w = (s.max(0) - s) / (s.max(0) - s.min(0))
+    w /= w.sum(axis=1, keepdims=True)
+    wanted = np.array([0.4, 0.3, 0.3])
+    i = int(np.argmin(np.abs(w - wanted).sum(axis=1)))
+    pick = picks["pseudo_weights"]
+    assert pick["requested"] == pytest.approx(wanted.tolist(), rel=1e-12)
+    assert pick["design"]["p"] == dict(zip(NAMES, front.loc[i, NAMES], strict=True))
+    np.testing.assert_allclose(pick["achieved"], w[i], rtol=1e-12)
+
+
+def test_figures_and_summary(local_run):
+    out, s = local_run["out"], local_run["summary"]
+    for name in s["files"]:
+        size = (out / name).stat().st_size
+        assert size > (10_000 if name.endswith((".png", ".pdf")) else 1_000), name
+    assert {"front_3d.png", "front_projections.png", "hypervolume.png"} <= set(s["files"])
+    assert s["evaluations"] == EVALS and 0 < s["infeasible"] < EVALS
+    assert sum(s["infeasible_reasons"].values()) == s["infeasible"]
+    assert s["evaluated_on"] == "fork pool (2 workers)"
+    assert s["session"]["evaluations_per_s"] > 100
+    assert math.isfinite(s["wall_time_s"]) and s["wall_time_s"] > s["optimization_time_s"]
