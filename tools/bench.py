@@ -32,6 +32,7 @@ import reference_model as rm  # noqa: E402
 from pipeline.fmu import FMU  # noqa: E402
 from pipeline.io import provenance, write_json_atomic  # noqa: E402
 from pipeline.paths import FMU_DIR, RESULTS, fmu_path  # noqa: E402
+from tools.bench_pareto import main as bench_pareto  # noqa: E402
 
 T_R = 0.4579
 
@@ -147,3 +148,4 @@ def main() -> None:
 
 if __name__ == "__main__":
     main()
+    bench_pareto()
