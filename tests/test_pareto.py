@@ -263,6 +263,39 @@ def test_dask_local_cluster_gives_the_same_front(local_run, tmp_path, monkeypatc
     assert sorted(os.listdir(tmp)) == []
 
 
+def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
+    """DaskBackend(address): a client of a running cluster (here a LocalCluster started by
+    the test) returns the batches in order, with the serial numbers."""
+    import dask
+    from distributed import LocalCluster
+
+    from pipeline.evaluate import DaskBackend
+
+    rng = np.random.default_rng(3)
+    designs = rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], size=(60, 4))
+    with (
+        dask.config.set({"temporary-directory": str(tmp_path)}),
+        LocalCluster(
+            n_workers=2, threads_per_worker=2, dashboard_address=None, local_directory=tmp_path
+        ) as cluster,
+    ):
+        monkeypatch.setenv("DASK_SCHEDULER", cluster.scheduler_address)
+        backend = DaskBackend()  # the address from DASK_SCHEDULER
+        try:
+            assert backend.address == cluster.scheduler_address and backend.workers == 2
+            with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-10) as ev:
+                serial = ev.evaluate_many(designs, workers=1)
+                dask_results = ev.evaluate_many(designs, backend=backend, chunk_size=7)
+        finally:
+            backend.close()
+    assert [r.design for r in dask_results] == [r.design for r in serial]
+    assert [r.reason for r in dask_results] == [r.reason for r in serial]
+    for name in ["J1", "accuracy", "energy", "mass", "Omega"]:
+        a = np.array([getattr(r, name) for r in dask_results])
+        b = np.array([getattr(r, name) for r in serial])
+        np.testing.assert_array_equal(a, b, err_msg=name)  # NaN where infeasible, in both
+
+
 # ----------------------------------------------------------------------------- config
 
 
