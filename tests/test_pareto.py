@@ -343,6 +343,7 @@ def test_reduced_run_reaches_the_j2_design_region(local_run, spec):
     recomputed from front.csv, and a reduced run gets within REDUCED_J2_MARGIN."""
     opt = spec["optima"]["opt4_J2"]
     ref = local_run["summary"]["reference_designs"]["J2"]
+    assert ref["feasible"] and ref["reason"] == ""
     assert ref["J1"] == pytest.approx(opt["J1"], rel=1e-6)
     assert ref["J2"] == pytest.approx(opt["J2"], rel=1e-6)
     assert ref["objectives"]["mass"] == pytest.approx(M12 + opt["m3"] + opt["m4"], rel=1e-6)

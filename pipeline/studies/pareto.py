@@ -412,6 +412,8 @@ def optimize(
 def dominance_margin(front: np.ndarray, target: np.ndarray) -> tuple[float, int]:
     """The smallest m such that a front point f has f <= (1 + m) target in every objective
     (m < 0: a front point dominates the target strictly), and that point's index."""
+    if len(front) == 0:
+        return math.inf, -1
     m = np.max(front / target[None, :] - 1.0, axis=1)
     i = int(np.argmin(m))
     return float(m[i]), i
@@ -577,45 +579,32 @@ def run(
     )
 
     front = rows[:, len(NAMES) : len(NAMES) + 3]
+    cons = config["constraint"]
     reference: dict[str, Any] = {}
     for name, e in refs.items():
         target = np.array(objectives(e))
-        margin, i = dominance_margin(front, target)
+        feasible = is_feasible(e, cons["omega_margin"])
+        margin, i = dominance_margin(front, target) if feasible else (math.inf, -1)
         reference[name] = {
             "p": dict(zip(NAMES, e.design, strict=True)),
+            "feasible": feasible,
+            "reason": e.reason,
             "objectives": dict(zip(OBJECTIVES, target.tolist(), strict=True)),
             "J1": e.J1,
             "J2": e.J2,
             "closest_margin": margin,
-            "closest_front_design": design_dict(rows[i]),
+            "closest_front_design": design_dict(rows[i]) if i >= 0 else None,
             "within_margin": bool(margin <= config["reference_designs"]["margin"]),
         }
     decision = picks(rows, subset, config)
     decision["reference_designs"] = reference
     write_json_atomic(out / "picks.json", decision)
 
-    files = plots_pareto.front_3d_figure(
-        out / "front_3d",
-        front,
-        {n: np.array(list(r["objectives"].values())) for n, r in reference.items()},
-        _pick_points(decision),
-        ENERGY_FLOOR,
-    )
-    files += plots_pareto.projections_figure(
-        out / "front_projections",
-        front,
-        {n: np.array(list(r["objectives"].values())) for n, r in reference.items()},
-        _pick_points(decision),
-        ENERGY_FLOOR,
-    )
-    files += plots_pareto.hypervolume_figure(
-        out / "hypervolume",
-        np.arange(1, state.generation + 1),
-        np.array(state.hypervolume),
-        np.array(state.evaluations),
-        np.array(state.front_size),
-        config["hypervolume"]["reference"],
-    )
+    files: list[Path] = []
+    if len(rows) < 2:
+        print("fewer than two feasible designs on the front: no figures", file=sys.stderr)
+    else:
+        files = _figures(out, state, front, reference, decision, config)
 
     session_evals = state.counts.evaluations - evals_before
     session_time = state.optimization_time_s - time_before
@@ -664,6 +653,48 @@ def run(
         file=sys.stderr,
     )
     return summary
+
+
+def _figures(
+    out: Path,
+    state: State,
+    front: np.ndarray,
+    reference: Mapping[str, Any],
+    decision: Mapping[str, Any],
+    config: Mapping[str, Any],
+) -> list[Path]:
+    """The 3-D front, its projections and the hypervolume history."""
+    files = plots_pareto.front_3d_figure(
+        out / "front_3d",
+        front,
+        {
+            n: np.array(list(r["objectives"].values()))
+            for n, r in reference.items()
+            if r["feasible"]
+        },
+        _pick_points(decision),
+        ENERGY_FLOOR,
+    )
+    files += plots_pareto.projections_figure(
+        out / "front_projections",
+        front,
+        {
+            n: np.array(list(r["objectives"].values()))
+            for n, r in reference.items()
+            if r["feasible"]
+        },
+        _pick_points(decision),
+        ENERGY_FLOOR,
+    )
+    files += plots_pareto.hypervolume_figure(
+        out / "hypervolume",
+        np.arange(1, state.generation + 1),
+        np.array(state.hypervolume),
+        np.array(state.evaluations),
+        np.array(state.front_size),
+        config["hypervolume"]["reference"],
+    )
+    return files
 
 
 def _pick_points(decision: Mapping[str, Any]) -> dict[str, np.ndarray]:
