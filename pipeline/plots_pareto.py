@@ -22,6 +22,8 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from .plots import save  # noqa: E402
+
 LABELS = (
     "accuracy  $\\int \\epsilon^T Q \\epsilon\\, ds + \\epsilon(T)^T S \\epsilon(T)$",
     "energy  $\\int \\tau^2 ds$  [N$^2$m$^2$s]",
@@ -38,15 +40,6 @@ PICK_STYLES = (
 )
 
 
-def _save(fig: Figure, base: Path) -> list[Path]:
-    base.parent.mkdir(parents=True, exist_ok=True)
-    paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
-    plt.close(fig)
-    return paths
-
-
 def _marks(
     references: Mapping[str, np.ndarray], picks: Mapping[str, np.ndarray]
 ) -> list[tuple[str, np.ndarray, dict]]:
@@ -54,7 +47,7 @@ def _marks(
     out = []
     for name, f in references.items():
         style = REFERENCE_STYLE.get(name, {"marker": "P", "color": "tab:red", "s": 120})
-        out.append((f"paper's {name} optimum", np.atleast_2d(f), style))
+        out.append((f"weighted-sum {name} optimum", np.atleast_2d(f), style))
     for (name, f), style in zip(picks.items(), PICK_STYLES, strict=False):
         out.append((name, np.atleast_2d(f), style))
     return out
@@ -90,7 +83,7 @@ def front_3d_figure(
     fig.colorbar(sc, ax=ax, label="mass [kg]", shrink=0.6, pad=0.08)
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title(f"Pareto front: {len(front)} nondominated designs")
-    return _save(fig, base)
+    return save(fig, base)
 
 
 def projections_figure(
@@ -112,7 +105,7 @@ def projections_figure(
         f"Pairwise projections of the Pareto front ({len(front)} designs; "
         "colour: the objective left out)"
     )
-    return _save(fig, base)
+    return save(fig, base)
 
 
 def _projection(
@@ -175,4 +168,4 @@ def hypervolume_figure(
     ax2.set_ylabel("designs on the front")
     ax2.set_title("Size of the nondominated archive")
     ax2.grid(True, alpha=0.3)
-    return _save(fig, base)
+    return save(fig, base)

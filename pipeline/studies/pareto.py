@@ -118,8 +118,8 @@ SCHEMA: dict[str, Any] = {
         "pseudo_weights": vector(3, [0.4, 0.3, 0.3], doc="weights of (accuracy, energy, mass)"),
     },
     "reference_designs": {
-        "J1": vector(4, doc="the paper's J1-optimal design (k_b, k_t, delta_b, delta_t)"),
-        "J2": vector(4, doc="the paper's J2-optimal design"),
+        "J1": vector(4, doc="the weighted-sum J1-optimal design (k_b, k_t, delta_b, delta_t)"),
+        "J2": vector(4, doc="the weighted-sum J2-optimal design, SPEC 7"),
         "margin": number(0.01, min=0.0, doc="relative margin of the dominance check"),
     },
     "dask": {
