@@ -24,7 +24,7 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    kind: str  # "number", "integer", "string", "boolean", "vector", "bounds"
+    kind: str  # "number", "integer", "string", "strings", "boolean", "vector", "bounds"
     default: Any = REQUIRED
     min: float | None = None
     max: float | None = None
@@ -41,6 +41,8 @@ class Field:
             return f"one of {list(self.choices)}" if self.choices else "a string"
         if self.kind == "boolean":
             return "true or false"
+        if self.kind == "strings":
+            return f"a list of names from {list(self.choices or ())}"
         if self.kind == "vector":
             n = f"{self.length} " if self.length else ""
             return f"a list of {n}numbers"
@@ -61,6 +63,11 @@ def integer(
 
 def string(default: Any = REQUIRED, choices: tuple[str, ...] | None = None, doc: str = "") -> Field:
     return Field("string", default, choices=choices, doc=doc)
+
+
+def strings(choices: tuple[str, ...], default: Any = REQUIRED, doc: str = "") -> Field:
+    """A list of names, each one of `choices`."""
+    return Field("strings", default, choices=choices, doc=doc)
 
 
 def boolean(default: Any = REQUIRED, doc: str = "") -> Field:
@@ -101,6 +108,13 @@ def _check(f: Field, key: str, v: Any) -> Any:
         if not isinstance(v, bool):
             raise bad()
         return v
+    if f.kind == "strings":
+        if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+            raise bad()
+        unknown = [x for x in v if x not in (f.choices or ())]
+        if unknown:
+            raise bad(f" ({unknown[0]!r} is not one)")
+        return list(v)
     if f.kind == "vector":
         if not isinstance(v, list) or not all(_is_number(x) for x in v):
             raise bad()

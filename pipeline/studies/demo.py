@@ -1,18 +1,23 @@
-"""The main job: one design through the ZeroDynamics FMU, its orbit figure and summary."""
+"""The main job: one design through the ZeroDynamics FMU, its orbit figure and summary, then
+the studies the config lists, each on its default config."""
 
 from __future__ import annotations
 
+import importlib
 import time
 from pathlib import Path
 
-from ..config import integer, load_config, number, string
+from ..config import integer, load_config, number, string, strings
 from ..evaluate import Evaluator
 from ..io import provenance, write_csv_atomic, write_json_atomic
-from ..paths import ROOT, fmu_path
+from ..paths import CONFIGS, ROOT, fmu_path
 from ..plots import orbit_figure
+
+STUDIES = ("stiffness", "geometry", "pareto", "stabilize", "crosscheck")
 
 SCHEMA = {
     "output": string("results/demo"),
+    "studies": strings(STUDIES, [], doc="studies run after the orbit, each on its default config"),
     "design": {
         "k_b": number(min=0.0, doc="bottom spring stiffness [N m/rad]"),
         "k_t": number(min=0.0, doc="top spring stiffness [N m/rad]"),
@@ -61,6 +66,7 @@ def run(config_path: Path, resume: bool = False) -> None:
         },
         "wall_time_s": wall,
         "files": [p.name for p in figures] + ["orbit.csv"],
+        "studies": {},
         "provenance": provenance(config, {"ZeroDynamics": fmu}),
     }
     write_json_atomic(out / "summary.json", summary)
@@ -68,3 +74,14 @@ def run(config_path: Path, resume: bool = False) -> None:
         f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
         f"wrote {out.relative_to(ROOT)}/summary.json, orbit.png"
     )
+
+    # the main job grows with the studies: each on its own default config, in order
+    for name in config["studies"]:
+        print(f"\n=== {name} (configs/{name}.toml) ===", flush=True)
+        t = time.perf_counter()
+        importlib.import_module(f"{__package__}.{name}").run(CONFIGS / f"{name}.toml", resume)
+        summary["studies"][name] = {
+            "wall_time_s": time.perf_counter() - t,
+            "summary": f"results/{name}/summary.json",
+        }
+        write_json_atomic(out / "summary.json", summary)
