@@ -72,7 +72,7 @@ def run(config_path: Path, resume: bool = False) -> None:
     write_json_atomic(out / "summary.json", summary)
     print(
         f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
-        f"wrote {out.relative_to(ROOT)}/summary.json, orbit.png"
+        f"wrote {out}/summary.json, orbit.png"
     )
 
     # the main job grows with the studies: each on its own default config, in order
