@@ -105,10 +105,11 @@ def main() -> None:
         "scipy_solve_ivp": per_call(scipy, 3),
         "raw_c_loop": raw_c(path, 2000),
     }
-    for _ in range(500):
-        reused(0.2, 0.05)
+    cycles = designs(10_000)  # made before the first reading: only the FMU's memory counts
+    for kb, kt in cycles[:500]:
+        reused(kb, kt)
     before = rss_kib()
-    for kb, kt in designs(10_000):
+    for kb, kt in cycles:
         reused(kb, kt)
     growth = rss_kib() - before
 
