@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from ..config import boolean, integer, number, string
 from ..evaluate import Evaluation, Evaluator
-from ..paths import RESULTS
+from ..paths import RESULTS, fmu_path
 
 # ----------------------------------------------------------------------------- config tables
 
@@ -85,6 +85,21 @@ def model_parameters(model: Mapping[str, float]) -> dict[str, float]:
         "L_b": model["L"],
         "L_t": model["L"],
     }
+
+
+def make_evaluator(
+    config: Mapping[str, Any], names: Sequence[str], fixed: Mapping[str, float] | None = None
+) -> Evaluator:
+    """The ZeroDynamics evaluator of a study: design variables `names`, the config's model
+    parameters (weights, tolerance) and `fixed` held constant, the config's workers."""
+    model = config["model"]
+    return Evaluator(
+        fmu_path("ZeroDynamics"),
+        names,
+        model_parameters(model) | dict(fixed or {}),
+        tolerance=model["tolerance"],
+        workers=config["workers"],
+    )
 
 
 def output_dir(config: Mapping[str, Any]) -> Path:

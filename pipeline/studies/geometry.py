@@ -18,7 +18,6 @@ from .. import plots
 from ..config import bounds, integer, load_config, vector
 from ..evaluate import Evaluation, Evaluator
 from ..io import provenance, write_json_atomic
-from ..paths import fmu_path
 from . import _common as c
 
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
@@ -45,16 +44,6 @@ SCHEMA: dict[str, Any] = {
 
 def load(path: str | Path) -> dict[str, Any]:
     return load_config(path, SCHEMA)
-
-
-def make_evaluator(config: dict[str, Any]) -> Evaluator:
-    return Evaluator(
-        fmu_path("ZeroDynamics"),
-        NAMES,
-        c.model_parameters(config["model"]),
-        tolerance=config["model"]["tolerance"],
-        workers=config["workers"],
-    )
 
 
 def design_report(ev: Evaluator, e: Evaluation, nominal: list[float]) -> dict[str, Any]:
@@ -86,7 +75,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     orbits: dict[str, dict[str, np.ndarray]] = {}
     phases: dict[str, float] = {}
 
-    with make_evaluator(config) as ev:
+    with c.make_evaluator(config, NAMES) as ev:
         for cost in COSTS:
             t = time.perf_counter()
             true_cost = c.Objective(cost, cons["penalty"], cons["omega_margin"])

@@ -61,7 +61,6 @@ from .. import plots_pareto
 from ..config import ConfigError, bounds, integer, load_config, number, string, vector
 from ..evaluate import Backend, Counts, DaskBackend, Evaluation, Evaluator
 from ..io import config_hash, provenance, write_bytes_atomic, write_csv_atomic, write_json_atomic
-from ..paths import fmu_path
 from . import _common as c
 
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
@@ -511,16 +510,6 @@ def csv_header(
     ]
 
 
-def make_evaluator(config: Mapping[str, Any]) -> Evaluator:
-    return Evaluator(
-        fmu_path("ZeroDynamics"),
-        NAMES,
-        c.model_parameters(config["model"]),
-        tolerance=config["model"]["tolerance"],
-        workers=config["workers"],
-    )
-
-
 def run(
     config_path: Path,
     resume: bool = False,
@@ -548,7 +537,7 @@ def run(
 
     backend = make_dask_backend(config)
     try:
-        with make_evaluator(config) as ev:
+        with c.make_evaluator(config, NAMES) as ev:
             state = optimize(
                 config,
                 ev,
@@ -664,27 +653,13 @@ def _figures(
     config: Mapping[str, Any],
 ) -> list[Path]:
     """The 3-D front, its projections and the hypervolume history."""
-    files = plots_pareto.front_3d_figure(
-        out / "front_3d",
-        front,
-        {
-            n: np.array(list(r["objectives"].values()))
-            for n, r in reference.items()
-            if r["feasible"]
-        },
-        _pick_points(decision),
-        ENERGY_FLOOR,
-    )
+    refs = {
+        n: np.array(list(r["objectives"].values())) for n, r in reference.items() if r["feasible"]
+    }
+    picks = _pick_points(decision)
+    files = plots_pareto.front_3d_figure(out / "front_3d", front, refs, picks, ENERGY_FLOOR)
     files += plots_pareto.projections_figure(
-        out / "front_projections",
-        front,
-        {
-            n: np.array(list(r["objectives"].values()))
-            for n, r in reference.items()
-            if r["feasible"]
-        },
-        _pick_points(decision),
-        ENERGY_FLOOR,
+        out / "front_projections", front, refs, picks, ENERGY_FLOOR
     )
     files += plots_pareto.hypervolume_figure(
         out / "hypervolume",

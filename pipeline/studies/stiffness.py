@@ -25,7 +25,6 @@ from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
 from ..io import provenance, write_json_atomic
-from ..paths import fmu_path
 from . import _common as c
 
 NAMES = ("k_b", "k_t")
@@ -69,18 +68,6 @@ def check(config: dict[str, Any]) -> None:
 
 def load(path: str | Path) -> dict[str, Any]:
     return load_config(path, SCHEMA, check)
-
-
-def make_evaluator(config: dict[str, Any]) -> Evaluator:
-    model = config["model"]
-    fixed = c.model_parameters(model) | {"delta_b": model["delta_b"], "delta_t": model["delta_t"]}
-    return Evaluator(
-        fmu_path("ZeroDynamics"),
-        NAMES,
-        fixed,
-        tolerance=model["tolerance"],
-        workers=config["workers"],
-    )
 
 
 def cost_map(ev: Evaluator, config: dict[str, Any]) -> dict[str, np.ndarray]:
@@ -204,7 +191,9 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     )
     phases: dict[str, float] = {}
 
-    with make_evaluator(config) as ev:
+    with c.make_evaluator(
+        config, NAMES, {k: config["model"][k] for k in ("delta_b", "delta_t")}
+    ) as ev:
         # 1. cost map and its local minima
         t = time.perf_counter()
         cmap = cost_map(ev, config)
