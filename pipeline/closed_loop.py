@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .fmu import FMU, Instance
+from .fmu import FMU, FMUError, Instance
 
 MEASURED = ["x", "y", "xdot", "ydot"]
 PLANT_OUTPUTS = [*MEASURED, "q1", "q2", "q3", "q4"]
@@ -117,8 +117,6 @@ class ClosedLoop:
         An FMU error (the plant leaving its domain, the state leaving the controller's range)
         ends the run early: the series stop there and `failure` says why.
         """
-        from .fmu import FMUError
-
         n = max(1, round(t_end / step))
         h = t_end / n
         x0 = dict(zip(["x_start", "y_start", "xdot_start", "ydot_start"], start, strict=True))
@@ -127,9 +125,7 @@ class ClosedLoop:
         if predict_half_step:
             params["delay_compensation"] = h / 2.0
         self.controller.start(params)
-        design = dict(
-            zip(DESIGN_SCALARS, self.controller.get(DESIGN_SCALARS).tolist(), strict=True)
-        )
+        design = self._design_scalars()
         rows: list[np.ndarray] = []
         failure = ""
         try:
