@@ -8,11 +8,8 @@
 #define MDYN MechDynamics
 #define MZD MechZD
 #define MF(name) mech_##name
-#define M_COS cos
-#define M_SIN sin
 #define M_SQRT sqrt
 #define M_ATAN2 atan2
-#define M_ACOS acos
 #define M_RE(v) (v)
 #include "mechanism_kernel.h"
 

@@ -4,7 +4,7 @@
  * complex-step derivatives). The includer defines:
  *   MREAL, MPOSE, MDYN, MZD         scalar and struct types
  *   MF(name)                        the function name for this scalar type
- *   M_COS M_SIN M_SQRT M_ATAN2 M_ACOS M_RE   elementary functions and the real part
+ *   M_SQRT M_ATAN2 M_RE             the two elementary functions it needs, and the real part
  * Branch decisions (domain checks, angle wrapping) look at the real part only, so the
  * complex instantiation differentiates the same branch as the real one.
  */
@@ -24,15 +24,20 @@ static void MF(inv2)(const MREAL a[2][2], MREAL out[2][2]) {
     out[1][1] = a[0][0] / det;
 }
 
-/* One dyad: the joint angle at the pivot P of a link of length la, reaching the point Q
- * through a second link of length lb, with the "+" branch. Returns 0 if unreachable. */
-static int MF(dyad_angle)(const MREAL P[2], const MREAL Q[2], double la, double lb, MREAL *th) {
+/* One dyad: the unit direction (c, s) of the link of length la at the pivot P that reaches
+ * the point Q through a second link of length lb, on the "+" branch (turned by the angle
+ * b = acos(cos b) counter-clockwise from Q - P). Algebraic: no trigonometric call. Returns
+ * 0 if Q is out of reach. */
+static int MF(dyad_direction)(const MREAL P[2], const MREAL Q[2], double la, double lb, MREAL *c,
+                              MREAL *s) {
     MREAL dx = Q[0] - P[0], dy = Q[1] - P[1];
     MREAL rho = M_SQRT(dx * dx + dy * dy);
     if (M_RE(rho) <= 0.0) return 0;
     MREAL cb = (la * la + rho * rho - lb * lb) / (2.0 * la * rho);
     if (!(fabs(M_RE(cb)) < 1.0)) return 0;
-    *th = M_ATAN2(dy, dx) + M_ACOS(cb);
+    MREAL sb = M_SQRT(1.0 - cb * cb);
+    *c = (dx * cb - dy * sb) / rho;
+    *s = (dy * cb + dx * sb) / rho;
     return 1;
 }
 
@@ -42,25 +47,24 @@ MechStatus MF(pose)(const MechParams *p, const MREAL chi[2], MPOSE *pose) {
     const MREAL B[2] = {p->B[0], p->B[1]};
     MREAL th[4];
 
-    /* dyad 1: A -> C -> D */
-    if (!MF(dyad_angle)(A, chi, l[0], l[1], &th[0])) return MECH_IK_DYAD1;
-    MREAL c0 = M_COS(th[0]), s0 = M_SIN(th[0]);
-    pose->C[0] = A[0] + l[0] * c0;
-    pose->C[1] = A[1] + l[0] * s0;
-    th[1] = M_ATAN2(chi[1] - pose->C[1], chi[0] - pose->C[0]);
-
-    /* dyad 2: D -> E -> B (the angle at D points from D towards B) */
-    if (!MF(dyad_angle)(chi, B, l[2], l[3], &th[2])) return MECH_IK_DYAD2;
-    MREAL c2 = M_COS(th[2]), s2 = M_SIN(th[2]);
-    pose->E[0] = chi[0] + l[2] * c2;
-    pose->E[1] = chi[1] + l[2] * s2;
-    th[3] = M_ATAN2(B[1] - pose->E[1], B[0] - pose->E[0]);
-
-    /* every later trigonometric term is a product of these four pairs */
+    /* every trigonometric term later on is a product of these four (cos, sin) pairs */
     MREAL *c = pose->cos_th, *s = pose->sin_th;
-    c[0] = c0, s[0] = s0, c[2] = c2, s[2] = s2;
-    c[1] = M_COS(th[1]), s[1] = M_SIN(th[1]);
-    c[3] = M_COS(th[3]), s[3] = M_SIN(th[3]);
+
+    /* dyad 1: A -> C -> D */
+    if (!MF(dyad_direction)(A, chi, l[0], l[1], &c[0], &s[0])) return MECH_IK_DYAD1;
+    pose->C[0] = A[0] + l[0] * c[0];
+    pose->C[1] = A[1] + l[0] * s[0];
+    c[1] = (chi[0] - pose->C[0]) / l[1];
+    s[1] = (chi[1] - pose->C[1]) / l[1];
+
+    /* dyad 2: D -> E -> B (the link at D points from D towards B) */
+    if (!MF(dyad_direction)(chi, B, l[2], l[3], &c[2], &s[2])) return MECH_IK_DYAD2;
+    pose->E[0] = chi[0] + l[2] * c[2];
+    pose->E[1] = chi[1] + l[2] * s[2];
+    c[3] = (B[0] - pose->E[0]) / l[3];
+    s[3] = (B[1] - pose->E[1]) / l[3];
+
+    for (int i = 0; i < 4; i++) th[i] = M_ATAN2(s[i], c[i]);
     for (int i = 0; i < 4; i++) pose->th[i] = th[i];
     pose->q[0] = th[0];
     for (int i = 1; i < 4; i++) pose->q[i] = MF(wrap)(th[i] - th[i - 1]);
