@@ -172,6 +172,7 @@ static int cvode_start(Instance *inst, double t) {
         if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(inst->cvode, inst->ls, inst->jac);
         if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(inst->cvode, MAX_INTERNAL_STEPS);
         if (flag == CV_SUCCESS) flag = CVodeSetMaxHnilWarns(inst->cvode, -1);
+        if (flag == CV_SUCCESS && MODEL.max_order > 0) flag = CVodeSetMaxOrd(inst->cvode, MODEL.max_order);
         if (flag == CV_SUCCESS && MODEL.n_roots > 0) flag = CVodeRootInit(inst->cvode, MODEL.n_roots, cvode_roots);
         if (flag != CV_SUCCESS) return flag;
         inst->cvode_ready = 1;

@@ -36,6 +36,7 @@ typedef struct {
     int n_states;             /* CVODE states; 0 for an algebraic model */
     const double *state_scale; /* typical magnitude of each state: atol_i = rtol * scale_i */
     int stiff;                /* 1: BDF, 0: Adams-Moulton (both with the dense linear solver) */
+    int max_order;            /* CVODE's maximum order; 0 for its default (12 Adams, 5 BDF) */
     size_t data_size;         /* bytes of model-private data per instance: zeroed once at
                                * instantiation, kept across Reset (initialize must set it up) */
     int feedthrough;          /* 1: outputs depend on the inputs directly, so GetReal after

@@ -184,6 +184,9 @@ const ModelSpec MODEL = {
     .n_states = 4,
     .state_scale = SCALE,
     .stiff = 0,
+    /* at rtol 1e-10 the orbit stays at Adams orders <= 8 (J1 unchanged to the last bit on
+     * the benchmark's designs), and allowing 12 costs ~12 % of an evaluation */
+    .max_order = 8,
     .data_size = sizeof(ZDData),
     .default_stop = 0.4579,
     .default_step = 0.4579 / 100,
