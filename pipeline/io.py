@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-PACKAGES = ("fmpy", "numpy", "scipy", "pymoo", "matplotlib", "tqdm")
+PACKAGES = ("fmpy", "numpy", "scipy", "pymoo", "matplotlib", "tqdm", "dask", "distributed")
 
 
 def _atomic(path: Path, write: Any, mode: str = "w") -> None:

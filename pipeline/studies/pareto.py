@@ -37,7 +37,6 @@ import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from importlib import metadata
 from pathlib import Path
 from typing import Any
 
@@ -476,20 +475,10 @@ def design_dict(r: np.ndarray) -> dict[str, Any]:
 # ----------------------------------------------------------------------------- the study
 
 
-def package_versions() -> dict[str, str | None]:
-    out: dict[str, str | None] = {}
-    for name in ("pymoo", "fmpy", "numpy", "scipy", "dask", "distributed", "tqdm"):
-        try:
-            out[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            out[name] = None
-    return out
-
-
 def csv_header(
     config: Mapping[str, Any], state: State, prov: Mapping[str, Any], n_rows: int
 ) -> list[str]:
-    versions = ", ".join(f"{k} {v}" for k, v in package_versions().items())
+    versions = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
     m = config["model"]
     return [
         "Pareto front of (accuracy, energy, mass) over p = (k_b, k_t, delta_b, delta_t), "
@@ -560,7 +549,6 @@ def run(
     rows = state.archive.rows[order]
     subset = np.flatnonzero(np.isin(order, population_front(state)))
     prov = provenance(config, {"ZeroDynamics": fmu})
-    prov["packages"] = {**prov["packages"], **package_versions()}
     write_csv_atomic(
         out / "front.csv",
         dict(zip(COLUMNS, rows.T, strict=True)),
