@@ -22,7 +22,7 @@ CPPFLAGS += -I$(FMI_HEADERS) -I$(SUNDIALS_DIR)/include
 LDLIBS := $(SUNDIALS_LIBS) -lm
 
 CORE_SRC := core/instance.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
-HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h)
+HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h)
 OBJ := $(OUT)/obj
 
 .PHONY: all clean check-sundials

@@ -4,24 +4,9 @@
  * failing designs, the Reset that follows, and frees everything.
  *   fmu_loop UNZIPPED_FMU_DIR N_EVALUATIONS     prints "<seconds per evaluation> <last J1>" */
 #define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
 #include <time.h>
 
-#include "fmi2Functions.h"
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status,
-                   fmi2String category, fmi2String message, ...) {
-    (void)env, (void)name, (void)category;
-    int *errors = env;
-    if (status >= fmi2Error && errors) (*errors)++;
-    (void)message;
-}
-
-#define LOAD(sym) fmi2##sym##TYPE *sym = (fmi2##sym##TYPE *)dlsym(lib, "fmi2" #sym)
+#include "fmi2_driver.h"
 
 int main(int argc, char **argv) {
     if (argc != 3) {
@@ -47,22 +32,8 @@ int main(int argc, char **argv) {
     fmi2Component c = Instantiate("loop", fmi2CoSimulation, "{9d4c7b36-2e58-4a0f-b1c3-6f8e2d5a7c02}",
                                   "", &cb, fmi2False, fmi2False);
     if (!c) return 1;
-    /* value references from the model's table: k_b = 1, k_t = 2, delta_b = 3; J1 looked up */
-    const fmi2ValueReference vr_k[2] = {1, 2}, vr_db = 3;
-    fmi2ValueReference vr_j1 = 0;
-    {
-        /* J1 is the output after accuracy and energy; find it by name in the description */
-        char md[4096];
-        snprintf(md, sizeof md, "%s/modelDescription.xml", argv[1]);
-        FILE *f = fopen(md, "r");
-        char line[2048];
-        while (f && fgets(line, sizeof line, f)) {
-            char *p = strstr(line, "name=\"J1\" valueReference=\"");
-            if (p) vr_j1 = (fmi2ValueReference)strtoul(p + strlen("name=\"J1\" valueReference=\""), NULL, 10);
-        }
-        if (f) fclose(f);
-        if (!vr_j1) return 1;
-    }
+    const fmi2ValueReference vr_k[2] = {vref(argv[1], "k_b"), vref(argv[1], "k_t")};
+    const fmi2ValueReference vr_db = vref(argv[1], "delta_b"), vr_j1 = vref(argv[1], "J1");
     struct timespec t0, t1;
     double j1 = 0.0;
     clock_gettime(CLOCK_MONOTONIC, &t0);
