@@ -273,10 +273,10 @@ def test_zero_dynamics_agrees_with_plant_driven_by_its_feedforward(zd, mech):
 @pytest.mark.parametrize(
     "params,expected",
     [
-        ({"k_b": -0.1}, "k_b = -0.1 is outside the allowed range [0, inf]"),
-        ({"k_t": -1e-3}, "k_t = -0.001 is outside the allowed range [0, inf]"),
-        ({"delta_b": 0.0}, "delta_b = 0 is outside the allowed range [0.0001, inf]"),
-        ({"delta_t": -0.02}, "delta_t = -0.02 is outside the allowed range [0.0001, inf]"),
+        ({"k_b": -0.1}, "k_b = -0.1 is outside the allowed range [0, 1000]"),
+        ({"k_t": -1e-3}, "k_t = -0.001 is outside the allowed range [0, 1000]"),
+        ({"delta_b": 0.0}, "delta_b = 0 is outside the allowed range [0.0001, 1]"),
+        ({"delta_t": -0.02}, "delta_t = -0.02 is outside the allowed range [0.0001, 1]"),
         ({"T_r": float("nan")}, "T_r = nan is not a finite number"),
         ({"k_x": 1.0}, "has no variable 'k_x'"),
     ],
@@ -297,7 +297,7 @@ def test_bad_parameters_are_refused_with_their_name(zd, params, expected):
         ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "alpha reaches zero"),
         ({"amplitude": -0.2}, "outside the domain N: end-effector out of reach of links 1-2"),
         ({"x_c": 0.3, "amplitude": 0.0}, "out of reach"),
-        ({"T_r": 1e5}, "mxstep steps taken"),
+        ({"T_r": 1e3}, "mxstep steps taken"),
     ],
 )
 def test_infeasible_designs_fail_with_the_condition(zd, params, expected):

@@ -11,11 +11,11 @@ enum {
 
 static const VarInfo VARS[N_VARS] = {
     MECH_PARAM_VARS(VAR_TUNABLE),
-    {"x_start", CAUS_PARAMETER, VAR_FIXED, -0.0235, -INF, INF, "m", "initial end-effector position x (joint D)"},
-    {"y_start", CAUS_PARAMETER, VAR_FIXED, 0.175, -INF, INF, "m", "initial end-effector position y (joint D)"},
-    {"xdot_start", CAUS_PARAMETER, VAR_FIXED, 0, -INF, INF, "m/s", "initial end-effector velocity x"},
-    {"ydot_start", CAUS_PARAMETER, VAR_FIXED, 0, -INF, INF, "m/s", "initial end-effector velocity y"},
-    {"u", CAUS_INPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "torque on the actuated joint 1 at A (held over a step)"},
+    {"x_start", CAUS_PARAMETER, VAR_FIXED, -0.0235, -10, 10, "m", "initial end-effector position x (joint D)"},
+    {"y_start", CAUS_PARAMETER, VAR_FIXED, 0.175, -10, 10, "m", "initial end-effector position y (joint D)"},
+    {"xdot_start", CAUS_PARAMETER, VAR_FIXED, 0, -100, 100, "m/s", "initial end-effector velocity x"},
+    {"ydot_start", CAUS_PARAMETER, VAR_FIXED, 0, -100, 100, "m/s", "initial end-effector velocity y"},
+    {"u", CAUS_INPUT, VAR_CONTINUOUS, 0, -1e4, 1e4, "N.m", "torque on the actuated joint 1 at A (held over a step)"},
     {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position x (joint D)"},
     {"y", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position y (joint D)"},
     {"xdot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "end-effector velocity x"},
