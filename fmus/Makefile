@@ -12,7 +12,7 @@ OUT ?= $(BUILD)/fmus
 MODELS := $(patsubst models/%/model.c,%,$(wildcard models/*/model.c))
 
 FMI_HEADERS := $(shell $(PYTHON) -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
-SUNDIALS_LIBS := $(foreach l,cvode nvecserial sunmatrixdense sunlinsoldense sunnonlinsolnewton generic,\
+SUNDIALS_LIBS := $(foreach l,cvode arkode nvecserial sunmatrixdense sunlinsoldense sunnonlinsolnewton sunnonlinsolfixedpoint generic,\
   $(firstword $(wildcard $(SUNDIALS_DIR)/lib/libsundials_$(l).a $(SUNDIALS_DIR)/lib64/libsundials_$(l).a)))
 
 CC ?= gcc
@@ -21,13 +21,13 @@ CFLAGS += -std=c11 -Wall -Wextra -Werror -fPIC -fvisibility=hidden
 CPPFLAGS += -I$(FMI_HEADERS) -I$(SUNDIALS_DIR)/include
 LDLIBS := $(SUNDIALS_LIBS) -lm
 
-CORE_SRC := core/instance.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
+CORE_SRC := core/instance.c core/stepper.c core/minimize1d.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
 HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h)
 OBJ := $(OUT)/obj
 
 .PHONY: all clean check-sundials
 .SECONDARY:
-all: check-sundials $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop
+all: check-sundials $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs
 
 check-sundials:
 	@test -n "$(SUNDIALS_LIBS)" || { echo "no static CVODE in SUNDIALS_DIR=$(SUNDIALS_DIR) (run tools/build_sundials.sh or set SUNDIALS_DIR)"; exit 1; }
@@ -76,6 +76,10 @@ $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mech
 	$(CC) $^ -lm -o $@
 
 $(OUT)/bin/fmu_loop: $(OBJ)/tests/fmu_loop.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -ldl -o $@
+
+$(OUT)/bin/zd_designs: $(OBJ)/tests/zd_designs.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -ldl -o $@
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
+import re
 import shutil
 import tempfile
 import threading
@@ -268,6 +269,9 @@ def chunks(items: Sequence[T], size: int) -> list[list[T]]:
 # ----------------------------------------------------------------------------- evaluator
 
 
+_NUMBER = re.compile(r"(?<![A-Za-z_])[-+]?\d[\d.eE+-]*")
+
+
 @dataclass
 class Counts:
     evaluations: int = 0
@@ -280,7 +284,7 @@ class Counts:
             if not r.feasible:
                 self.infeasible += 1
                 # group reasons by their kind, not by the exact time/x where they happened
-                kind = "Omega <= 0" if r.reason.startswith("Omega") else r.reason.split(": ")[-1]
+                kind = "Omega <= 0" if r.reason.startswith("Omega") else _NUMBER.sub("#", r.reason)
                 self.reasons[kind] = self.reasons.get(kind, 0) + 1
 
 

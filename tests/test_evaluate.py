@@ -78,7 +78,7 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     before = (ev4.counts.evaluations, ev4.counts.infeasible)
     light = ev4((0.2, 0.0, 0.01, 0.01))  # light link 4: the orbit reaches the dyad singularity
     assert not light.feasible
-    assert "|sin q2| < 0.02" in light.reason
+    assert "dyad A-C-D near its dead point" in light.reason and "|sin q2| = " in light.reason
     assert math.isnan(light.J1) and math.isnan(light.J2)
     assert light.Omega < 0.0  # known from initialisation even though the orbit failed
     # what the independent model says about the same design
@@ -96,7 +96,7 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert ok.feasible and ok.reason == ""
     assert ev4.counts.evaluations - before[0] == 3
     assert ev4.counts.infeasible - before[1] == 2
-    assert ev4.counts.reasons.get("|sin q2| < 0.02", 0) >= 1
+    assert sum(n for k, n in ev4.counts.reasons.items() if "dead point" in k) >= 1
     assert ev4.counts.reasons.get("Omega <= 0", 0) >= 1
 
 

@@ -293,16 +293,18 @@ def test_bad_parameters_are_refused_with_their_name(zd, params, expected):
 @pytest.mark.parametrize(
     "params,expected",
     [
-        ({"k_b": 0.2, "delta_b": 0.01, "delta_t": 0.01}, r"\|sin q2\| < 0.02"),
-        ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "alpha reaches zero"),
+        ({"k_b": 0.2, "delta_b": 0.01, "delta_t": 0.01}, r"\|sin q2\| = 0.01\d+ < dyad_margin_min"),
+        ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "ill-conditioned"),
         ({"amplitude": -0.2}, "outside the domain N: end-effector out of reach of links 1-2"),
         ({"x_c": 0.3, "amplitude": 0.0}, "out of reach"),
-        ({"T_r": 1e3}, "mxstep steps taken"),
+        ({"k_b": 1.0, "k_t": 1.0, "T_r": 1e3, "tolerance": 1e-13}, "work limit"),
     ],
 )
 def test_infeasible_designs_fail_with_the_condition(zd, params, expected):
+    params = dict(params)
+    tolerance = params.pop("tolerance", None)
     with pytest.raises(FMUError, match=expected):
-        zd.run(params, params.get("T_r", 0.4579), ["J1"])
+        zd.run(params, params.get("T_r", 0.4579), ["J1"], tolerance)
     assert zd.run({"k_b": 0.3, "k_t": 0.2}, 0.4579, ["J1"])[0] == pytest.approx(
         3.589243171240024, rel=1e-6
     )

@@ -62,8 +62,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const 
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
                                fmi2Real t_start, fmi2Boolean stop_defined, fmi2Real t_stop) {
-    (void)stop_defined, (void)t_stop;
-    return (fmi2Status)inst_setup(I_(c), tol_defined, tol, t_start);
+    return (fmi2Status)inst_setup(I_(c), tol_defined, tol, t_start, stop_defined, t_stop);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {

@@ -102,8 +102,7 @@ void fmi3FreeInstance(fmi3Instance c) {
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tol_defined, fmi3Float64 tol,
                                        fmi3Float64 t_start, fmi3Boolean stop_defined,
                                        fmi3Float64 t_stop) {
-    (void)stop_defined, (void)t_stop;
-    Status st = inst_setup(I_(c), tol_defined, tol, t_start);
+    Status st = inst_setup(I_(c), tol_defined, tol, t_start, stop_defined, t_stop);
     if (st != ST_OK) return (fmi3Status)st;
     return (fmi3Status)inst_enter_initialization(I_(c));
 }

@@ -7,15 +7,13 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include <cvode/cvode.h>
-#include <nvector/nvector_serial.h>
-#include <sundials/sundials_version.h>
-#include <sunlinsol/sunlinsol_dense.h>
-#include <sunmatrix/sunmatrix_dense.h>
+#include "stepper.h"
 
 /* An upper bound on CVODE's internal steps per communication step: a failing design must
  * end in an error, never in a hang. */
 #define MAX_INTERNAL_STEPS 200000L
+/* ... and on its right-hand-side evaluations (about a second of work) */
+#define MAX_RHS_EVALS 2000000L
 
 struct Instance {
     char *name;
@@ -29,19 +27,15 @@ struct Instance {
     double time;
     double tolerance;
     int tolerance_defined;
+    double stop_time; /* of the experiment; +inf if the importer did not define one */
+    int free_running; /* no inputs, no tunable parameters: the integrator may step past a
+                       * communication point (up to stop_time) and interpolate there */
     int needs_reinit; /* an input or tunable parameter changed since the last step */
     int inputs_dirty; /* an input changed since the outputs were computed */
     int initial_outputs_stale; /* Initialization Mode: a value was set since the initial
                                 * outputs were computed (or they never were) */
     char message[512];
-    /* CVODE, created once and kept across Reset */
-    SUNContext ctx;
-    void *cvode;
-    N_Vector y;
-    N_Vector atol;
-    SUNMatrix jac;
-    SUNLinearSolver ls;
-    int cvode_ready; /* CVodeInit done (later runs use CVodeReInit) */
+    Stepper *stepper; /* created once and kept across Reset */
 };
 
 /* ---------------------------------------------------------------- logging and messages */
@@ -96,94 +90,47 @@ double inst_time(const Instance *inst) { return inst->time; }
 Mode inst_mode(const Instance *inst) { return inst->mode; }
 void inst_set_logging(Instance *inst, int on) { inst->logging_on = on; }
 
-/* ---------------------------------------------------------------- CVODE plumbing */
+/* ---------------------------------------------------------------- the integrator */
 
-#if SUNDIALS_VERSION_MAJOR >= 7
-static void cvode_error(int line, const char *func, const char *file, const char *msg,
-                        SUNErrCode code, void *user, SUNContext ctx) {
-    (void)line, (void)file, (void)code, (void)ctx;
-    Instance *inst = user;
-    if (inst->message[0] == '\0') snprintf(inst->message, sizeof inst->message, "CVODE %s: %s", func, msg);
-}
-#else
-static void cvode_error(int code, const char *module, const char *func, char *msg, void *user) {
-    (void)code, (void)module;
-    Instance *inst = user;
-    if (inst->message[0] == '\0') snprintf(inst->message, sizeof inst->message, "CVODE %s: %s", func, msg);
-}
-#endif
-
-static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
-    Instance *inst = user;
-    double *dy = N_VGetArrayPointer(ydot);
-    int rc = MODEL.rhs(inst, t, N_VGetArrayPointer(y), dy);
-    if (rc != MODEL_OK) return rc;
-    for (int i = 0; i < MODEL.n_states; i++) {
-        if (!isfinite(dy[i])) {
-            inst_fail(inst, "the derivative of state %d is not finite at t = %.9g", i, t);
-            return MODEL_RECOVERABLE;
-        }
-    }
-    return 0;
+static int step_rhs(void *user, double t, const double *y, double *ydot) {
+    return MODEL.rhs(user, t, y, ydot);
 }
 
-static int cvode_roots(sunrealtype t, N_Vector y, sunrealtype *g, void *user) {
-    Instance *inst = user;
-    return MODEL.roots(inst, t, N_VGetArrayPointer(y), g) == MODEL_OK ? 0 : -1;
+static int step_roots(void *user, double t, const double *y, double *g) {
+    return MODEL.roots(user, t, y, g);
 }
 
-static int cvode_create(Instance *inst) {
-    int n = MODEL.n_states;
-#if SUNDIALS_VERSION_MAJOR >= 7
-    if (SUNContext_Create(SUN_COMM_NULL, &inst->ctx)) return -1;
-    SUNContext_ClearErrHandlers(inst->ctx);
-    SUNContext_PushErrHandler(inst->ctx, cvode_error, inst);
-#else
-    if (SUNContext_Create(NULL, &inst->ctx)) return -1;
-#endif
-    inst->y = N_VNew_Serial(n, inst->ctx);
-    inst->atol = N_VNew_Serial(n, inst->ctx);
-    inst->jac = SUNDenseMatrix(n, n, inst->ctx);
-    if (!inst->y || !inst->atol || !inst->jac) return -1;
-    inst->ls = SUNLinSol_Dense(inst->y, inst->jac, inst->ctx);
-    inst->cvode = CVodeCreate(MODEL.stiff ? CV_BDF : CV_ADAMS, inst->ctx);
-    if (!inst->ls || !inst->cvode) return -1;
-#if SUNDIALS_VERSION_MAJOR < 7
-    CVodeSetErrHandlerFn(inst->cvode, cvode_error, inst);
-#endif
-    return 0;
+static int step_done(void *user, double t_prev, double t, const double *y) {
+    return MODEL.on_step(user, t_prev, t, y) == MODEL_OK ? STEPPER_CB_OK : STEPPER_CB_FAIL;
 }
 
-static void cvode_destroy(Instance *inst) {
-    if (inst->cvode) CVodeFree(&inst->cvode);
-    if (inst->ls) SUNLinSolFree(inst->ls);
-    if (inst->jac) SUNMatDestroy(inst->jac);
-    if (inst->atol) N_VDestroy(inst->atol);
-    if (inst->y) N_VDestroy(inst->y);
-    if (inst->ctx) SUNContext_Free(&inst->ctx);
+static int stepper_create(Instance *inst) {
+    const StepperConfig config = {
+        .method = MODEL.method,
+        .n = MODEL.n_states,
+        .n_roots = MODEL.n_roots,
+        .max_order = MODEL.max_order,
+        .erk_table = MODEL.erk_table,
+        .max_steps = MAX_INTERNAL_STEPS,
+        .max_rhs = MAX_RHS_EVALS,
+    };
+    const StepperCallbacks callbacks = {
+        .rhs = step_rhs,
+        .roots = MODEL.n_roots > 0 ? step_roots : NULL,
+        .on_step = MODEL.on_step ? step_done : NULL,
+    };
+    inst->stepper = stepper_new(&config, &callbacks, inst);
+    return inst->stepper ? 0 : -1;
 }
 
-/* (Re)start CVODE at t from the state in inst->y. */
-static int cvode_start(Instance *inst, double t) {
-    int flag;
-    if (!inst->cvode_ready) {
-        flag = CVodeInit(inst->cvode, cvode_rhs, t, inst->y);
-        if (flag == CV_SUCCESS) flag = CVodeSetUserData(inst->cvode, inst);
-        if (flag == CV_SUCCESS) flag = CVodeSetLinearSolver(inst->cvode, inst->ls, inst->jac);
-        if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(inst->cvode, MAX_INTERNAL_STEPS);
-        if (flag == CV_SUCCESS) flag = CVodeSetMaxHnilWarns(inst->cvode, -1);
-        if (flag == CV_SUCCESS && MODEL.max_order > 0) flag = CVodeSetMaxOrd(inst->cvode, MODEL.max_order);
-        if (flag == CV_SUCCESS && MODEL.n_roots > 0) flag = CVodeRootInit(inst->cvode, MODEL.n_roots, cvode_roots);
-        if (flag != CV_SUCCESS) return flag;
-        inst->cvode_ready = 1;
-    } else {
-        flag = CVodeReInit(inst->cvode, t, inst->y);
-        if (flag != CV_SUCCESS) return flag;
-    }
-    double *atol = N_VGetArrayPointer(inst->atol);
-    for (int i = 0; i < MODEL.n_states; i++) atol[i] = inst->tolerance * MODEL.state_scale[i];
-    return CVodeSVtolerances(inst->cvode, inst->tolerance, inst->atol);
+/* (Re)start the integrator at t from the state in stepper_y. */
+static int stepper_restart(Instance *inst, double t) {
+    double atol[64];
+    for (int i = 0; i < MODEL.n_states && i < 64; i++) atol[i] = inst->tolerance * MODEL.state_scale[i];
+    return stepper_start(inst->stepper, t, inst->tolerance, atol);
 }
+
+int inst_dense(Instance *inst, double t, double *y) { return stepper_dky(inst->stepper, t, 0, y); }
 
 /* ---------------------------------------------------------------- life cycle */
 
@@ -196,6 +143,7 @@ static void load_start_values(Instance *inst) {
     inst->time = 0.0;
     inst->tolerance = MODEL.default_tolerance;
     inst->tolerance_defined = 0;
+    inst->stop_time = HUGE_VAL;
     inst->needs_reinit = 1;
     inst->inputs_dirty = 0;
     inst->initial_outputs_stale = 1;
@@ -207,6 +155,12 @@ Instance *inst_new(const char *instance_name, const char *token, LogFn log, void
                    int logging_on) {
     Instance *inst = calloc(1, sizeof *inst);
     if (!inst) return NULL;
+    inst->free_running = 1;
+    for (int i = 0; i < MODEL.n_vars; i++) {
+        const VarInfo *v = &MODEL.vars[i];
+        if (v->causality == CAUS_INPUT || (v->causality == CAUS_PARAMETER && v->variability == VAR_TUNABLE))
+            inst->free_running = 0;
+    }
     inst->log = log;
     inst->log_env = log_env;
     inst->logging_on = logging_on;
@@ -225,8 +179,8 @@ Instance *inst_new(const char *instance_name, const char *token, LogFn log, void
         inst_free(inst);
         return NULL;
     }
-    if (MODEL.n_states > 0 && cvode_create(inst) != 0) {
-        fail(inst, "could not create the CVODE solver (out of memory?)");
+    if (MODEL.n_states > 0 && stepper_create(inst) != 0) {
+        fail(inst, "could not create the integrator (out of memory?)");
         inst_free(inst);
         return NULL;
     }
@@ -237,7 +191,7 @@ Instance *inst_new(const char *instance_name, const char *token, LogFn log, void
 void inst_free(Instance *inst) {
     if (!inst) return;
     if (MODEL.release && inst->data) MODEL.release(inst);
-    cvode_destroy(inst);
+    stepper_free(inst->stepper);
     free(inst->data);
     free(inst->out);
     free(inst->values);
@@ -246,7 +200,7 @@ void inst_free(Instance *inst) {
 }
 
 Status inst_reset(Instance *inst) {
-    load_start_values(inst); /* the CVODE memory stays: the next run calls CVodeReInit */
+    load_start_values(inst); /* the integrator's memory stays: the next run re-initialises it */
     return ST_OK;
 }
 
@@ -269,7 +223,8 @@ Status inst_unsupported(Instance *inst, const char *function) {
     return fail(inst, "%s is not supported by %s", function, MODEL.name);
 }
 
-Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start) {
+Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start,
+                  int stop_defined, double t_stop) {
     if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst, "SetupExperiment");
     if (tolerance_defined) {
         if (!(tolerance >= 1e-14 && tolerance <= 1e-2))
@@ -278,7 +233,9 @@ Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, doubl
         inst->tolerance_defined = 1;
     }
     if (!isfinite(t_start)) return fail(inst, "startTime = %g is not a finite number", t_start);
+    if (stop_defined && !isfinite(t_stop)) return fail(inst, "stopTime = %g is not a finite number", t_stop);
     inst->time = t_start;
+    inst->stop_time = stop_defined ? t_stop : HUGE_VAL;
     return ST_OK;
 }
 
@@ -305,17 +262,18 @@ static Status commit_outputs(Instance *inst, double t, const double *y) {
 
 Status inst_exit_initialization(Instance *inst) {
     if (inst->mode != MODE_INITIALIZATION) return wrong_mode(inst, "ExitInitializationMode");
-    double *y0 = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
+    double *y0 = MODEL.n_states ? stepper_y(inst->stepper) : NULL;
     inst->message[0] = '\0';
     if (MODEL.initialize(inst, inst->time, y0) != MODEL_OK) {
         inst->mode = MODE_ERROR;
         return fail(inst, "initialization failed: %s", inst->message);
     }
     if (MODEL.n_states) {
-        int flag = cvode_start(inst, inst->time);
-        if (flag != CV_SUCCESS) {
+        int flag = stepper_restart(inst, inst->time);
+        if (flag != 0) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "CVODE could not start (flag %d): %s", flag, inst->message);
+            return fail(inst, "the integrator could not start (flag %d): %s", flag,
+                        stepper_message(inst->stepper));
         }
     }
     inst->needs_reinit = 0;
@@ -340,7 +298,7 @@ static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
     for (size_t i = 0; i < n && !wanted; i++)
         wanted = vr[i] < (unsigned)MODEL.n_vars && MODEL.vars[vr[i]].causality == CAUS_OUTPUT;
     if (!wanted || !inst->initial_outputs_stale) return ST_OK;
-    double *y0 = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
+    double *y0 = MODEL.n_states ? stepper_y(inst->stepper) : NULL;
     inst->message[0] = '\0';
     if (MODEL.initialize(inst, inst->time, y0) != MODEL_OK)
         return fail(inst, "initial outputs: %s", inst->message);
@@ -355,7 +313,7 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
         if (st != ST_OK) return st;
     }
     if (MODEL.feedthrough && inst->inputs_dirty && inst->mode == MODE_STEP) {
-        Status st = commit_outputs(inst, inst->time, MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL);
+        Status st = commit_outputs(inst, inst->time, MODEL.n_states ? stepper_y(inst->stepper) : NULL);
         if (st != ST_OK) return st;
         inst->inputs_dirty = 0;
     }
@@ -405,37 +363,41 @@ Status inst_do_step(Instance *inst, double t, double h) {
     if (fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(t)))
         return fail(inst, "DoStep from t = %.12g, but the FMU is at t = %.12g", t, inst->time);
     double t_end = t + h;
-    double *y = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
+    double *y = MODEL.n_states ? stepper_y(inst->stepper) : NULL;
     inst->message[0] = '\0';
     if (inst->needs_reinit) {
         if (MODEL.retune && MODEL.retune(inst) != MODEL_OK) {
             inst->mode = MODE_ERROR;
             return fail(inst, "new parameter values rejected: %s", inst->message);
         }
-        if (MODEL.n_states && cvode_start(inst, inst->time) != CV_SUCCESS) {
+        if (MODEL.n_states && stepper_restart(inst, inst->time) != 0) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "CVODE could not restart at t = %.9g: %s", inst->time, inst->message);
+            return fail(inst, "the integrator could not restart at t = %.9g: %s", inst->time,
+                        stepper_message(inst->stepper));
         }
         inst->needs_reinit = 0;
     }
     if (MODEL.n_states && h > 0.0) {
         double t_reached = inst->time;
-        CVodeSetStopTime(inst->cvode, t_end);
-        int flag = CVode(inst->cvode, t_end, inst->y, &t_reached, CV_NORMAL);
-        if (flag == CV_ROOT_RETURN) {
-            int found[16] = {0};
-            CVodeGetRootInfo(inst->cvode, found);
-            inst->message[0] = '\0';
-            for (int i = 0; i < MODEL.n_roots && i < 16; i++)
-                if (found[i]) MODEL.root_failure(inst, t_reached, y, i);
-            inst->mode = MODE_ERROR;
+        int which[16] = {0};
+        for (;;) {
+            double t_stop = (inst->free_running && isfinite(inst->stop_time) && inst->stop_time > t_end)
+                                ? inst->stop_time : t_end;
+            StepperResult r = stepper_advance(inst->stepper, t_end, t_stop, &t_reached, which);
+            if (r == STEPPER_REACHED) break;
             inst->time = t_reached;
-            return fail(inst, "stopped at t = %.9g: %s", t_reached, inst->message);
-        }
-        if (flag < 0) {
+            if (r == STEPPER_ROOT) {
+                int stop = 0;
+                inst->message[0] = '\0';
+                for (int i = 0; i < MODEL.n_roots && i < 16; i++)
+                    if (which[i] && MODEL.on_root(inst, t_reached, y, i) != MODEL_OK) stop = 1;
+                if (!stop) continue;
+                inst->mode = MODE_ERROR;
+                return fail(inst, "stopped at t = %.9g: %s", t_reached, inst->message);
+            }
             inst->mode = MODE_ERROR;
-            return fail(inst, "integration failed at t = %.9g (CVODE flag %d): %s", t_reached, flag,
-                        inst->message[0] ? inst->message : "no further detail");
+            return fail(inst, "integration failed at t = %.9g: %s", t_reached,
+                        inst->message[0] ? inst->message : stepper_message(inst->stepper));
         }
     }
     inst->time = t_end;

@@ -25,7 +25,8 @@ void inst_free(Instance *inst);
 Status inst_reset(Instance *inst);
 void inst_set_logging(Instance *inst, int on);
 
-Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start);
+Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start,
+                  int stop_defined, double t_stop);
 Status inst_enter_initialization(Instance *inst);
 Status inst_exit_initialization(Instance *inst);
 Status inst_terminate(Instance *inst);

@@ -9,6 +9,8 @@
 
 #include <stddef.h>
 
+#include "stepper.h"
+
 typedef enum { CAUS_INDEPENDENT, CAUS_PARAMETER, CAUS_INPUT, CAUS_OUTPUT } Causality;
 typedef enum { VAR_FIXED, VAR_TUNABLE, VAR_CONTINUOUS } Variability;
 
@@ -35,8 +37,9 @@ typedef struct {
     int n_vars;
     int n_states;             /* CVODE states; 0 for an algebraic model */
     const double *state_scale; /* typical magnitude of each state: atol_i = rtol * scale_i */
-    int stiff;                /* 1: BDF, 0: Adams-Moulton (both with the dense linear solver) */
+    StepMethod method;        /* the integrator (core/stepper.h) */
     int max_order;            /* CVODE's maximum order; 0 for its default (12 Adams, 5 BDF) */
+    int erk_table;            /* STEP_ERK: the ARKODE Butcher table (an ARKODE_ERKTableID) */
     size_t data_size;         /* bytes of model-private data per instance: zeroed once at
                                * instantiation, kept across Reset (initialize must set it up) */
     int feedthrough;          /* 1: outputs depend on the inputs directly, so GetReal after
@@ -59,8 +62,12 @@ typedef struct {
      * evaluated by CVODE between steps. n_roots may be 0. */
     int n_roots;
     int (*roots)(Instance *inst, double t, const double *y, double *g);
-    /* Say why root i ended the run (inst_fail); returns MODEL_ERROR. */
-    int (*root_failure)(Instance *inst, double t, const double *y, int i);
+    /* Root i crossed zero at t: say why it ends the run (inst_fail, MODEL_ERROR), or return
+     * MODEL_OK to go on (a root that only marks an event, e.g. a turning point). */
+    int (*on_root)(Instance *inst, double t, const double *y, int i);
+    /* After every accepted internal step from t_prev to t (the dense output over it is
+     * inst_dense); MODEL_ERROR (with inst_fail) ends the run. May be NULL. */
+    int (*on_step)(Instance *inst, double t_prev, double t, const double *y);
     /* Free what the model allocated in its data (at FreeInstance). May be NULL. */
     void (*release)(Instance *inst);
 } ModelSpec;
@@ -75,5 +82,7 @@ void *inst_data(Instance *inst);                 /* model-private data */
 int inst_fail(Instance *inst, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 /* Check a parameter against a bound the variable table cannot state (e.g. a relation). */
 int inst_check(Instance *inst, int ok, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* The solution at t within the last internal step (from on_step); 0 on success. */
+int inst_dense(Instance *inst, double t, double *y);
 
 #endif

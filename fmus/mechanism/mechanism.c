@@ -46,6 +46,11 @@ void mech_params_default(MechParams *p) {
 }
 
 void mech_params_update(MechParams *p) {
+    p->cos_theta4_rest = cos(p->theta4_rest);
+    p->sin_theta4_rest = sin(p->theta4_rest);
+    p->cos_q4_rest = cos(p->q4_rest);
+    p->sin_q4_rest = sin(p->q4_rest);
+    for (int i = 0; i < 4; i++) p->inv_l[i] = 1.0 / p->l[i];
     /* masses and inertias of links 3 (top) and 4 (bottom) scale with their depth */
     const double scale[4] = {1.0, 1.0, p->delta_t / p->delta_ref, p->delta_b / p->delta_ref};
     for (int i = 0; i < 4; i++) {

@@ -44,6 +44,8 @@ typedef struct {
     /* derived by mech_params_update */
     double m[4], Jc[4];
     double c[4][4]; /* M_th[j][k] = c[j][k] cos(th_j - th_k) */
+    double cos_theta4_rest, sin_theta4_rest, cos_q4_rest, sin_q4_rest;
+    double inv_l[4]; /* 1 / l */
 } MechParams;
 
 /* SPEC defaults: Table 1 of the paper, the calibrated pivots and rest angles. */

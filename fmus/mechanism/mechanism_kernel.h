@@ -33,11 +33,12 @@ static int MF(dyad_direction)(const MREAL P[2], const MREAL Q[2], double la, dou
     MREAL dx = Q[0] - P[0], dy = Q[1] - P[1];
     MREAL rho = M_SQRT(dx * dx + dy * dy);
     if (M_RE(rho) <= 0.0) return 0;
-    MREAL cb = (la * la + rho * rho - lb * lb) / (2.0 * la * rho);
+    MREAL ir = 1.0 / rho;
+    MREAL cb = (la * la + rho * rho - lb * lb) * (0.5 / la) * ir;
     if (!(fabs(M_RE(cb)) < 1.0)) return 0;
     MREAL sb = M_SQRT(1.0 - cb * cb);
-    *c = (dx * cb - dy * sb) / rho;
-    *s = (dy * cb + dx * sb) / rho;
+    *c = (dx * cb - dy * sb) * ir;
+    *s = (dy * cb + dx * sb) * ir;
     return 1;
 }
 
@@ -160,21 +161,93 @@ void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], M
     dyn->potential = 0.5 * p->k_b * wb * wb + 0.5 * p->k_t * wt * wt;
 }
 
+/* The dyad directions at chi and what the zero dynamics needs of the pose: J_th = d th / d chi
+ * and sin q2, sin q4 (no angle: the springs below work on sines and cosines). */
+static MechStatus MF(dyads)(const MechParams *p, const MREAL chi[2], MREAL c[4], MREAL s[4],
+                            MREAL Jth[4][2], MREAL *sin_q2, MREAL *sin_q4) {
+    const double *l = p->l;
+    const MREAL A[2] = {p->A[0], p->A[1]};
+    const MREAL B[2] = {p->B[0], p->B[1]};
+    if (!MF(dyad_direction)(A, chi, l[0], l[1], &c[0], &s[0])) return MECH_IK_DYAD1;
+    c[1] = (chi[0] - (A[0] + l[0] * c[0])) * p->inv_l[1];
+    s[1] = (chi[1] - (A[1] + l[0] * s[0])) * p->inv_l[1];
+    if (!MF(dyad_direction)(chi, B, l[2], l[3], &c[2], &s[2])) return MECH_IK_DYAD2;
+    c[3] = (B[0] - (chi[0] + l[2] * c[2])) * p->inv_l[3];
+    s[3] = (B[1] - (chi[1] + l[2] * s[2])) * p->inv_l[3];
+    /* K1 = [l1 e_perp1, l2 e_perp2], K2 = -[l3 e_perp3, l4 e_perp4]; J_th = [K1^-1; K2^-1] */
+    *sin_q2 = s[1] * c[0] - c[1] * s[0];
+    *sin_q4 = s[3] * c[2] - c[3] * s[2];
+    MREAL r1 = 1.0 / *sin_q2, r2 = 1.0 / *sin_q4; /* det K1 = l1 l2 sin q2, det K2 = l3 l4 sin q4 */
+    const double *il = p->inv_l;
+    Jth[0][0] = c[1] * r1 * il[0], Jth[0][1] = s[1] * r1 * il[0];
+    Jth[1][0] = -c[0] * r1 * il[1], Jth[1][1] = -s[0] * r1 * il[1];
+    Jth[2][0] = -c[3] * r2 * il[2], Jth[2][1] = -s[3] * r2 * il[2];
+    Jth[3][0] = c[2] * r2 * il[3], Jth[3][1] = s[2] * r2 * il[3];
+    if (fabs(M_RE(*sin_q2)) < MECH_SIN_MIN) return MECH_SINGULAR_Q2;
+    if (fabs(M_RE(*sin_q4)) < MECH_SIN_MIN) return MECH_SINGULAR_Q4;
+    return MECH_OK;
+}
+
+/* The zero dynamics needs only the first column of M_chi, n_chi at chi_d = e1, G_chi and
+ * B_chi: computed directly, about three times cheaper than mech_pose + mech_dynamics (the
+ * same equations; the tests hold the two against each other and against SPEC). */
 MechStatus MF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
-    MPOSE pose;
-    MDYN dyn;
+    const double *l = p->l;
     const MREAL chi[2] = {x, ry};
-    const MREAL unit[2] = {1.0, 0.0};
-    MechStatus st = MF(pose)(p, chi, &pose);
+    MREAL c[4], s[4], Jth[4][2], sin_q2, sin_q4;
+    MechStatus st = MF(dyads)(p, chi, c, s, Jth, &sin_q2, &sin_q4);
     if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) return st;
-    MF(dynamics)(p, &pose, unit, &dyn);
-    /* Bperp = (B2, -B1) annihilates B_chi and fixes the scale of alpha, beta, gamma */
-    MREAL b1 = dyn.Bc[0], b2 = dyn.Bc[1];
-    zd->alpha = b2 * dyn.M[0][0] - b1 * dyn.M[1][0];
-    zd->beta = b2 * dyn.n[0] - b1 * dyn.n[1];
-    zd->gamma = b2 * dyn.G[0] - b1 * dyn.G[1];
-    zd->tau_a = dyn.M[0][0] * dyn.n[1] - dyn.M[1][0] * dyn.n[0];
-    zd->tau_b = dyn.M[0][0] * dyn.G[1] - dyn.M[1][0] * dyn.G[0];
+
+    /* chi_d = e1: th_d = J_th e1 and the velocity-product term omega_th */
+    MREAL thd[4], sq[4], om[4];
+    for (int i = 0; i < 4; i++) thd[i] = Jth[i][0], sq[i] = thd[i] * thd[i];
+    MREAL w12x = l[0] * c[0] * sq[0] + l[1] * c[1] * sq[1], w12y = l[0] * s[0] * sq[0] + l[1] * s[1] * sq[1];
+    MREAL w34x = -l[2] * c[2] * sq[2] - l[3] * c[3] * sq[3], w34y = -l[2] * s[2] * sq[2] - l[3] * s[3] * sq[3];
+    /* omega_th12 = K1^-1 w12, omega_th34 = K2^-1 w34 (K^-1 rows are the rows of J_th) */
+    om[0] = Jth[0][0] * w12x + Jth[0][1] * w12y;
+    om[1] = Jth[1][0] * w12x + Jth[1][1] * w12y;
+    om[2] = Jth[2][0] * w34x + Jth[2][1] * w34y;
+    om[3] = Jth[3][0] * w34x + Jth[3][1] * w34y;
+
+    /* v = M_th th_d, h = M_th omega_th + centripetal terms, from cos/sin of th_j - th_k */
+    MREAL v[4], h[4];
+    for (int j = 0; j < 4; j++) {
+        v[j] = p->c[j][j] * thd[j];
+        h[j] = p->c[j][j] * om[j];
+    }
+    for (int j = 0; j < 4; j++) {
+        for (int k = j + 1; k < 4; k++) {
+            MREAL cd = c[j] * c[k] + s[j] * s[k], sd = s[j] * c[k] - c[j] * s[k];
+            MREAL cc = p->c[j][k] * cd, cs = p->c[j][k] * sd;
+            v[j] += cc * thd[k], v[k] += cc * thd[j];
+            h[j] += cc * om[k] + cs * sq[k];
+            h[k] += cc * om[j] - cs * sq[j];
+        }
+    }
+
+    /* springs: th4 - theta4_rest and q4 - q4_rest, wrapped to (-pi, pi] by atan2 */
+    MREAL cq4 = c[3] * c[2] + s[3] * s[2];
+    MREAL wb = M_ATAN2(s[3] * p->cos_theta4_rest - c[3] * p->sin_theta4_rest,
+                       c[3] * p->cos_theta4_rest + s[3] * p->sin_theta4_rest);
+    MREAL wt = M_ATAN2(sin_q4 * p->cos_q4_rest - cq4 * p->sin_q4_rest,
+                       cq4 * p->cos_q4_rest + sin_q4 * p->sin_q4_rest);
+    MREAL dV2 = -p->k_t * wt, dV3 = p->k_b * wb + p->k_t * wt;
+
+    MREAL M00 = 0.0, M10 = 0.0, n0 = 0.0, n1 = 0.0;
+    for (int j = 0; j < 4; j++) {
+        M00 += Jth[j][0] * v[j];
+        M10 += Jth[j][1] * v[j];
+        n0 += Jth[j][0] * h[j];
+        n1 += Jth[j][1] * h[j];
+    }
+    MREAL G0 = Jth[2][0] * dV2 + Jth[3][0] * dV3, G1 = Jth[2][1] * dV2 + Jth[3][1] * dV3;
+    /* Bperp = (B2, -B1) annihilates B_chi = grad_chi th1 and fixes the scale of alpha, beta, gamma */
+    MREAL b1 = Jth[0][0], b2 = Jth[0][1];
+    zd->alpha = b2 * M00 - b1 * M10;
+    zd->beta = b2 * n0 - b1 * n1;
+    zd->gamma = b2 * G0 - b1 * G1;
+    zd->tau_a = M00 * n1 - M10 * n0;
+    zd->tau_b = M00 * G1 - M10 * G0;
     if (st != MECH_OK) return st;
     if (M_RE(zd->alpha) == 0.0) return MECH_ALPHA_ZERO;
     return MECH_OK;

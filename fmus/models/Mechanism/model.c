@@ -115,7 +115,7 @@ const ModelSpec MODEL = {
     .n_vars = N_VARS,
     .n_states = 4,
     .state_scale = SCALE,
-    .stiff = 0,
+    .method = STEP_CVODE_ADAMS,
     .data_size = sizeof(MechParams),
     .default_stop = 1.0,
     .default_step = 1e-3,
@@ -126,5 +126,5 @@ const ModelSpec MODEL = {
     .outputs = outputs,
     .n_roots = MECH_N_MARGINS,
     .roots = roots,
-    .root_failure = root_failure,
+    .on_root = root_failure,
 };

@@ -938,7 +938,7 @@ const ModelSpec MODEL = {
     .n_vars = N_VARS,
     .n_states = 0,
     .state_scale = NULL,
-    .stiff = 0,
+    .method = STEP_CVODE_ADAMS,
     .data_size = sizeof(OSData),
     .feedthrough = 1,
     .default_stop = 2.5,
@@ -950,6 +950,6 @@ const ModelSpec MODEL = {
     .outputs = outputs,
     .n_roots = 0,
     .roots = NULL,
-    .root_failure = NULL,
+    .on_root = NULL,
     .release = release,
 };

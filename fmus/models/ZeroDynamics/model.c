@@ -1,17 +1,38 @@
 /* ZeroDynamics: the internal dynamics under perfect tracking of y = r_y,
  *     alpha(x) xdd + beta(x) xd^2 + gamma(x) = 0,
  * started at the reference's turning point (x_c + amplitude, 0), with the reference
- * r_x(s) = x_c + amplitude cos(2 pi s / T_r) and the paper's costs integrated as extra states,
- * so that one doStep over [0, T_r] returns J1 and J2 (paper eqs. 13 and 14). */
+ * r_x(s) = x_c + amplitude cos(2 pi s / T_r) and the paper's costs integrated as extra states
+ * under the integrator's error control, so that one doStep over [0, T_r] returns J1 and J2
+ * (paper eqs. 13 and 14).
+ *
+ * Conditioning. tau_0 = (tau_a xd^2 + tau_b) / alpha and xdd = -(beta xd^2 + gamma) / alpha:
+ * where |alpha| comes close to zero on the orbit (g_y -> 0) the torque spikes and the costs
+ * depend on the step control, not on the design. A design is therefore rejected, with its
+ * reason, when the orbit's alpha_margin = min |alpha| / max |alpha| over the x it sweeps falls
+ * below alpha_margin_min, or its dyad_margin = min(|sin q2|, |sin q4|) below dyad_margin_min.
+ * Both depend on x alone (y = r_y), so they are computed exactly over the swept interval
+ * (turning points from a root function on xd, minimised by Brent's method), not sampled.
+ * tau_peak = max |tau| over [0, t]: the stages flag the steps near the running maximum and
+ * Brent's method refines it on the dense output of that step.
+ */
+#include "../../core/minimize1d.h"
 #include "../mechanism_params.h"
+
+#include <stdio.h> /* arkode_butcher.h needs FILE */
+
+#include <arkode/arkode_butcher_erk.h>
 
 enum {
     VR_X_C = VR_MECH_END, VR_AMPLITUDE, VR_T_R, VR_R_Y,
     VR_Q_X, VR_Q_V, VR_R, VR_S_X, VR_S_V, VR_L_B, VR_L_T, VR_DELTA_MIN,
+    VR_ALPHA_MARGIN_MIN, VR_DYAD_MARGIN_MIN,
     VR_X, VR_XDOT, VR_TAU, VR_R_X, VR_R_XDOT,
     VR_ACCURACY, VR_ENERGY, VR_J1, VR_J2, VR_MASS, VR_M3, VR_M4, VR_OMEGA, VR_X0,
+    VR_TAU_PEAK, VR_ALPHA_MARGIN, VR_DYAD_MARGIN,
     N_VARS
 };
+
+#define ALPHA_MARGIN_DEFAULT 0.1
 
 static const VarInfo VARS[N_VARS] = {
     MECH_PARAM_VARS(VAR_FIXED),
@@ -28,6 +49,10 @@ static const VarInfo VARS[N_VARS] = {
     {"L_b", CAUS_PARAMETER, VAR_FIXED, 200, 0, 1e12, "1/m2", "mass penalty weight on (delta_b - delta_min)^2 in J2"},
     {"L_t", CAUS_PARAMETER, VAR_FIXED, 200, 0, 1e12, "1/m2", "mass penalty weight on (delta_t - delta_min)^2 in J2"},
     {"delta_min", CAUS_PARAMETER, VAR_FIXED, 0.01, 0, 1, "m", "depth at which the mass penalty of J2 vanishes"},
+    {"alpha_margin_min", CAUS_PARAMETER, VAR_FIXED, ALPHA_MARGIN_DEFAULT, 1e-3, 1, "",
+     "reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this"},
+    {"dyad_margin_min", CAUS_PARAMETER, VAR_FIXED, MECH_SIN_MIN, MECH_SIN_MIN, 1, "",
+     "reject the design when |sin q2| or |sin q4| on the orbit falls below this (a dyad near its dead point)"},
     {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "zero-dynamics position xbar"},
     {"xdot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "zero-dynamics velocity xbar'"},
     {"tau", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "feedforward torque tau_0 on the orbit (perfect tracking of y = r_y)"},
@@ -44,35 +69,168 @@ static const VarInfo VARS[N_VARS] = {
     {"Omega", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "1/s2",
      "d/dx (gamma/alpha) at x0: the zero dynamics has a centre at (x0, 0) if Omega > 0"},
     {"x0", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "equilibrium of the zero dynamics, gamma(x0) = 0"},
+    {"tau_peak", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "largest |tau| from 0 to t (peak actuator torque)"},
+    {"alpha_margin", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
+     "min |alpha| / max |alpha| over the x the orbit has swept from 0 to t (1: uniform, 0: g_y = 0)"},
+    {"dyad_margin", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
+     "min(|sin q2|, |sin q4|) over the x the orbit has swept from 0 to t (0: a dyad at its dead point)"},
 };
 
 /* x, xdot, running accuracy cost, running energy */
 static const double SCALE[4] = {1e-3, 1e-2, 1e-3, 1e-4};
 
+/* Exact extremes over a closed x interval of the two domain margins. */
+typedef struct {
+    double lo, hi;                 /* the interval; lo > hi: empty */
+    double alpha_min, alpha_max;   /* of |alpha| */
+    double x_alpha_min;
+    double dyad_min;               /* of min(|sin q2|, |sin q4|), negative out of reach */
+    double x_dyad_min;
+} Extremes;
+
 typedef struct {
     MechParams p;
-    double t0, omega_r; /* reference phase origin and 2 pi / T_r */
-    double alpha_sign;  /* sign of alpha at the start: a change of sign leaves the domain N */
-    double alpha_start; /* |alpha| at the start */
+    double ry, t0, omega_r;   /* reference phase origin and 2 pi / T_r */
+    double alpha_sign;        /* sign of alpha at the start: a change of sign leaves N */
     double x0, Omega;
+    double x_lo, x_hi;        /* the x the orbit has swept so far */
+    Extremes ext;             /* exact margins over [ext.lo, ext.hi] (lazily extended) */
+    double tau_peak;          /* max |tau| over the accepted steps so far */
+    /* stage samples since the last accepted step: they say which steps to look at */
+    double stage_tau_max, stage_alpha_min, stage_alpha_max;
 } ZDData;
 
-/* alpha is held away from zero by this fraction of |alpha| at the start: the orbit ends
- * (infeasible design) when |alpha| falls below it, before g_y = 0 makes xdd blow up. */
-#define ALPHA_MARGIN 1e-3
+/* ---------------------------------------------------------------- margins in x */
 
-/* The zero dynamics at x, failing only where it cannot be evaluated (the root functions
- * end a run at the border of N; CVODE may try states just beyond it). */
-static int zd_at(Instance *inst, const ZDData *d, double x, double ry, MechZD *zd) {
-    MechStatus st = mech_zd(&d->p, x, ry, zd);
+static double abs_alpha(const ZDData *d, double x) {
+    double a;
+    return mech_alpha(&d->p, x, d->ry, &a) == MECH_OK ? fabs(a) : 0.0;
+}
+
+static double dyad_at(const ZDData *d, double x) {
+    const double chi[2] = {x, d->ry};
+    double g[MECH_N_MARGINS];
+    mech_margins(&d->p, chi, g);
+    return fmin(g[0], g[1]);
+}
+
+static double f_alpha(void *ctx, double x) { return abs_alpha(ctx, x); }
+static double f_alpha_neg(void *ctx, double x) { return -abs_alpha(ctx, x); }
+static double f_dyad(void *ctx, double x) { return dyad_at(ctx, x); }
+
+#define GRID_DX 1e-3   /* grid spacing before refinement (alpha varies on a scale of mm) */
+#define GRID_MAX 64
+#define X_TOL 1e-12    /* m: Brent's tolerance in x */
+
+/* The smallest f on [a, b]: the best of a grid, refined by Brent in its two cells. */
+static double grid_min(ScalarFn f, void *ctx, const double *xs, const double *fs, int m,
+                       double *x_at) {
+    int k = 0;
+    for (int i = 1; i < m; i++)
+        if (fs[i] < fs[k]) k = i;
+    double best = fs[k], xb = xs[k];
+    double a = xs[k > 0 ? k - 1 : 0], b = xs[k < m - 1 ? k + 1 : m - 1];
+    if (b > a) {
+        double fv, xv = minimize1d(f, ctx, a, b, X_TOL, 60, &fv);
+        if (fv < best) best = fv, xb = xv;
+    }
+    *x_at = xb;
+    return best;
+}
+
+static void piece_extremes(ZDData *d, double a, double b, Extremes *e) {
+    int m = 2 + (int)ceil((b - a) / GRID_DX);
+    if (m > GRID_MAX) m = GRID_MAX;
+    double xs[GRID_MAX], fa[GRID_MAX], fan[GRID_MAX], fd[GRID_MAX];
+    for (int i = 0; i < m; i++) {
+        xs[i] = (i == m - 1) ? b : a + (b - a) * (double)i / (double)(m - 1);
+        fa[i] = abs_alpha(d, xs[i]);
+        fan[i] = -fa[i];
+        fd[i] = dyad_at(d, xs[i]);
+    }
+    double x_max;
+    e->lo = a, e->hi = b;
+    e->alpha_min = grid_min(f_alpha, d, xs, fa, m, &e->x_alpha_min);
+    e->alpha_max = -grid_min(f_alpha_neg, d, xs, fan, m, &x_max);
+    e->dyad_min = grid_min(f_dyad, d, xs, fd, m, &e->x_dyad_min);
+}
+
+static void merge(Extremes *into, const Extremes *e) {
+    if (into->lo > into->hi) {
+        *into = *e;
+        return;
+    }
+    into->lo = fmin(into->lo, e->lo);
+    into->hi = fmax(into->hi, e->hi);
+    if (e->alpha_min < into->alpha_min) into->alpha_min = e->alpha_min, into->x_alpha_min = e->x_alpha_min;
+    into->alpha_max = fmax(into->alpha_max, e->alpha_max);
+    if (e->dyad_min < into->dyad_min) into->dyad_min = e->dyad_min, into->x_dyad_min = e->x_dyad_min;
+}
+
+/* Extend the exact margins to the swept interval [x_lo, x_hi]. */
+static void update_extremes(ZDData *d) {
+    Extremes piece;
+    if (d->ext.lo > d->ext.hi) {
+        piece_extremes(d, d->x_lo, d->x_hi, &piece);
+        merge(&d->ext, &piece);
+        return;
+    }
+    if (d->x_lo < d->ext.lo) {
+        piece_extremes(d, d->x_lo, d->ext.lo, &piece);
+        merge(&d->ext, &piece);
+    }
+    if (d->x_hi > d->ext.hi) {
+        piece_extremes(d, d->ext.hi, d->x_hi, &piece);
+        merge(&d->ext, &piece);
+    }
+}
+
+static void sweep(ZDData *d, double x) {
+    if (x < d->x_lo) d->x_lo = x;
+    if (x > d->x_hi) d->x_hi = x;
+}
+
+/* The design's conditioning over the orbit so far: MODEL_ERROR naming the cause. */
+static int check_margins(Instance *inst, ZDData *d) {
+    const double *v = inst_values(inst);
+    update_extremes(d);
+    const Extremes *e = &d->ext;
+    if (e->dyad_min < v[VR_DYAD_MARGIN_MIN]) {
+        double chi[2] = {e->x_dyad_min, d->ry}, g[MECH_N_MARGINS];
+        mech_margins(&d->p, chi, g);
+        const char *dyad = g[0] <= g[1] ? "A-C-D" : "B-E-D", *q = g[0] <= g[1] ? "q2" : "q4";
+        if (e->dyad_min <= 0.0)
+            return inst_fail(inst, "the orbit leaves the domain N at x = %.9g (y = r_y = %.9g): the "
+                             "end-effector is out of reach of dyad %s", e->x_dyad_min, d->ry, dyad);
+        return inst_fail(inst, "dyad %s near its dead point at x = %.9g: |sin %s| = %.4g < "
+                         "dyad_margin_min = %g", dyad, e->x_dyad_min, q, e->dyad_min,
+                         v[VR_DYAD_MARGIN_MIN]);
+    }
+    double margin = e->alpha_max > 0.0 ? e->alpha_min / e->alpha_max : 0.0;
+    if (margin < v[VR_ALPHA_MARGIN_MIN])
+        return inst_fail(inst, "ill-conditioned design: |alpha| falls to %.3g %% of its largest "
+                         "value on the orbit at x = %.9g (alpha_margin = %.4g < alpha_margin_min = "
+                         "%g; g_y -> 0, the feedforward torque spikes)",
+                         100.0 * margin, e->x_alpha_min, margin, v[VR_ALPHA_MARGIN_MIN]);
+    return MODEL_OK;
+}
+
+/* ---------------------------------------------------------------- dynamics */
+
+/* The zero dynamics at x, failing only where it cannot be evaluated (the margins end a run
+ * before the border of N; the integrator may try stages just beyond it). */
+static int zd_at(Instance *inst, const ZDData *d, double x, MechZD *zd) {
+    MechStatus st = mech_zd(&d->p, x, d->ry, zd);
     if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
         return inst_fail(inst, "the orbit leaves the domain N at x = %.9g, y = r_y = %.9g: %s", x,
-                         ry, mech_status_text(st));
+                         d->ry, mech_status_text(st));
     if (zd->alpha * d->alpha_sign <= 0.0)
         return inst_fail(inst, "alpha changes sign at x = %.9g (g_y = 0): the orbit leaves the "
                          "domain N", x);
     return MODEL_OK;
 }
+
+static double tau_of(const MechZD *zd, double xd) { return (zd->tau_a * xd * xd + zd->tau_b) / zd->alpha; }
 
 static void reference(const Instance *inst, const ZDData *d, double t, double *r, double *rd) {
     const double *v = inst_values(inst);
@@ -81,24 +239,34 @@ static void reference(const Instance *inst, const ZDData *d, double t, double *r
     *rd = -v[VR_AMPLITUDE] * d->omega_r * sin(phase);
 }
 
+static void reset_stage_samples(ZDData *d) {
+    d->stage_tau_max = 0.0;
+    d->stage_alpha_min = HUGE_VAL;
+}
+
 static int initialize(Instance *inst, double t0, double *y0) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
     MechZD zd;
     mech_params_from_values(v, &d->p);
+    d->ry = v[VR_R_Y];
     d->t0 = t0;
     d->omega_r = 2.0 * MECH_PI / v[VR_T_R];
     y0[0] = v[VR_X_C] + v[VR_AMPLITUDE];
     y0[1] = 0.0;
     y0[2] = 0.0;
     y0[3] = 0.0;
-    MechStatus st = mech_zd(&d->p, y0[0], v[VR_R_Y], &zd);
+    MechStatus st = mech_zd(&d->p, y0[0], d->ry, &zd);
     if (st != MECH_OK)
         return inst_fail(inst, "start (x, y) = (x_c + amplitude, r_y) = (%.9g, %.9g) is outside "
-                         "the domain N: %s", y0[0], v[VR_R_Y], mech_status_text(st));
+                         "the domain N: %s", y0[0], d->ry, mech_status_text(st));
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
-    d->alpha_start = fabs(zd.alpha);
-    st = mech_center(&d->p, v[VR_X_C], v[VR_R_Y], &d->x0, &d->Omega);
+    d->stage_alpha_max = fabs(zd.alpha);
+    d->tau_peak = fabs(tau_of(&zd, 0.0));
+    d->x_lo = d->x_hi = y0[0];
+    d->ext.lo = 1.0, d->ext.hi = 0.0; /* empty */
+    reset_stage_samples(d);
+    st = mech_center(&d->p, v[VR_X_C], d->ry, &d->x0, &d->Omega);
     if (st != MECH_OK)
         return inst_fail(inst, "equilibrium of the zero dynamics near x_c = %.9g: %s", v[VR_X_C],
                          mech_status_text(st));
@@ -107,9 +275,9 @@ static int initialize(Instance *inst, double t0, double *y0) {
 
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     const double *v = inst_values(inst);
-    const ZDData *d = inst_data(inst);
+    ZDData *d = inst_data(inst);
     MechZD zd;
-    if (zd_at(inst, d, y[0], v[VR_R_Y], &zd) != MODEL_OK) return MODEL_RECOVERABLE;
+    if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_RECOVERABLE;
     double xd2 = y[1] * y[1];
     double tau = (zd.tau_a * xd2 + zd.tau_b) / zd.alpha;
     double r, rd;
@@ -119,22 +287,80 @@ static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     ydot[1] = -(zd.beta * xd2 + zd.gamma) / zd.alpha;
     ydot[2] = v[VR_Q_X] * e1 * e1 + v[VR_Q_V] * e2 * e2;
     ydot[3] = tau * tau;
+    d->stage_tau_max = fmax(d->stage_tau_max, fabs(tau));
+    d->stage_alpha_min = fmin(d->stage_alpha_min, fabs(zd.alpha));
+    d->stage_alpha_max = fmax(d->stage_alpha_max, fabs(zd.alpha));
+    return MODEL_OK;
+}
+
+/* -|tau| on the dense output of the last step (for Brent's method). */
+typedef struct {
+    Instance *inst;
+    const ZDData *d;
+} DenseCtx;
+
+static double neg_abs_tau(void *ctx, double t) {
+    DenseCtx *c = ctx;
+    double y[4];
+    MechZD zd;
+    if (inst_dense(c->inst, t, y) != 0) return 0.0;
+    MechStatus st = mech_zd(&c->d->p, y[0], c->d->ry, &zd);
+    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2 || zd.alpha == 0.0) return 0.0;
+    return -fabs(tau_of(&zd, y[1]));
+}
+
+#define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
+#define T_TOL 1e-12     /* s: Brent's tolerance in t */
+
+static int on_step(Instance *inst, double t_prev, double t, const double *y) {
+    ZDData *d = inst_data(inst);
+    const double *v = inst_values(inst);
+    sweep(d, y[0]);
+    if (dyad_at(d, y[0]) < v[VR_DYAD_MARGIN_MIN] ||
+        d->stage_alpha_min < 0.5 * v[VR_ALPHA_MARGIN_MIN] * d->stage_alpha_max) {
+        /* well past a margin: stop now and say exactly where (the margins are exact) */
+        if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
+    }
+    MechZD zd;
+    if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
+    d->tau_peak = fmax(d->tau_peak, fabs(tau_of(&zd, y[1])));
+    if (d->stage_tau_max >= TAU_REFINE * d->tau_peak) {
+        DenseCtx ctx = {inst, d};
+        double f;
+        minimize1d(neg_abs_tau, &ctx, t_prev, t, T_TOL, 60, &f);
+        d->tau_peak = fmax(d->tau_peak, -f);
+    }
+    reset_stage_samples(d);
+    return MODEL_OK;
+}
+
+static int roots(Instance *inst, double t, const double *y, double *g) {
+    (void)inst, (void)t;
+    g[0] = y[1]; /* xd = 0: a turning point, an end of the swept interval */
+    return MODEL_OK;
+}
+
+static int on_root(Instance *inst, double t, const double *y, int i) {
+    (void)t, (void)i;
+    sweep(inst_data(inst), y[0]);
     return MODEL_OK;
 }
 
 static int outputs(Instance *inst, double t, const double *y) {
     const double *v = inst_values(inst);
-    const ZDData *d = inst_data(inst);
+    ZDData *d = inst_data(inst);
     double *out = inst_out(inst);
     MechZD zd;
-    if (zd_at(inst, d, y[0], v[VR_R_Y], &zd) != MODEL_OK) return MODEL_ERROR;
+    sweep(d, y[0]);
+    if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
+    if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     double r, rd;
     reference(inst, d, t, &r, &rd);
     double e1 = y[0] - r, e2 = y[1] - rd;
     double db = v[VR_DELTA_B] - v[VR_DELTA_MIN], dt = v[VR_DELTA_T] - v[VR_DELTA_MIN];
     out[VR_X] = y[0];
     out[VR_XDOT] = y[1];
-    out[VR_TAU] = (zd.tau_a * y[1] * y[1] + zd.tau_b) / zd.alpha;
+    out[VR_TAU] = tau_of(&zd, y[1]);
     out[VR_R_X] = r;
     out[VR_R_XDOT] = rd;
     out[VR_ACCURACY] = y[2] + v[VR_S_X] * e1 * e1 + v[VR_S_V] * e2 * e2;
@@ -146,31 +372,15 @@ static int outputs(Instance *inst, double t, const double *y) {
     out[VR_M4] = d->p.m[3];
     out[VR_OMEGA] = d->Omega;
     out[VR_X0] = d->x0;
+    out[VR_TAU_PEAK] = fmax(d->tau_peak, fabs(out[VR_TAU]));
+    out[VR_ALPHA_MARGIN] = d->ext.alpha_min / d->ext.alpha_max;
+    out[VR_DYAD_MARGIN] = d->ext.dyad_min;
     return MODEL_OK;
 }
 
-static int roots(Instance *inst, double t, const double *y, double *g) {
-    (void)t;
-    const ZDData *d = inst_data(inst);
-    const double ry = inst_values(inst)[VR_R_Y];
-    const double chi[2] = {y[0], ry};
-    double alpha;
-    mech_margins(&d->p, chi, g);
-    MechStatus st = mech_alpha(&d->p, y[0], ry, &alpha);
-    g[MECH_N_MARGINS] = (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
-                            ? fmin(g[0], g[1])
-                            : d->alpha_sign * alpha / d->alpha_start - ALPHA_MARGIN;
-    return MODEL_OK;
-}
-
-static int root_failure(Instance *inst, double t, const double *y, int i) {
-    (void)t;
-    if (i == MECH_N_MARGINS)
-        return inst_fail(inst, "alpha reaches zero at x = %.9g (g_y = 0, the input cannot hold y = r_y): "
-                         "the orbit leaves the domain N", y[0]);
-    return inst_fail(inst, "the orbit leaves the domain N at x = %.9g: %s", y[0],
-                     mech_status_text(mech_margin_status(i)));
-}
+#ifndef ZD_METHOD /* the benchmark builds a CVODE variant: -DZD_METHOD=STEP_CVODE_ADAMS */
+#define ZD_METHOD STEP_ERK
+#endif
 
 const ModelSpec MODEL = {
     .name = "ZeroDynamics",
@@ -178,15 +388,18 @@ const ModelSpec MODEL = {
     .description = "Zero dynamics of the five-bar mechanism under the virtual constraint y = r_y "
                    "(alpha xdd + beta xd^2 + gamma = 0), from (x_c + amplitude, 0), with the "
                    "feedforward torque and the costs J1, J2 of Tilli et al. integrated inside "
-                   "(CVODE Adams, dense Newton).",
+                   "(ARKODE, explicit 8th-order Runge-Kutta pair). Ill-conditioned designs "
+                   "(alpha near zero or a dyad near its dead point on the orbit) are rejected.",
     .vars = VARS,
     .n_vars = N_VARS,
     .n_states = 4,
     .state_scale = SCALE,
-    .stiff = 0,
-    /* at rtol 1e-10 the orbit stays at Adams orders <= 8 (J1 unchanged to the last bit on
-     * the benchmark's designs), and allowing 12 costs ~12 % of an evaluation */
+    .method = ZD_METHOD,
     .max_order = 8,
+#ifndef ZD_TABLE
+#define ZD_TABLE STEPPER_ERK_PD87
+#endif
+    .erk_table = ZD_TABLE,
     .data_size = sizeof(ZDData),
     .default_stop = 0.4579,
     .default_step = 0.4579 / 100,
@@ -195,7 +408,8 @@ const ModelSpec MODEL = {
     .retune = NULL,
     .rhs = rhs,
     .outputs = outputs,
-    .n_roots = MECH_N_MARGINS + 1,
+    .n_roots = 1,
     .roots = roots,
-    .root_failure = root_failure,
+    .on_root = on_root,
+    .on_step = on_step,
 };

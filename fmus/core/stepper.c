@@ -1,0 +1,326 @@
+/* CVODE and ARKODE ERKStep behind one small interface (see stepper.h). */
+#include "stepper.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <arkode/arkode_erkstep.h>
+#include "erk_tables.h"
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_version.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+#include <sunmatrix/sunmatrix_dense.h>
+
+struct Stepper {
+    StepperConfig cfg;
+    StepperCallbacks cb;
+    void *user;
+    SUNContext ctx;
+    void *mem;          /* CVODE or ERKStep memory */
+    N_Vector y, atol, scratch;
+    SUNMatrix jac;      /* CVODE only */
+    SUNLinearSolver ls;
+    SUNNonlinearSolver nls; /* fixed-point iteration for STEP_CVODE_ADAMS_FP */
+    int initialised;    /* the first start has called *Init (later ones re-initialise) */
+    double t;           /* time of stepper_y */
+    double t_done;      /* end of the last internal step (reported to on_step) */
+    double t_begun;     /* its beginning: the dense output covers [t_begun, t_done] */
+    long rhs_evals, rhs_budget;
+    long steps;         /* internal steps towards target: the work limits hold per target, also
+                         * across the returns at roots on the way */
+    double target;
+    char message[256];
+};
+
+static void set_message(Stepper *s, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+static void set_message(Stepper *s, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(s->message, sizeof s->message, fmt, ap);
+    va_end(ap);
+}
+
+static int is_cvode(const Stepper *s) { return s->cfg.method != STEP_ERK; }
+
+/* ---------------------------------------------------------------- SUNDIALS callbacks */
+
+#if SUNDIALS_VERSION_MAJOR >= 7
+static void on_error(int line, const char *func, const char *file, const char *msg,
+                     SUNErrCode code, void *user, SUNContext ctx) {
+    (void)line, (void)file, (void)code, (void)ctx;
+    Stepper *s = user;
+    if (s->message[0] == '\0') set_message(s, "%s: %s", func, msg);
+}
+#else
+static void on_error(int code, const char *module, const char *func, char *msg, void *user) {
+    (void)code, (void)module;
+    Stepper *s = user;
+    if (s->message[0] == '\0') set_message(s, "%s: %s", func, msg);
+}
+#endif
+
+static int rhs_adapter(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
+    Stepper *s = user;
+    if (++s->rhs_evals > s->rhs_budget) {
+        set_message(s, "work limit: more than %ld right-hand-side evaluations in one step of "
+                    "the importer (the problem is too stiff or too long for this horizon)",
+                    s->rhs_budget);
+        return -1;
+    }
+    double *dy = N_VGetArrayPointer(ydot);
+    int rc = s->cb.rhs(s->user, t, N_VGetArrayPointer(y), dy);
+    if (rc != STEPPER_CB_OK) return rc;
+    for (int i = 0; i < s->cfg.n; i++) {
+        if (!isfinite(dy[i])) {
+            set_message(s, "the derivative of state %d is not finite at t = %.9g", i, t);
+            return STEPPER_CB_RECOVERABLE;
+        }
+    }
+    return 0;
+}
+
+static int roots_adapter(sunrealtype t, N_Vector y, sunrealtype *g, void *user) {
+    Stepper *s = user;
+    return s->cb.roots(s->user, t, N_VGetArrayPointer(y), g) == STEPPER_CB_OK ? 0 : -1;
+}
+
+/* ---------------------------------------------------------------- life cycle */
+
+Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callbacks, void *user) {
+    Stepper *s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    s->cfg = *config;
+    s->cb = *callbacks;
+    s->user = user;
+    if (s->cfg.max_rhs <= 0) s->cfg.max_rhs = 30 * s->cfg.max_steps;
+#if SUNDIALS_VERSION_MAJOR >= 7
+    if (SUNContext_Create(SUN_COMM_NULL, &s->ctx)) goto fail;
+    SUNContext_ClearErrHandlers(s->ctx);
+    SUNContext_PushErrHandler(s->ctx, on_error, s);
+#else
+    if (SUNContext_Create(NULL, &s->ctx)) goto fail;
+#endif
+    int n = s->cfg.n;
+    s->y = N_VNew_Serial(n, s->ctx);
+    s->atol = N_VNew_Serial(n, s->ctx);
+    s->scratch = N_VNew_Serial(n, s->ctx);
+    if (!s->y || !s->atol || !s->scratch) goto fail;
+    N_VConst(0.0, s->y);
+    /* one loop per linear combination of stages instead of a chain of axpys; the
+     * integrators clone their work vectors from y */
+    if (N_VEnableFusedOps_Serial(s->y, SUNTRUE) != 0) goto fail;
+    if (s->cfg.method == STEP_CVODE_ADAMS_FP) {
+        s->nls = SUNNonlinSol_FixedPoint(s->y, 0, s->ctx);
+        s->mem = CVodeCreate(CV_ADAMS, s->ctx);
+        if (!s->nls || !s->mem) goto fail;
+    } else if (is_cvode(s)) {
+        s->jac = SUNDenseMatrix(n, n, s->ctx);
+        if (!s->jac) goto fail;
+        s->ls = SUNLinSol_Dense(s->y, s->jac, s->ctx);
+        s->mem = CVodeCreate(s->cfg.method == STEP_CVODE_BDF ? CV_BDF : CV_ADAMS, s->ctx);
+        if (!s->ls || !s->mem) goto fail;
+    }
+    return s;
+fail:
+    stepper_free(s);
+    return NULL;
+}
+
+void stepper_free(Stepper *s) {
+    if (!s) return;
+    if (s->mem) {
+        if (is_cvode(s)) CVodeFree(&s->mem);
+        else ERKStepFree(&s->mem);
+    }
+    if (s->ls) SUNLinSolFree(s->ls);
+    if (s->nls) SUNNonlinSolFree(s->nls);
+    if (s->jac) SUNMatDestroy(s->jac);
+    if (s->scratch) N_VDestroy(s->scratch);
+    if (s->atol) N_VDestroy(s->atol);
+    if (s->y) N_VDestroy(s->y);
+    if (s->ctx) SUNContext_Free(&s->ctx);
+    free(s);
+}
+
+double *stepper_y(Stepper *s) { return N_VGetArrayPointer(s->y); }
+const char *stepper_message(const Stepper *s) { return s->message; }
+
+static int start_cvode(Stepper *s, double t) {
+    int flag;
+    if (s->initialised) return CVodeReInit(s->mem, t, s->y);
+    flag = CVodeInit(s->mem, rhs_adapter, t, s->y);
+    if (flag == CV_SUCCESS) flag = CVodeSetUserData(s->mem, s);
+    if (flag == CV_SUCCESS)
+        flag = s->nls ? CVodeSetNonlinearSolver(s->mem, s->nls) : CVodeSetLinearSolver(s->mem, s->ls, s->jac);
+    if (flag == CV_SUCCESS) flag = CVodeSetMaxNumSteps(s->mem, s->cfg.max_steps);
+    if (flag == CV_SUCCESS) flag = CVodeSetMaxHnilWarns(s->mem, -1);
+    if (flag == CV_SUCCESS && s->cfg.max_order > 0) flag = CVodeSetMaxOrd(s->mem, s->cfg.max_order);
+    if (flag == CV_SUCCESS && s->cfg.n_roots > 0) flag = CVodeRootInit(s->mem, s->cfg.n_roots, roots_adapter);
+#if SUNDIALS_VERSION_MAJOR < 7
+    if (flag == CV_SUCCESS) flag = CVodeSetErrHandlerFn(s->mem, on_error, s);
+#endif
+    return flag;
+}
+
+static int start_erk(Stepper *s, double t) {
+    int flag;
+    if (s->initialised) return ERKStepReInit(s->mem, rhs_adapter, t, s->y);
+    s->mem = ERKStepCreate(rhs_adapter, t, s->y, s->ctx);
+    if (!s->mem) return -1;
+    flag = ERKStepSetUserData(s->mem, s);
+    if (flag == ARK_SUCCESS && s->cfg.erk_table >= 0)
+        flag = ERKStepSetTableNum(s->mem, (ARKODE_ERKTableID)s->cfg.erk_table);
+    if (flag == ARK_SUCCESS && s->cfg.erk_table < 0) {
+        ARKodeButcherTable table =
+            s->cfg.erk_table == STEPPER_ERK_PD87
+                ? ARKodeButcherTable_Create(PD87_STAGES, PD87_ORDER, PD87_EMBEDDED_ORDER,
+                                            (sunrealtype *)PD87_C, (sunrealtype *)PD87_A,
+                                            (sunrealtype *)PD87_B, (sunrealtype *)PD87_D)
+                : ARKodeButcherTable_Create(DOP853_STAGES, DOP853_ORDER, DOP853_EMBEDDED_ORDER,
+                                            (sunrealtype *)DOP853_C, (sunrealtype *)DOP853_A,
+                                            (sunrealtype *)DOP853_B, (sunrealtype *)DOP853_D);
+        flag = table ? ERKStepSetTable(s->mem, table) : -1; /* ERKStep keeps its own copy */
+        ARKodeButcherTable_Free(table);
+    }
+    if (flag == ARK_SUCCESS) flag = ERKStepSetMaxNumSteps(s->mem, s->cfg.max_steps);
+    if (flag == ARK_SUCCESS) flag = ERKStepSetMaxHnilWarns(s->mem, -1);
+    /* cubic Hermite dense output: degrees 4 and 5 cost two more right-hand sides at every
+     * evaluation (root finding evaluates it after every step) */
+    if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
+    if (flag == ARK_SUCCESS && s->cfg.n_roots > 0) flag = ERKStepRootInit(s->mem, s->cfg.n_roots, roots_adapter);
+    if (flag == ARK_SUCCESS && s->cfg.n_roots > 0) flag = ERKStepSetNoInactiveRootWarn(s->mem);
+#if SUNDIALS_VERSION_MAJOR < 7
+    if (flag == ARK_SUCCESS) flag = ERKStepSetErrHandlerFn(s->mem, on_error, s);
+#endif
+    return flag;
+}
+
+int stepper_start(Stepper *s, double t, double rtol, const double *atol) {
+    s->message[0] = '\0';
+    int flag = is_cvode(s) ? start_cvode(s, t) : start_erk(s, t);
+    if (flag != 0) {
+        if (s->message[0] == '\0') set_message(s, "the integrator could not start (flag %d)", flag);
+        return flag;
+    }
+    s->initialised = 1;
+    memcpy(N_VGetArrayPointer(s->atol), atol, sizeof(double) * (size_t)s->cfg.n);
+    flag = is_cvode(s) ? CVodeSVtolerances(s->mem, rtol, s->atol)
+                       : ERKStepSVtolerances(s->mem, rtol, s->atol);
+    if (flag != 0) set_message(s, "the tolerances were refused (flag %d)", flag);
+    s->t = s->t_done = s->t_begun = t;
+    s->rhs_evals = 0;
+    s->target = NAN;
+    return flag;
+}
+
+/* ---------------------------------------------------------------- stepping */
+
+int stepper_dky(Stepper *s, double t, int k, double *out) {
+    N_Vector v = s->scratch;
+    int flag = is_cvode(s) ? CVodeGetDky(s->mem, t, k, v) : ERKStepGetDky(s->mem, t, k, v);
+    if (flag == 0) memcpy(out, N_VGetArrayPointer(v), sizeof(double) * (size_t)s->cfg.n);
+    return flag;
+}
+
+static double internal_time(const Stepper *s) {
+    double t;
+    if (is_cvode(s)) CVodeGetCurrentTime(s->mem, &t);
+    else ERKStepGetCurrentTime(s->mem, &t);
+    return t;
+}
+
+/* Tell on_step about an internal step that ended after t_done (if one did). */
+static int report_step(Stepper *s, double t_returned) {
+    double t_cur = internal_time(s);
+    if (!(t_cur > s->t_done)) return STEPPER_CB_OK;
+    if (!s->cb.on_step) { /* only the interval matters */
+        s->t_begun = s->t_done;
+        s->t_done = t_cur;
+        return STEPPER_CB_OK;
+    }
+    const double *y_end = N_VGetArrayPointer(s->y);
+    if (t_cur != t_returned) { /* a root return: the step went on past the crossing */
+        if (stepper_dky(s, t_cur, 0, N_VGetArrayPointer(s->scratch)) != 0) return STEPPER_CB_FAIL;
+        y_end = N_VGetArrayPointer(s->scratch);
+    }
+    s->t_begun = s->t_done;
+    s->t_done = t_cur;
+    return s->cb.on_step ? s->cb.on_step(s->user, s->t_begun, t_cur, y_end) : STEPPER_CB_OK;
+}
+
+StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
+                              int *which) {
+    s->message[0] = '\0';
+    *t_reached = s->t;
+    if (t_end == s->t) return STEPPER_REACHED; /* a step below the resolution of t */
+    /* one internal step at a time when a callback watches the steps or the target may be
+     * passed; otherwise SUNDIALS' own loop to the stop time */
+    int one_step = s->cb.on_step != NULL || t_stop > t_end;
+    if (!(t_stop >= t_end) || (!(t_end > s->t) && !(one_step && t_end >= s->t_begun))) {
+        set_message(s, "cannot advance from t = %.17g to %.17g with stop time %.17g", s->t, t_end,
+                    t_stop);
+        return STEPPER_FAILED;
+    }
+    if (t_end != s->target) {
+        s->target = t_end;
+        s->rhs_budget = s->rhs_evals + s->cfg.max_rhs;
+        s->steps = 0;
+    }
+    int flag = is_cvode(s) ? CVodeSetStopTime(s->mem, t_stop) : ERKStepSetStopTime(s->mem, t_stop);
+    double t = s->t;
+    while (flag == 0) {
+        if (one_step && s->t_done > s->t_begun && s->t_done >= t_end) {
+            /* the last internal step already passed t_end: interpolate there */
+            if (stepper_dky(s, t_end, 0, N_VGetArrayPointer(s->y)) != 0) {
+                set_message(s, "no dense output at t = %.17g", t_end);
+                return STEPPER_FAILED;
+            }
+            s->t = *t_reached = t_end;
+            return STEPPER_REACHED;
+        }
+        if (is_cvode(s)) flag = CVode(s->mem, t_stop, s->y, &t, one_step ? CV_ONE_STEP : CV_NORMAL);
+        else flag = ERKStepEvolve(s->mem, t_stop, s->y, &t, one_step ? ARK_ONE_STEP : ARK_NORMAL);
+        if (flag < 0) break;
+        s->t = t;
+        if (one_step && report_step(s, t) != STEPPER_CB_OK) {
+            *t_reached = t;
+            return STEPPER_FAILED;
+        }
+        if (flag == CV_ROOT_RETURN) { /* == ARK_ROOT_RETURN */
+            if (which) {
+                if (is_cvode(s)) CVodeGetRootInfo(s->mem, which);
+                else ERKStepGetRootInfo(s->mem, which);
+            }
+            *t_reached = t;
+            return STEPPER_ROOT;
+        }
+        if (t >= t_end && t_stop == t_end) { /* CV_TSTOP_RETURN == ARK_TSTOP_RETURN */
+            s->t = *t_reached = t_end;
+            return STEPPER_REACHED;
+        }
+        if (++s->steps > s->cfg.max_steps) {
+            set_message(s, "work limit: more than %ld internal steps in one step of the importer",
+                        s->cfg.max_steps);
+            *t_reached = t;
+            return STEPPER_FAILED;
+        }
+        flag = 0;
+    }
+    *t_reached = t;
+    if (s->message[0] == '\0') set_message(s, "integrator flag %d", flag);
+    return STEPPER_FAILED;
+}
+
+void stepper_counts(const Stepper *s, long *rhs_evals, long *steps) {
+    *rhs_evals = s->rhs_evals;
+    long n = 0;
+    if (is_cvode(s)) CVodeGetNumSteps(s->mem, &n);
+    else ERKStepGetNumSteps(s->mem, &n);
+    *steps = n;
+}

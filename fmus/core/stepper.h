@@ -1,0 +1,80 @@
+/* One interface to the SUNDIALS integrators an FMU uses: CVODE (Adams or BDF, dense Newton)
+ * and ARKODE ERKStep (explicit Runge-Kutta with an embedded error estimate).
+ *
+ * A stepper owns its SUNDIALS memory (created once, re-initialised by stepper_start, so an
+ * FMU keeps it across Reset) and integrates y' = f(t, y) from stepper_start to each
+ * stepper_advance target. It never steps past the advance's stop time; below it, it may
+ * step past the target and interpolate the state there, so that where the communication
+ * points fall does not change the internal steps (and hence the result at the stop time).
+ * Every advance is bounded: at most max_steps internal steps and max_rhs right-hand-side
+ * evaluations, so a failing problem ends in an error, never in a hang. After every accepted
+ * internal step an optional on_step callback sees the step [t_prev, t] (and may read the
+ * dense output over it with stepper_dky); it can end the advance with an error.
+ */
+#ifndef CORE_STEPPER_H
+#define CORE_STEPPER_H
+
+#include <stddef.h>
+
+typedef enum {
+    STEP_CVODE_ADAMS, /* variable order Adams-Moulton, Newton with a dense linear solve */
+    STEP_CVODE_BDF,   /* BDF for stiff problems, same linear algebra */
+    STEP_CVODE_ADAMS_FP, /* Adams-Moulton with fixed-point iteration: no Jacobian, no solve */
+    STEP_ERK          /* ARKODE ERKStep, explicit embedded Runge-Kutta pair (erk_table) */
+} StepMethod;
+
+/* Pairs ARKODE 6 does not ship (core/erk_tables.h): Prince-Dormand RK8(7)13M and DOP853
+ * with its 5th-order embedding. */
+#define STEPPER_ERK_PD87 (-2)
+#define STEPPER_ERK_DOP853 (-3)
+
+/* Return codes of the callbacks (as SUNDIALS: > 0 asks for a smaller step). */
+enum { STEPPER_CB_OK = 0, STEPPER_CB_RECOVERABLE = 1, STEPPER_CB_FAIL = -1 };
+
+typedef struct {
+    int (*rhs)(void *user, double t, const double *y, double *ydot);
+    /* n_roots root functions: an advance returns at each zero crossing; may be NULL */
+    int (*roots)(void *user, double t, const double *y, double *g);
+    /* after each accepted internal step from t_prev to t with state y; may be NULL */
+    int (*on_step)(void *user, double t_prev, double t, const double *y);
+} StepperCallbacks;
+
+typedef struct {
+    StepMethod method;
+    int n;            /* states */
+    int n_roots;
+    int max_order;    /* CVODE's maximum order (0: its default) */
+    int erk_table;    /* STEP_ERK: an ARKODE_ERKTableID, or one of the STEPPER_ERK_* above */
+    long max_steps;   /* internal steps per advance */
+    long max_rhs;     /* right-hand-side evaluations per advance (0: 20 per step allowed) */
+} StepperConfig;
+
+typedef enum {
+    STEPPER_REACHED = 0, /* at t_end */
+    STEPPER_ROOT,        /* a root function crossed zero: *t_reached is the crossing */
+    STEPPER_FAILED       /* the integrator or a callback failed: see stepper_message */
+} StepperResult;
+
+typedef struct Stepper Stepper;
+
+/* NULL if out of memory. user is passed to every callback. */
+Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callbacks, void *user);
+void stepper_free(Stepper *s);
+
+/* The state vector: fill it before stepper_start; it holds the solution after an advance. */
+double *stepper_y(Stepper *s);
+/* (Re)start at t from stepper_y with relative tolerance rtol and absolute tolerances atol[n]. */
+int stepper_start(Stepper *s, double t, double rtol, const double *atol);
+/* Integrate to t_end (>= the current time), stepping no further than t_stop (>= t_end): with
+ * t_stop > t_end stepper_y(t_end) is interpolated on the internal step that passed it. On
+ * STEPPER_ROOT, which[i] != 0 for the crossing root functions (which may be NULL). */
+StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
+                              int *which);
+/* The k-th derivative of the dense output at t within the last internal step. */
+int stepper_dky(Stepper *s, double t, int k, double *out);
+/* Why the last call failed ("" if it did not). */
+const char *stepper_message(const Stepper *s);
+/* Right-hand-side evaluations and internal steps of the last advance (for the benchmark). */
+void stepper_counts(const Stepper *s, long *rhs_evals, long *steps);
+
+#endif
