@@ -5,7 +5,7 @@
 # A user with their own SUNDIALS (>= 6) skips this by setting SUNDIALS_DIR.
 set -euo pipefail
 prefix=${1:?usage: build_sundials.sh PREFIX}
-[ -f "$prefix/lib/libsundials_cvode.a" ] && exit 0
+[ -f "$prefix/lib/libsundials_cvode.a" ] && [ -f "$prefix/lib/libsundials_arkode.a" ] && exit 0
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 suite=$(. /etc/os-release && echo "$VERSION_CODENAME")
@@ -20,7 +20,7 @@ src=$(find "$work" -maxdepth 1 -type d -name 'sundials-*' | head -n 1)
 cmake -S "$src" -B "$work/build" -G Ninja \
   -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX="$prefix" \
   -DBUILD_SHARED_LIBS=OFF -DBUILD_STATIC_LIBS=ON -DCMAKE_POSITION_INDEPENDENT_CODE=ON \
-  -DBUILD_ARKODE=OFF -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF -DBUILD_KINSOL=OFF \
+  -DBUILD_ARKODE=ON -DBUILD_CVODES=OFF -DBUILD_IDA=OFF -DBUILD_IDAS=OFF -DBUILD_KINSOL=OFF \
   -DBUILD_CVODE=ON -DEXAMPLES_ENABLE_C=OFF -DEXAMPLES_ENABLE_CXX=OFF -DEXAMPLES_INSTALL=OFF \
   -DENABLE_MPI=OFF -DENABLE_OPENMP=OFF -DENABLE_PTHREAD=OFF -DBUILD_FORTRAN_MODULE_INTERFACE=OFF \
   -DSUNDIALS_INDEX_SIZE=64 > "$work/cmake.log"
