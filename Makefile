@@ -10,7 +10,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 SUNDIALS_DIR ?= $(abspath $(BUILD)/sundials)
-APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind
+APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind chromium chromium-driver
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
@@ -20,7 +20,8 @@ RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 setup: system-packages python-env sundials
 
 # Debian packages: compilers, CMake/Ninja for CVODE, valgrind for the leak check, libtbb12
-# for the second co-simulation engine. Skipped when already present.
+# for the second co-simulation engine, chromium and chromium-driver for the browser test of
+# the Pareto front page. Skipped when already present.
 system-packages:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	if [ -n "$$missing" ]; then \

@@ -59,6 +59,7 @@ from tqdm import tqdm
 from .. import plots_pareto
 from ..config import ConfigError, bounds, integer, load_config, number, string, vector
 from ..evaluate import Backend, Counts, DaskBackend, Evaluation, Evaluator
+from ..front_page import write_front_page
 from ..io import config_hash, provenance, write_bytes_atomic, write_csv_atomic, write_json_atomic
 from . import _common as c
 
@@ -576,6 +577,13 @@ def run(
     decision = picks(rows, subset, config)
     decision["reference_designs"] = reference
     write_json_atomic(out / "picks.json", decision)
+    write_front_page(
+        out / "front.csv",
+        out / "picks.json",
+        out / "front.html",
+        objectives=OBJECTIVES,
+        design_variables=NAMES,
+    )
 
     files: list[Path] = []
     if len(rows) < 2:
