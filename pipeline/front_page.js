@@ -30,11 +30,16 @@
     const a = Math.abs(v);
     return a >= 1e5 || a < 1e-3 ? v.toExponential(4) : String(Number(v.toPrecision(6)));
   }
-  const full = (v) => String(v); // shortest text that reads back as the same double
+  // the shortest text that reads back as the same double (exponent below 1e-4)
+  function full(v) {
+    if (typeof v !== "number" || !Number.isFinite(v) || v === 0) return String(v);
+    const a = Math.abs(v);
+    return a < 1e-4 || a >= 1e16 ? v.toExponential() : String(v);
+  }
   function tomlFloat(v) {
     if (Number.isNaN(v)) return "nan";
     if (!Number.isFinite(v)) return v > 0 ? "inf" : "-inf";
-    const s = String(v);
+    const s = full(v);
     return /^-?\d+$/.test(s) ? `${s}.0` : s;
   }
   const tomlString = (s) => `"${String(s).replace(/\\/g, "\\\\").replace(/"/g, '\\"')}"`;
@@ -412,7 +417,7 @@
     if (key === undefined) key = state.selected;
     if (key === null) return "";
     const s = D.snippet;
-    const marks = key >= 0 && rowMarks[key] ? ` (${rowMarks[key].join(", ")})` : "";
+    const marks = key >= 0 && rowMarks[key] ? `: ${rowMarks[key].join(", ")}` : "";
     const name = key >= 0 ? `Pareto front row ${key}${marks}` : EXTRA[-1 - key].label;
     const objectives = OBJ.map((o) => {
       const u = unitOf(o) ? ` ${unitOf(o)}` : "";
@@ -420,7 +425,7 @@
     });
     const width = Math.max(...DES.map((n) => n.length + 3 + tomlFloat(valueOf(key, n)).length));
     const lines = [
-      `# ${key >= 0 ? `${D.source} row ${key} of ${N}${marks.replace(/^ \((.*)\)$/, ": $1")}` : titleOf(key)}`,
+      `# ${key >= 0 ? `${D.source} row ${key} of ${N}${marks}` : titleOf(key)}`,
       ...objectives.map((o) => `#   ${o}`),
       `# For \`${s.command}\`: this table replaces [${s.table}] in ${s.config}.`,
       `[${s.table}]`,
@@ -522,13 +527,15 @@
         if (key !== undefined && key !== null) select(key);
       });
     });
-    api.loadMs = performance.now() - t0;
+    api.loadMs = performance.now(); // since the navigation started: parsing included
+    api.drawMs = performance.now() - t0; // this script: data, hover texts, the four views
     api.ready = true;
   });
 
   const api = {
     ready: false,
     loadMs: null,
+    drawMs: null,
     total: N,
     views: VIEWS.map((v) => v.id),
     shownCount: () => state.shown.length,

@@ -432,6 +432,12 @@ def test_download_button_saves_a_snippet_that_make_stabilize_accepts(run, loaded
     design = loaded_config["design_4p"]
     for n in NAMES:
         assert design[n] == run["front"].loc[row, n], n
+    # every row's snippet, not only this one's, holds its exact doubles
+    snippets = driver.execute_script("return frontPage.shownRows().map(i => frontPage.snippet(i))")
+    assert len(snippets) == len(run["front"])
+    for i, text in enumerate(snippets):
+        table = tomllib.loads(text)["design_4p"]
+        assert [table[n] for n in NAMES] == run["front"].loc[i, NAMES].tolist(), i
     assert (
         loaded_config["design_2p"]
         == load_config(CONFIGS / "stabilize.toml", stabilize.SCHEMA, stabilize._check)["design_2p"]
