@@ -3,7 +3,6 @@ package Interfaces "Partial classes: the parameters and the interface every mode
   extends SynergisticDesign.Icons.InterfacesPackage;
 
   partial model PartialMechanismParameters "The design, geometry and inertia of the five-bar linkage (the parameters every FMU shares)"
-    import SynergisticDesign.Constants.pi;
     parameter SI.RotationalSpringConstant k_b(min = 0, max = 1e3) = 0.1283 "Bottom spring: torsional stiffness between link 4 and the frame, on the absolute angle th4 at B";
     parameter SI.RotationalSpringConstant k_t(min = 0, max = 1e3) = 0 "Top spring: torsional stiffness between links 3 and 4, on the joint angle q4 at E";
     parameter SI.Length delta_b(min = 1e-4, max = 1) = 0.02 "Depth of link 4 (bottom); its mass and inertia scale with delta_b / delta_ref";
@@ -25,8 +24,8 @@ package Interfaces "Partial classes: the parameters and the interface every mode
     parameter SI.MomentOfInertia Jc_3_ref(min = 0, max = 1e2) = 0.035e-3 "Inertia of link 3 about its centre of mass at depth delta_ref" annotation(Dialog(tab = "Inertia"));
     parameter SI.MomentOfInertia Jc_4_ref(min = 0, max = 1e2) = 0.767e-3 "Inertia of link 4 about its centre of mass at depth delta_ref" annotation(Dialog(tab = "Inertia"));
     parameter SI.Length delta_ref(min = 1e-4, max = 1) = 0.02 "Depth at which m_3_ref, m_4_ref, Jc_3_ref, Jc_4_ref hold" annotation(Dialog(tab = "Inertia"));
-    parameter SI.Angle theta4_rest(min = -2*pi, max = 2*pi) = Functions.bottomSpringRestAngle(Constants.chi_centre, {A_x, A_y}, {B_x, B_y}, {l_1, l_2, l_3, l_4}) "Rest angle of the bottom spring (absolute angle th4 of link 4; by default unloaded at the stroke centre)";
-    parameter SI.Angle q4_rest(min = -2*pi, max = 2*pi) = Functions.topSpringRestAngle(Constants.chi_centre, {A_x, A_y}, {B_x, B_y}, {l_1, l_2, l_3, l_4}) "Rest angle of the top spring (joint angle q4 at E; by default unloaded at the stroke centre)";
+    parameter SI.Angle theta4_rest(min = -6.283185307179586, max = 6.283185307179586) = Functions.bottomSpringRestAngle(Constants.chi_centre, {A_x, A_y}, {B_x, B_y}, {l_1, l_2, l_3, l_4}) "Rest angle of the bottom spring (absolute angle th4 of link 4; by default unloaded at the stroke centre)";
+    parameter SI.Angle q4_rest(min = -6.283185307179586, max = 6.283185307179586) = Functions.topSpringRestAngle(Constants.chi_centre, {A_x, A_y}, {B_x, B_y}, {l_1, l_2, l_3, l_4}) "Rest angle of the top spring (joint angle q4 at E; by default unloaded at the stroke centre)";
   protected
     final parameter SI.Position rA[2] = {A_x, A_y} "Ground pivot A";
     final parameter SI.Position rB[2] = {B_x, B_y} "Ground pivot B";
