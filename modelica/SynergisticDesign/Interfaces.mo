@@ -48,7 +48,7 @@ theta4_rest = -1.7122506063179996 rad, q4_rest = -0.7929773792348672 rad.</p>
   end PartialMechanismParameters;
 
   partial model PartialMechanism "The interface of the plant: the parameters, the start state, the torque u and the FMU's outputs"
-    extends PartialMechanismParameters;
+    extends SynergisticDesign.Interfaces.PartialMechanismParameters;
     parameter SI.Position x_start(min = -10, max = 10) = -0.0235 "Initial end-effector position x (joint D)";
     parameter SI.Position y_start(min = -10, max = 10) = 0.175 "Initial end-effector position y (joint D)";
     parameter SI.Velocity xdot_start(min = -100, max = 100) = 0 "Initial end-effector velocity x";
