@@ -430,8 +430,10 @@ def public_interface(name: str) -> dict[str, str]:
                 collect(find_class(base), base)
         for sym_name, sym in cls.symbols.items():
             causal = [p for p in sym.prefixes if p in CAUSALITIES]
-            if sym.visibility.name != "PUBLIC" or not causal or {"final", "constant"} & set(
-                sym.prefixes
+            if (
+                sym.visibility.name != "PUBLIC"
+                or not causal
+                or {"final", "constant"} & set(sym.prefixes)
             ):
                 out.pop(sym_name, None)
                 continue

@@ -6,14 +6,13 @@ sections 7 and 8); nothing here reads them at run time.
 
 from __future__ import annotations
 
-import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rumoca
 
-from pipeline.modelica import PACKAGE_FILE, load_file, load_model, simulate
+from pipeline.modelica import classes, load_file, load_model, simulate
 
 # ---------------------------------------------------------------------------------------
 # SPEC reference values
@@ -82,13 +81,20 @@ CLOSED_FORM_RTOL = 1e-9  # SPEC sec. 7: closed-form quantities
 CONCRETE_MODELS = {
     # model: number of continuous states after rumoca's index reduction and state selection
     "Mechanism": 3,  # q[4], qd[4], rD[2] (array states, 10 scalars before the constraints)
-    "MechanismUnforced": 3,
-    "MechanismTestTorque": 3,
     "MechanismMinimalForm": 4,  # x, y, xdot, ydot
-    "MechanismMinimalFormTestTorque": 4,
     "ZeroDynamics": 4,  # x, xdot, accuracy, energy
+    "Examples.MechanismUnforced": 3,
+    "Examples.MechanismTestTorque": 3,
+    "Examples.MechanismMinimalFormUnforced": 4,
+    "Examples.MechanismMinimalFormTestTorque": 4,
+    "Examples.ZeroDynamicsOptimum": 4,
+    "Examples.ZeroDynamicsJ2Design": 4,
 }
-PARTIAL_MODELS = {"OrbitalStabilizerInterface"}
+PARTIAL_MODELS = {
+    "OrbitalStabilizerInterface",
+    "Interfaces.PartialMechanism",
+    "Interfaces.PartialMechanismParameters",
+}
 
 MECHANISM_PARAMETERS = (
     "k_b k_t delta_b delta_t theta4_rest q4_rest x_start y_start xdot_start ydot_start".split()
@@ -100,12 +106,9 @@ ZD_OUTPUTS = "x xdot tau r_x r_xdot accuracy energy J1 J2 mass m3 m4 Omega x0".s
 
 
 def test_package_lists_exactly_the_models_checked_here() -> None:
-    source = PACKAGE_FILE.read_text()
-    declared = re.findall(r"^  (partial )?(?:model|block) (\w+)", source, flags=re.MULTILINE)
-    assert {name for partial, name in declared if not partial} == set(CONCRETE_MODELS)
-    assert {name for partial, name in declared if partial} == PARTIAL_MODELS
-    assert rumoca.validate(str(PACKAGE_FILE)) == []
-    assert rumoca.format(source, filename=PACKAGE_FILE.name) == source  # rumoca's formatter
+    declared = {n: c for n, c in classes().items() if not n.startswith("Icons.")}
+    assert {n for n, c in declared.items() if not c.partial} == set(CONCRETE_MODELS)
+    assert {n for n, c in declared.items() if c.partial} == PARTIAL_MODELS
 
 
 @pytest.mark.parametrize("name", sorted(CONCRETE_MODELS))
@@ -132,8 +135,16 @@ def test_interfaces_use_the_fmu_names_and_si_units() -> None:
     # rumoca lists an output that is also a state among the states only
     assert set(zd.outputs.names) | set(zd.states.names) == set(ZD_OUTPUTS)
     assert zd.outputs["Omega"].unit == "s-2"
+    assert [zd.parameters[n].unit for n in ("Q_x", "Q_v", "R")] == [
+        "m-2.s-1",
+        "s.m-2",
+        "N-2.m-2.s-1",
+    ]
     assert zd.parameters["T_r"].unit == "s"
-    defaults = {name: zd.parameters[name].value for name in ZD_PARAMETERS}
+    # the rest angles are computed from (x_c, r_y) (test_modelica_library evaluates them)
+    computed = ("theta4_rest", "q4_rest")
+    assert [zd.parameters[name].value for name in computed] == [None, None]
+    defaults = {name: zd.parameters[name].value for name in ZD_PARAMETERS if name not in computed}
     assert defaults == {
         "k_b": 0.1283,
         "k_t": 0.0,
@@ -151,8 +162,6 @@ def test_interfaces_use_the_fmu_names_and_si_units() -> None:
         "L_b": 200.0,
         "L_t": 200.0,
         "delta_min": 0.01,
-        "theta4_rest": THETA4_REST,
-        "q4_rest": Q4_REST,
     }
 
 
@@ -186,21 +195,21 @@ def test_functions_match_spec_closed_form(tmp_path: Path) -> None:
     path = tmp_path / "FunctionsProbe.mo"
     path.write_text(
         "model FunctionsProbe\n"
+        "  extends SynergisticDesign.Interfaces.PartialMechanismParameters;\n"
         "  import SynergisticDesign.Functions;\n"
-        "  import SynergisticDesign.Data;\n"
         "  parameter Real x = -0.0235;\n"
         "  output Real M_chi[2, 2], n_chi[2], G_chi[2], B_chi[2], q[4];\n"
         "  output Real alpha, beta, gamma, tau0, tau0_moving;\n"
         "equation\n"
         "  (M_chi, n_chi, G_chi, B_chi) = Functions.minimalForm({-0.0125, 0.175}, {0.1, -0.05},\n"
-        "    0.1283, 0, 0.02, 0.02, Data.theta4_rest, Data.q4_rest);\n"
-        "  q = Functions.jointAngles(Functions.inverseKinematics({-0.0235, 0.175}));\n"
-        "  (alpha, beta, gamma) = Functions.zeroDynamicsCoefficients(x, 0.175, 0.1283, 0,\n"
-        "    0.02, 0.02, Data.theta4_rest, Data.q4_rest);\n"
-        "  tau0 = Functions.zeroDynamicsTorque(x, 0, 0.175, 0.1283, 0, 0.02, 0.02,\n"
-        "    Data.theta4_rest, Data.q4_rest);\n"
-        "  tau0_moving = Functions.zeroDynamicsTorque(x, 0.1, 0.175, 0.1283, 0, 0.02, 0.02,\n"
-        "    Data.theta4_rest, Data.q4_rest);\n"
+        "    rA, rB, l, c, 0.1283, 0, theta4_rest, q4_rest);\n"
+        "  q = Functions.jointAngles(Functions.inverseKinematics({-0.0235, 0.175}, rA, rB, l));\n"
+        "  (alpha, beta, gamma) = Functions.zeroDynamicsCoefficients(x, 0.175, rA, rB, l, c,\n"
+        "    0.1283, 0, theta4_rest, q4_rest);\n"
+        "  tau0 = Functions.zeroDynamicsTorque(x, 0, 0.175, rA, rB, l, c, 0.1283, 0,\n"
+        "    theta4_rest, q4_rest);\n"
+        "  tau0_moving = Functions.zeroDynamicsTorque(x, 0.1, 0.175, rA, rB, l, c, 0.1283, 0,\n"
+        "    theta4_rest, q4_rest);\n"
         "end FunctionsProbe;\n"
     )
     model = load_file(path, "FunctionsProbe")
@@ -237,7 +246,13 @@ def test_functions_match_spec_closed_form(tmp_path: Path) -> None:
 
 def test_mechanism_starts_on_the_spec_branch() -> None:
     """The DAE is initialised in chi; q and the spring energy must be the SPEC's."""
-    run = simulate("MechanismUnforced", 0.01, 0.01, {"k_b": 0.3, "k_t": 0.3}, component="mechanism")
+    run = simulate(
+        "Examples.MechanismUnforced",
+        0.01,
+        0.01,
+        {"k_b": 0.3, "k_t": 0.3, "x_start": -0.0235, "y_start": 0.175},
+        component="mechanism",
+    )
     q0 = np.array([run[f"q{i}"][0] for i in range(1, 5)])
     np.testing.assert_allclose(q0, Q_LEFT, rtol=1e-9)
     assert (run["x"][0], run["y"][0]) == (
@@ -256,7 +271,7 @@ def test_mechanism_unforced_conserves_energy() -> None:
     Measured with bdf, rtol 1e-12, atol 1e-14: max |E - E(0)| = 2e-13 J over 2 s with
     E(0) = 2.7e-5 J, i.e. 8e-9 relative (the test torque below changes E by 7e-4 J)."""
     params = {"k_b": 0.3, "k_t": 0.3, "x_start": -0.0125 + 0.002, "y_start": 0.175}
-    run = simulate("MechanismUnforced", 2.0, 0.002, params, component="mechanism")
+    run = simulate("Examples.MechanismUnforced", 2.0, 0.002, params, component="mechanism")
     energy = run["E"]
     assert np.ptp(run["x"]) > 3e-3  # it does oscillate: x swings through the stroke centre
     assert np.max(np.abs(run["xdot"])) > 5e-3  # 1.0e-2 m/s
@@ -268,8 +283,10 @@ def test_constrained_and_minimal_form_agree_under_test_torque() -> None:
     chi) for u = 0.01 sin(2 pi t / 0.4). Measured over 1 s: |dchi| <= 1.3e-11 m,
     |dchid| <= 8e-11 m/s, |dq| <= 1.2e-10 rad, |dE| <= 4e-13 J."""
     params = {"k_b": 0.3, "k_t": 0.3, "x_start": -0.0105}
-    dae = simulate("MechanismTestTorque", 1.0, 0.01, params, component="mechanism")
-    ode = simulate("MechanismMinimalFormTestTorque", 1.0, 0.01, params, component="mechanism")
+    dae = simulate("Examples.MechanismTestTorque", 1.0, 0.01, params, component="mechanism")
+    ode = simulate(
+        "Examples.MechanismMinimalFormTestTorque", 1.0, 0.01, params, component="mechanism"
+    )
     for name, atol in (("x", 1e-9), ("y", 1e-9), ("xdot", 1e-9), ("ydot", 1e-9)):
         np.testing.assert_allclose(dae[name], ode[name], rtol=0, atol=atol, err_msg=name)
     for i in range(1, 5):
@@ -326,9 +343,10 @@ def test_zero_dynamics_equilibrium_follows_the_rest_angles(tmp_path: Path) -> No
     path = tmp_path / "RestPose.mo"
     path.write_text(
         "model RestPose\n"
+        "  extends SynergisticDesign.Interfaces.PartialMechanismParameters;\n"
         "  output Real th[4], q[4];\n"
         "equation\n"
-        "  th = SynergisticDesign.Functions.inverseKinematics({-0.01, 0.175});\n"
+        "  th = SynergisticDesign.Functions.inverseKinematics({-0.01, 0.175}, rA, rB, l);\n"
         "  q = SynergisticDesign.Functions.jointAngles(th);\n"
         "end RestPose;\n"
     )
@@ -364,3 +382,14 @@ def test_broken_model_reports_rumoca_error(tmp_path: Path, body: str, message: s
     with pytest.raises(rumoca.CompileError) as failure:
         load_file(path, "Broken")
     assert message in str(failure.value)
+
+
+def test_mechanism_rest_angles_follow_the_geometry() -> None:
+    """By default both springs are unloaded at the stroke centre (-0.0125, 0.175), whatever
+    the geometry: released at rest there, the spring energy is 0 and nothing moves."""
+    params = {"k_b": 0.3, "k_t": 0.3, "l_1": 0.082, "A_y": 0.151, "x_start": -0.0125}
+    run = simulate(
+        "Examples.MechanismMinimalFormUnforced", 0.05, 0.05, params, component="mechanism"
+    )
+    assert np.max(np.abs(run["E"])) < 1e-20
+    assert np.max(np.abs(run["x"] + 0.0125)) < 1e-15

@@ -325,8 +325,10 @@ def test_pymoca_and_rumoca_read_the_same_interface(model):
     interface = mo.public_interface(model)
     assert {n for n, c in interface.items() if c == "input"} == set(compiled.inputs.names)
     outputs = {n for n, c in interface.items() if c == "output"}
-    assert set(compiled.outputs.names) <= outputs <= set(compiled.outputs.names) | set(
-        compiled.states.names
+    assert (
+        set(compiled.outputs.names)
+        <= outputs
+        <= set(compiled.outputs.names) | set(compiled.states.names)
     )
     public_params = {n for n, c in interface.items() if c == "parameter"}
     # rumoca calls the final (protected) parameters structural
