@@ -40,7 +40,7 @@ def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys):
         if r["tolerance"] is not None:
             assert r["passed"] is True and r["max_deviation"] <= r["tolerance"], r
     modelica = [r for r in rows if r["tool"] == "rumoca Modelica vs C FMU"]
-    assert len(modelica) == 2 and all(0 < r["max_deviation"] < 1e-6 for r in modelica)
+    assert len(modelica) == 7 and all(0 < r["max_deviation"] < 1e-6 for r in modelica)
     # the Jacobi vs Gauss-Seidel row shows the coupling delay, O(h) = O(1e-3) relative
     info = [r for r in rows if r["passed"] is None]
     assert len(info) == 1 and 1e-3 < info[0]["max_deviation"] < 0.5

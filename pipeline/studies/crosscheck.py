@@ -3,7 +3,9 @@
   tool                          model                            max deviation  tolerance  pass
   FMI 2 vs FMI 3 (fmpy)         Mechanism, ZeroDynamics, the closed loop            1e-10
   Ecos vs fmpy                  ZeroDynamics (FMI 2, 3), the closed loop (FMI 2, 3)  1e-6
-  rumoca Modelica vs C FMU      Mechanism unforced, ZeroDynamics                     1e-6
+  rumoca Modelica vs C FMU      every simulable model of the library (the examples:     1e-6
+                                the DAE and the minimal form, unforced and under the
+                                test torque; ZeroDynamics at the config's design)
   SSP file (pipeline/ssp.py)    the closed loop in fmpy.ssp and in Ecos vs fmpy      1e-6
   Ecos vs pipeline.closed_loop  the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
 (the closed loop = Mechanism + OrbitalStabilizer at the design of the config)
@@ -28,6 +30,7 @@ from ..config import integer, load_config, number, string, vector
 from ..ecos import ecos_closed_loop, ecos_single, fmpy_jacobi_loop, max_relative_deviation
 from ..fmu import FMU
 from ..io import provenance, write_json_atomic
+from ..modelica import FMU_COMPARISONS, FmuComparison
 from ..paths import ROOT, fmu_path
 
 SCHEMA = {
@@ -52,6 +55,7 @@ SCHEMA = {
         "dt": number(0.01, min=1e-5, max=1.0),
     },
     "zero_dynamics": {"samples": integer(100, min=2, max=100_000)},
+    "modelica": {"hold_step": number(1e-4, min=1e-7, max=1e-2)},
     "tolerances": {
         "fmi2_vs_fmi3": number(1e-10, min=0.0),
         "ecos_vs_fmpy": number(1e-6, min=0.0),
@@ -213,20 +217,22 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
 
         return compare
 
-    def modelica_mech() -> tuple[float, str]:
-        from ..modelica import simulate
+    def modelica(comparison: FmuComparison) -> Comparison:
+        def compare() -> tuple[float, str]:
+            from ..modelica import compare_with_fmu
 
-        ref = simulate("MechanismUnforced", mech_t, mech_dt, mech, component="mechanism",
-                       rtol=rtol)  # fmt: skip
-        fmu = _trajectory(fmu_path("Mechanism"), mech, mech_t, mech_dt, MECH, rtol)
-        return max_relative_deviation(fmu, ref, MECH)
+            if comparison.fmu == "Mechanism":  # the examples' plant at the config's start
+                params, t_end, dt = mech, mech_t, mech_dt
+            elif comparison.model == "ZeroDynamics":  # the config's design
+                params, t_end, dt = design, period, zd_step
+            else:  # the zero-dynamics examples at their own designs and experiments
+                params, t_end, dt = {}, None, None
+            hold = config["modelica"]["hold_step"]
+            result = compare_with_fmu(comparison, fmu_path(comparison.fmu), params, t_end=t_end,
+                                      dt=dt, rtol=rtol, hold_step=hold)  # fmt: skip
+            return result.worst
 
-    def modelica_zd() -> tuple[float, str]:
-        from ..modelica import simulate
-
-        ref = simulate("ZeroDynamics", period, zd_step, design, rtol=rtol)
-        fmu = _trajectory(fmu_path("ZeroDynamics"), design, period, zd_step, ZD, rtol)
-        return max_relative_deviation(fmu, ref, ZD)
+        return compare
 
     f23, ecos, mo = "FMI 2 vs FMI 3 (fmpy)", "Ecos vs fmpy", "rumoca Modelica vs C FMU"
     loop_label = f"closed loop, h = {loop['step']:g} s"
@@ -244,8 +250,7 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
         ("SSP file: Ecos vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("ecos")),
         ("Ecos vs pipeline.closed_loop", loop_label + ": Jacobi vs Gauss-Seidel",
          None, ecos_loop(2, "gauss-seidel")),
-        (mo, "Mechanism, unforced", tol["modelica_vs_fmu"], modelica_mech),
-        (mo, "ZeroDynamics", tol["modelica_vs_fmu"], modelica_zd),
+        *((mo, c.model, tol["modelica_vs_fmu"], modelica(c)) for c in FMU_COMPARISONS),
     ]  # fmt: skip
 
 
