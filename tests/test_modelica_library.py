@@ -52,16 +52,11 @@ FMU_ONLY = {
             "t_turn", "x_turn", "Delta_1", "Delta_2", "Omega", "x0",
         ]
     },
+    # ZeroDynamics' diagnostics of its own integration: the margins it reached (exact minima
+    # over the swept x interval) and the peak torque (refined on its dense output)
+    **{("ZeroDynamics", name): "integration diagnostic" for name in ["tau_peak", "alpha_margin", "dyad_margin"]},
 }  # fmt: skip
 
-# Units the C table declares wrongly: J1 = accuracy + R energy is dimensionless, so the
-# running weights carry the 1/s of the time integral. The ZeroDynamics FMU gives Q_x, Q_v the
-# units of the terminal weights S_x, S_v. Reported; once fmus/models/ZeroDynamics/model.c
-# is corrected, these entries fail and must go.
-UNIT_ERRATA = {
-    ("ZeroDynamics", "Q_x"): ("1/m2", "m-2.s-1"),
-    ("ZeroDynamics", "Q_v"): ("s2/m2", "s.m-2"),
-}
 
 # Outputs whose Modelica type carries the MSL's bound (SI.Mass has min = 0); the FMUs
 # declare no range on any output.
@@ -111,9 +106,7 @@ def test_modelica_declarations_match_the_fmu_model_description(model, declaratio
     for name, d in sorted(decl.items()):
         v = fmu_vars[name]
         unit_fmu, unit_mo = v.unit or "", d.unit
-        if (fmu, name) in UNIT_ERRATA:
-            assert (unit_fmu, unit_mo) == UNIT_ERRATA[(fmu, name)], f"{name}: erratum changed"
-        elif mo.unit_dimensions(unit_fmu) != mo.unit_dimensions(unit_mo):
+        if mo.unit_dimensions(unit_fmu) != mo.unit_dimensions(unit_mo):
             problems.append(f"{name}: unit {unit_fmu!r} (FMU) vs {unit_mo!r} (Modelica)")
         if (v.causality, v.type) != (d.causality, d.type):
             problems.append(f"{name}: {v.causality} {v.type} (FMU) vs {d.causality} {d.type}")

@@ -101,18 +101,27 @@ def failure(run) -> str:
     return str(err.value)
 
 
-def test_zero_dynamics_leaving_the_domain_stops_both_at_the_same_time():
+def test_zero_dynamics_leaving_the_domain_stops_both_at_the_dead_point():
+    """Both reject the design where |sin q2| falls below 0.02: Modelica at the crossing (its
+    assert), the FMU at the end of the internal step that crossed it, naming the exact
+    minimum of |sin q2| over the x the orbit swept."""
     params = {"k_b": 0.2, "delta_b": 0.01, "delta_t": 0.01}
     message_mo = failure(lambda: mo.simulate("ZeroDynamics", 0.4579, 0.004579, params))
     fmu = FMU(built("ZeroDynamics", 2)).instantiate()
     message_fmu = failure(lambda: fmu.run(params, 0.4579, ["J1"]))
     fmu.close()
     for message in (message_mo, message_fmu):
-        assert "the orbit leaves the domain N at x = -0.0370048" in message
-        assert "|sin q2| < 0.02" in message
+        assert "dyad A-C-D near its dead point at x = -0.0370" in message
+    assert "|sin q2| < dyad_margin_min = 0.02" in message_mo
+    sin_q2 = float(re.search(r"\|sin q2\| = ([0-9.]+) < dyad_margin_min = 0.02", message_fmu).group(1))
+    assert 0.0 < sin_q2 < 0.02
     t_mo = float(re.search(r"assert failed at t=([0-9.]+)", message_mo).group(1))
-    t_fmu = float(re.search(r"stopped at t = ([0-9.]+)", message_fmu).group(1))
-    assert t_mo == pytest.approx(t_fmu, abs=1e-8)  # measured: 0.111282555 both
+    t_fmu = float(re.search(r"failed at t = ([0-9.]+)", message_fmu).group(1))
+    x_mo = float(re.search(r"at x = ([-0-9.e]+):", message_mo).group(1))
+    x_fmu = float(re.search(r"at x = ([-0-9.e]+):", message_fmu).group(1))
+    # measured: t 0.111282555 (Modelica) and 0.111652792 (FMU), x 5e-6 m apart
+    assert t_mo <= t_fmu < t_mo + 1e-3
+    assert x_fmu <= x_mo and x_mo - x_fmu < 2e-5
 
 
 @pytest.mark.parametrize(
@@ -148,7 +157,7 @@ def test_plant_driven_into_the_dead_point_stops_both_at_the_same_point(model):
 @pytest.mark.parametrize(
     ("params", "fmu_message"),
     [
-        ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "alpha reaches zero"),
+        ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "ill-conditioned design: |alpha| falls to"),
         ({"amplitude": -0.2}, "outside the domain N: end-effector out of reach of links 1-2"),
         ({"x_c": 0.3, "amplitude": 0.0, **FMU_REST}, "out of reach"),
     ],

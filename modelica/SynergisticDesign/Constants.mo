@@ -3,7 +3,6 @@ package Constants "Constants of the case study and the thresholds of its domain 
   extends SynergisticDesign.Icons.Package;
   constant Real pi = 3.14159265358979323846 "The constant pi (as Modelica.Constants.pi)";
   constant Real sinMin = 0.02 "A dyad is near its dead point when |sin q2| or |sin q4| < sinMin (MECH_SIN_MIN of the C kernel)";
-  constant Real alphaMargin = 1e-3 "The zero dynamics leaves its domain when alpha/alpha(start) < alphaMargin (ALPHA_MARGIN of the ZeroDynamics FMU)";
   constant Integer newtonIterations = 50 "At most this many Newton steps for the equilibrium x0 (as mech_center)";
   constant Real newtonStep(final unit = "m") = 1e-15 "Newton stops after a step |dx| below this";
   constant Real equilibriumRelTol = 1e-12 "Equilibrium accepted when |gamma(x0)| <= equilibriumRelTol |gamma'(x0)| (m) + equilibriumAbsTol";
@@ -17,7 +16,8 @@ reject is rejected here too:</p>
 <li>the domain N of the minimal form: both dyads reachable and |sin q2|, |sin q4| &ge; sinMin
 (a dyad at its dead point makes the Jacobian d th/d chi singular);</li>
 <li>on the zero dynamics, alpha keeps the sign it has at the start and |alpha| stays above
-alphaMargin times its start value (alpha = 0 is g_y = 0: the input cannot hold y = r_y);</li>
+ZeroDynamics.alpha_margin_min times its start value (alpha = 0 is g_y = 0: the input cannot
+hold y = r_y), and the dyads above ZeroDynamics.dyad_margin_min (&ge; sinMin);</li>
 <li>the equilibrium x0 of the zero dynamics: at most newtonIterations Newton steps, stopped
 at a step below newtonStep, accepted if |gamma(x0)| &le; equilibriumRelTol |gamma'(x0)| +
 equilibriumAbsTol.</li>

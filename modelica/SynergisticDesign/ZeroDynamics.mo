@@ -14,6 +14,8 @@ model ZeroDynamics "Zero dynamics on y = r_y, alpha(x) xdd + beta(x) xd^2 + gamm
   parameter Units.PositionCostWeight L_b(max = 1e12) = 200 "Mass penalty weight on (delta_b - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter Units.PositionCostWeight L_t(max = 1e12) = 200 "Mass penalty weight on (delta_t - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter SI.Length delta_min(min = 0, max = 1) = 0.01 "Depth at which the mass penalty of J2 vanishes" annotation(Dialog(group = "Cost weights"));
+  parameter Real alpha_margin_min(min = 1e-3, max = 1) = 0.1 "Reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this" annotation(Dialog(group = "Conditioning"));
+  parameter Real dyad_margin_min(min = Constants.sinMin, max = 1) = Constants.sinMin "Reject the design when |sin q2| or |sin q4| on the orbit falls below this (a dyad near its dead point)" annotation(Dialog(group = "Conditioning"));
   output SI.Position x(start = x_c + amplitude, fixed = true) "Zero-dynamics position xbar";
   output SI.Velocity xdot(start = 0, fixed = true) "Zero-dynamics velocity xbar'";
   output SI.Torque tau "Feedforward torque tau_0 on the orbit (perfect tracking of y = r_y)";
@@ -51,11 +53,13 @@ initial equation
 equation
   // the domain N of the minimal form along the orbit, and alpha away from zero
   (sin_q2, sin_q4) = Functions.dyadSines({x, r_y}, rA, rB, l);
-  assert(sin_q2 >= Constants.sinMin, "the orbit leaves the domain N at x = " + String(x) + ": dyad A-C-D near singular, |sin q2| < " + String(Constants.sinMin));
-  assert(sin_q4 >= Constants.sinMin, "the orbit leaves the domain N at x = " + String(x) + ": dyad B-E-D near singular, |sin q4| < " + String(Constants.sinMin));
+  assert(sin_q2 >= dyad_margin_min, "dyad A-C-D near its dead point at x = " + String(x) + ": |sin q2| < dyad_margin_min = " + String(dyad_margin_min));
+  assert(sin_q4 >= dyad_margin_min, "dyad B-E-D near its dead point at x = " + String(x) + ": |sin q4| < dyad_margin_min = " + String(dyad_margin_min));
   assert(abs(alpha_start) > 0, "start (x, y) = (x_c + amplitude, r_y) = (" + String(x_c + amplitude) + ", " + String(r_y) + ") is outside the domain N: alpha = 0 (g_y = 0)");
-  // alpha/alpha_start >= alphaMargin, without the division
-  assert(alpha*alpha_start >= Constants.alphaMargin*alpha_start^2, "alpha reaches zero at x = " + String(x) + " (g_y = 0, the input cannot hold y = r_y): the orbit leaves the domain N");
+  // alpha keeps its sign and |alpha| >= alpha_margin_min |alpha(start)|, without a division.
+  // The FMU takes the largest |alpha| on the swept interval as the reference (>= |alpha(start)|),
+  // so it rejects every design this assert rejects.
+  assert(alpha*alpha_start >= alpha_margin_min*alpha_start^2, "ill-conditioned design: |alpha| falls below alpha_margin_min = " + String(alpha_margin_min) + " of its start value at x = " + String(x) + " (g_y -> 0)");
   // zero dynamics (paper sec. 3)
   der(x) = xdot;
   (alpha, beta, gamma) = Functions.zeroDynamicsCoefficients(x, r_y, rA, rB, l, c, k_b, k_t, theta4_rest, q4_rest);
@@ -99,9 +103,13 @@ weights.</p>
 <p>At initialisation the model finds the equilibrium x0 of the zero dynamics (Newton on gamma from
 x_c, <a href=\"modelica://SynergisticDesign.Functions.zeroDynamicsCentre\">Functions.zeroDynamicsCentre</a>)
 and Omega = d/dx(gamma/alpha) at x0: Omega &gt; 0 means a centre, i.e. periodic orbits.</p>
-<p>Domain: the orbit must stay in the domain N of the minimal form (|sin q2|, |sin q4| &ge;
-0.02 on y = r_y) and alpha must keep its sign, |alpha| &ge; 1e-3 |alpha(start)|; the model
-asserts both, as the FMU's root functions end its run.</p>
+<p>Domain and conditioning: the orbit must keep both dyads away from their dead points
+(|sin q2|, |sin q4| &ge; dyad_margin_min, at least 0.02 on y = r_y) and |alpha| away from zero
+(|alpha| &ge; alpha_margin_min |alpha(start)|: near alpha = 0, i.e. g_y = 0, the feedforward
+torque spikes and the costs are not resolved). The model asserts both; the FMU rejects the
+design with the same thresholds, measuring alpha against its largest value on the orbit, and
+reports the margins it reached (alpha_margin, dyad_margin) and the peak torque tau_peak: these
+diagnostics of its integration have no counterpart here.</p>
 <p>By default the spring rest angles follow x_c and r_y: both springs are unloaded at the
 stroke centre (x_c, r_y), so x0 = x_c. The FMU's defaults are the same numbers for the default
 x_c, r_y; after changing x_c or r_y, set theta4_rest and q4_rest explicitly to keep the
