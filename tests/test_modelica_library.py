@@ -54,7 +54,10 @@ FMU_ONLY = {
     },
     # ZeroDynamics' diagnostics of its own integration: the margins it reached (exact minima
     # over the swept x interval) and the peak torque (refined on its dense output)
-    **{("ZeroDynamics", name): "integration diagnostic" for name in ["tau_peak", "alpha_margin", "dyad_margin"]},
+    **{
+        ("ZeroDynamics", name): "integration diagnostic"
+        for name in ["tau_peak", "alpha_margin", "dyad_margin"]
+    },
 }  # fmt: skip
 
 

@@ -113,7 +113,8 @@ def test_zero_dynamics_leaving_the_domain_stops_both_at_the_dead_point():
     for message in (message_mo, message_fmu):
         assert "dyad A-C-D near its dead point at x = -0.0370" in message
     assert "|sin q2| < dyad_margin_min = 0.02" in message_mo
-    sin_q2 = float(re.search(r"\|sin q2\| = ([0-9.]+) < dyad_margin_min = 0.02", message_fmu).group(1))
+    found = re.search(r"\|sin q2\| = ([0-9.]+) < dyad_margin_min = 0.02", message_fmu)
+    sin_q2 = float(found.group(1))
     assert 0.0 < sin_q2 < 0.02
     t_mo = float(re.search(r"assert failed at t=([0-9.]+)", message_mo).group(1))
     t_fmu = float(re.search(r"failed at t = ([0-9.]+)", message_fmu).group(1))
@@ -157,7 +158,10 @@ def test_plant_driven_into_the_dead_point_stops_both_at_the_same_point(model):
 @pytest.mark.parametrize(
     ("params", "fmu_message"),
     [
-        ({"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005}, "ill-conditioned design: |alpha| falls to"),
+        (
+            {"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005},
+            "ill-conditioned design: |alpha| falls to",
+        ),
         ({"amplitude": -0.2}, "outside the domain N: end-effector out of reach of links 1-2"),
         ({"x_c": 0.3, "amplitude": 0.0, **FMU_REST}, "out of reach"),
     ],
