@@ -21,7 +21,7 @@ CFLAGS += -std=c11 -Wall -Wextra -Werror -fPIC -fvisibility=hidden
 CPPFLAGS += -I$(FMI_HEADERS) -I$(SUNDIALS_DIR)/include
 LDLIBS := $(SUNDIALS_LIBS) -lm
 
-CORE_SRC := core/instance.c core/stepper.c core/minimize1d.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
+CORE_SRC := core/instance.c core/stepper.c core/minimize1d.c core/chebyshev.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
 HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h)
 OBJ := $(OUT)/obj
 

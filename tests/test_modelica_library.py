@@ -198,7 +198,7 @@ def test_every_simulable_model_has_an_experiment_and_is_compared_with_an_fmu():
     for name in sorted(concrete):
         exp = mo.experiment(name)
         assert exp is not None, f"{name} has no experiment annotation"
-        assert exp.stop > exp.start == 0.0 and exp.interval and exp.tolerance == 1e-10, name
+        assert exp.stop > exp.start == 0.0 and exp.interval and exp.tolerance <= 1e-9, name
 
 
 @pytest.mark.parametrize("model", ["Mechanism", "MechanismMinimalForm", "ZeroDynamics"])

@@ -141,7 +141,7 @@ def test_archive_equals_brute_force_nondominated_set():
 def test_rows_reproduce_through_the_fmu(local_run):
     """Re-evaluating every row through a fresh serial evaluator: 1e-9 relative."""
     front = local_run["front"]
-    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-10) as ev:
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev:  # the run's
         results = ev.evaluate_many(front[NAMES].to_numpy(), workers=1)
     assert all(r.feasible for r in results)
     for name in [*OBJ, "J1", "J2", "m3", "m4", "Omega"]:
@@ -283,7 +283,7 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
         backend = DaskBackend()  # the address from DASK_SCHEDULER
         try:
             assert backend.address == cluster.scheduler_address and backend.workers == 2
-            with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-10) as ev:
+            with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev:  # the run's
                 serial = ev.evaluate_many(designs, workers=1)
                 dask_results = ev.evaluate_many(designs, backend=backend, chunk_size=7)
         finally:

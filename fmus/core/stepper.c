@@ -170,7 +170,11 @@ static int start_cvode(Stepper *s, double t) {
 
 static int start_erk(Stepper *s, double t) {
     int flag;
-    if (s->initialised) return ERKStepReInit(s->mem, rhs_adapter, t, s->y);
+    if (s->initialised) {
+        flag = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
+        if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
+        return flag;
+    }
     s->mem = ERKStepCreate(rhs_adapter, t, s->y, s->ctx);
     if (!s->mem) return -1;
     flag = ERKStepSetUserData(s->mem, s);

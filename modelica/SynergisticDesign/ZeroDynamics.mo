@@ -83,7 +83,7 @@ equation
   m4 = m[4];
   x0 = x_centre;
   Omega = Omega_centre;
-  annotation(experiment(StartTime = 0, StopTime = 0.4579, Interval = 0.004579, Tolerance = 1e-10), Documentation(info = "<html>
+  annotation(experiment(StartTime = 0, StopTime = 0.4579, Interval = 0.004579, Tolerance = 1e-9), Documentation(info = "<html>
 <p>The internal dynamics of the mechanism under perfect tracking of the virtual holonomic
 constraint y = r_y (SPEC sec. 5-6), kept by the feedforward torque tau = tau_0(x, xdot):</p>
 <pre>
@@ -97,7 +97,7 @@ r_x(t) = x_c + amplitude cos(2 pi t / T_r):</p>
   J2 = J1 + L_b (delta_b - delta_min)^2 + L_t (delta_t - delta_min)^2
 </pre>
 <p>Simulate over one period [0, T_r] (the experiment annotation: 0.4579 s at a tolerance of
-1e-10, the FMU's default experiment): J1 and J2 at t = T_r are the design costs. The costs are
+1e-9, the FMU's default experiment): J1 and J2 at t = T_r are the design costs. The costs are
 dimensionless; see <a href=\"modelica://SynergisticDesign.Units\">Units</a> for the units of the
 weights.</p>
 <p>At initialisation the model finds the equilibrium x0 of the zero dynamics (Newton on gamma from

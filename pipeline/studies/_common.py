@@ -34,7 +34,9 @@ MODEL_SCHEMA = {
     "R": number(10.0, min=0.0, doc="weight of tau^2 in the running cost"),
     "S": number(10.0, min=0.0, doc="terminal weight (S = S I2)"),
     "L": number(200.0, min=0.0, doc="mass penalty of J2 (L = L I2)"),
-    "tolerance": number(1e-10, min=1e-14, max=1e-3, doc="CVODE relative tolerance"),
+    "tolerance": number(
+        1e-9, min=1e-14, max=1e-3, doc="ZeroDynamics relative tolerance (its default: 1e-9)"
+    ),
 }
 
 CONSTRAINT_SCHEMA = {

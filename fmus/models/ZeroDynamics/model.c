@@ -14,7 +14,13 @@
  * (turning points from a root function on xd, minimised by Brent's method), not sampled.
  * tau_peak = max |tau| over [0, t]: the stages flag the steps near the running maximum and
  * Brent's method refines it on the dense output of that step.
+ *
+ * Speed. alpha, beta, gamma, tau_a, tau_b are smooth functions of x alone: they are fitted once
+ * per run by a Chebyshev series over the stroke the orbit is expected to sweep (checked to
+ * 1e-12 of their size, core/chebyshev.h) and the right-hand side evaluates the series there;
+ * outside that interval, or if the fit is not accepted, it evaluates the mechanism directly.
  */
+#include "../../core/chebyshev.h"
 #include "../../core/minimize1d.h"
 #include "../mechanism_params.h"
 
@@ -96,15 +102,53 @@ typedef struct {
     double x_lo, x_hi;        /* the x the orbit has swept so far */
     Extremes ext;             /* exact margins over [ext.lo, ext.hi] (lazily extended) */
     double tau_peak;          /* max |tau| over the accepted steps so far */
+    ChebTable table;          /* alpha, beta, gamma, tau_a, tau_b over the expected stroke */
     /* stage samples since the last accepted step: they say which steps to look at */
     double stage_tau_max, stage_alpha_min, stage_alpha_max;
 } ZDData;
 
+/* ---------------------------------------------------------------- zero dynamics in x */
+
+/* The zero-dynamics terms at x: from the Chebyshev table where it holds, else directly. */
+static MechStatus zd_terms(const ZDData *d, double x, MechZD *zd) {
+    if (d->table.n && x >= d->table.a && x <= d->table.b) {
+        double v[5];
+        cheb_eval(&d->table, x, v);
+        zd->alpha = v[0], zd->beta = v[1], zd->gamma = v[2], zd->tau_a = v[3], zd->tau_b = v[4];
+        return MECH_OK;
+    }
+    return mech_zd(&d->p, x, d->ry, zd);
+}
+
+static int zd_vector(void *ctx, double x, double *out) {
+    const ZDData *d = ctx;
+    MechZD zd;
+    MechStatus st = mech_zd(&d->p, x, d->ry, &zd);
+    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) return -1;
+    out[0] = zd.alpha, out[1] = zd.beta, out[2] = zd.gamma, out[3] = zd.tau_a, out[4] = zd.tau_b;
+    return 0;
+}
+
+/* The orbit from the turning point x_s swings past the centre x0 to about its mirror image
+ * 2 x0 - x_s (less, for the asymmetric orbits of the case study): fit over the swing with
+ * room to spare, and over less if that reaches where the terms are not smooth enough. */
+static void fit_table(ZDData *d, double x_s) {
+    d->table.n = 0;
+    double swing = d->x0 - x_s;
+    if (!(d->Omega > 0.0) || !(fabs(swing) > 1e-9)) return;
+    const double reach[3] = {2.5, 2.1, 1.6};
+    for (int i = 0; i < 3; i++) {
+        double lo = x_s - 0.05 * swing, hi = x_s + reach[i] * swing;
+        if (cheb_fit(&d->table, zd_vector, d, 5, fmin(lo, hi), fmax(lo, hi)) == 0) return;
+    }
+}
+
 /* ---------------------------------------------------------------- margins in x */
 
 static double abs_alpha(const ZDData *d, double x) {
-    double a;
-    return mech_alpha(&d->p, x, d->ry, &a) == MECH_OK ? fabs(a) : 0.0;
+    MechZD zd;
+    MechStatus st = zd_terms(d, x, &zd);
+    return (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) ? 0.0 : fabs(zd.alpha);
 }
 
 static double dyad_at(const ZDData *d, double x) {
@@ -220,7 +264,7 @@ static int check_margins(Instance *inst, ZDData *d) {
 /* The zero dynamics at x, failing only where it cannot be evaluated (the margins end a run
  * before the border of N; the integrator may try stages just beyond it). */
 static int zd_at(Instance *inst, const ZDData *d, double x, MechZD *zd) {
-    MechStatus st = mech_zd(&d->p, x, d->ry, zd);
+    MechStatus st = zd_terms(d, x, zd);
     if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
         return inst_fail(inst, "the orbit leaves the domain N at x = %.9g, y = r_y = %.9g: %s", x,
                          d->ry, mech_status_text(st));
@@ -270,6 +314,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
     if (st != MECH_OK)
         return inst_fail(inst, "equilibrium of the zero dynamics near x_c = %.9g: %s", v[VR_X_C],
                          mech_status_text(st));
+    fit_table(d, y0[0]);
     return MODEL_OK;
 }
 
@@ -304,7 +349,7 @@ static double neg_abs_tau(void *ctx, double t) {
     double y[4];
     MechZD zd;
     if (inst_dense(c->inst, t, y) != 0) return 0.0;
-    MechStatus st = mech_zd(&c->d->p, y[0], c->d->ry, &zd);
+    MechStatus st = zd_terms(c->d, y[0], &zd);
     if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2 || zd.alpha == 0.0) return 0.0;
     return -fabs(tau_of(&zd, y[1]));
 }
@@ -403,7 +448,9 @@ const ModelSpec MODEL = {
     .data_size = sizeof(ZDData),
     .default_stop = 0.4579,
     .default_step = 0.4579 / 100,
-    .default_tolerance = 1e-10,
+    /* accuracy and energy to better than 1e-6 over the whole design box at this tolerance
+     * (measured against the SciPy model: tests/test_zd_box_accuracy.py) */
+    .default_tolerance = 1e-9,
     .initialize = initialize,
     .retune = NULL,
     .rhs = rhs,
