@@ -24,7 +24,11 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    kind: str  # "number", "integer", "string", "strings", "boolean", "vector", "bounds"
+    # "number", "integer", "string", "strings", "boolean", "vector", "bounds", "texts"
+    # (strings of the user's choosing), and tables whose keys are the user's names (FMU
+    # variables, kept in the order written): "number_table" (name = number), "bound_table"
+    # (name = [low, high]), "vector_table" (name = [numbers])
+    kind: str
     default: Any = REQUIRED
     min: float | None = None
     max: float | None = None
@@ -46,6 +50,14 @@ class Field:
         if self.kind == "vector":
             n = f"{self.length} " if self.length else ""
             return f"a list of {n}numbers"
+        if self.kind == "texts":
+            return "a non-empty list of strings"
+        if self.kind == "number_table":
+            return "a table of name = number"
+        if self.kind == "bound_table":
+            return "a table of name = [low, high] with low < high"
+        if self.kind == "vector_table":
+            return "a table of name = [numbers]"
         return f"a list of {self.length} [low, high] pairs with low < high"
 
 
@@ -70,6 +82,11 @@ def strings(choices: tuple[str, ...], default: Any = REQUIRED, doc: str = "") ->
     return Field("strings", default, choices=choices, doc=doc)
 
 
+def texts(default: Any = REQUIRED, doc: str = "") -> Field:
+    """A list of strings of the user's choosing (names, expressions), at least one."""
+    return Field("texts", default, doc=doc)
+
+
 def boolean(default: Any = REQUIRED, doc: str = "") -> Field:
     return Field("boolean", default, doc=doc)
 
@@ -81,6 +98,21 @@ def vector(length: int | None = None, default: Any = REQUIRED, doc: str = "") ->
 def bounds(length: int, default: Any = REQUIRED, doc: str = "") -> Field:
     """A box: `length` [low, high] pairs, each non-empty (low < high)."""
     return Field("bounds", default, length=length, doc=doc)
+
+
+def number_table(default: Any = REQUIRED, doc: str = "") -> Field:
+    """A table name = number (e.g. FMU parameters held fixed)."""
+    return Field("number_table", default, doc=doc)
+
+
+def vector_table(default: Any = REQUIRED, doc: str = "") -> Field:
+    """A table name = [numbers] (e.g. named designs)."""
+    return Field("vector_table", default, doc=doc)
+
+
+def bound_table(default: Any = REQUIRED, doc: str = "") -> Field:
+    """A table name = [low, high] (e.g. design variables and their box), at least one entry."""
+    return Field("bound_table", default, doc=doc)
 
 
 Schema = Mapping[str, "Field | Schema"]
@@ -135,6 +167,39 @@ def _check(f: Field, key: str, v: Any) -> Any:
             if not lo < hi:
                 raise bad(f" (pair {i} is empty: low {lo:g} is not below high {hi:g})")
         return [[float(lo), float(hi)] for lo, hi in v]
+    if f.kind == "texts":
+        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+            raise bad()
+        return list(v)
+    if f.kind == "vector_table":
+        if not isinstance(v, Mapping):
+            raise bad()
+        vectors: dict[str, list[float]] = {}
+        for name, x in v.items():
+            if not (isinstance(x, list) and x and all(_is_number(b) for b in x)):
+                raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [numbers]")
+            vectors[name] = [float(b) for b in x]
+        return vectors
+    if f.kind in ("number_table", "bound_table"):
+        if not isinstance(v, Mapping):
+            raise bad()
+        out: dict[str, Any] = {}
+        for name, x in v.items():
+            if f.kind == "number_table":
+                if not _is_number(x):
+                    raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected a number")
+                out[name] = float(x)
+                continue
+            if not (isinstance(x, list) and len(x) == 2 and all(_is_number(b) for b in x)):
+                raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [low, high]")
+            if not x[0] < x[1]:
+                raise ConfigError(
+                    f"{key}.{name} = {x!r} is an empty box: low {x[0]:g} is not below high {x[1]:g}"
+                )
+            out[name] = [float(x[0]), float(x[1])]
+        if f.kind == "bound_table" and not out:
+            raise ConfigError(f"{key} is empty: name at least one design variable")
+        return out
     raise AssertionError(f.kind)
 
 

@@ -1,11 +1,12 @@
-"""Design -> outputs through the ZeroDynamics FMU, one design or a whole batch.
+"""Designs -> outputs through an FMU, one design or a whole batch.
 
-An `Evaluator` knows the FMU, the names of the design variables (e.g. k_b, k_t) and the
-parameters held fixed (weights, depths, ...). Calling it on a design runs one `doStep` over
-[0, T_r] on this process's reused FMU instance and returns an `Evaluation`: the cost terms,
-the masses, Omega, and whether the design is feasible. A design is infeasible when the FMU
-refuses it (the orbit leaves the domain N: the FMU's reason is kept) or when Omega <= 0;
-an infeasible design is a value, never an exception.
+An `Evaluator` knows the FMU, the names of the design variables (e.g. k_b, k_t), the
+parameters held fixed (weights, depths, ...), the outputs to read and the feasibility `Rule`
+(pipeline/rule.py). Calling it on a design runs one `doStep` over the horizon on this
+process's reused FMU instance and returns an `Evaluation`: every output read by name, whether
+the FMU computed them, and whether the design is feasible under the rule. A design the FMU
+rejects is infeasible with the FMU's reason kept; an infeasible design is a value, never an
+exception.
 
 `evaluate_many` spreads a batch over a `Backend`: `SerialBackend` (this process),
 `PoolBackend` (a fork `multiprocessing` pool, one FMU instance per worker process) or
@@ -25,7 +26,7 @@ import shutil
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 from typing import Any, Protocol, TypeVar
@@ -33,36 +34,56 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 
 from .fmu import FMUError, extracted, process_instance
+from .rule import Rule
 
-OUTPUTS = ("J1", "J2", "accuracy", "energy", "mass", "m3", "m4", "Omega")
 TRAJECTORY_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
 
 T = TypeVar("T")
 R = TypeVar("R")
+_NUMBER = re.compile(r"(?<![A-Za-z_])[-+]?\d[\d.eE+-]*")
 
 
 @dataclass(frozen=True)
 class Evaluation:
-    """The outputs of one design; NaN where the FMU could not compute them."""
+    """One design's outputs by name (NaN where the FMU did not compute them)."""
 
     design: tuple[float, ...]
-    J1: float
-    J2: float
-    accuracy: float
-    energy: float
-    mass: float
-    m3: float
-    m4: float
-    Omega: float
-    feasible: bool
+    values: Mapping[str, float]
+    ran: bool  # the FMU computed the outputs over the whole horizon
+    feasible: bool  # ... and the rule holds
     reason: str = ""
+    #: what kind of failure, without the numbers: the FMU's failure category, or the rule
+    kind: str = ""
+    #: the constraint outputs at the start (after initialisation): what is known of a design
+    #: whose run failed (e.g. Omega, a property of the design, not of the run)
+    initial: Mapping[str, float] = field(default_factory=dict)
+
+    def __getattr__(self, name: str) -> float:
+        # e.J1 for e.values["J1"]: the outputs read as attributes
+        values = self.__dict__.get("values")
+        if values is not None and name in values:
+            return float(values[name])
+        raise AttributeError(name)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return dict(self.__dict__)
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
 
     def value(self, name: str, penalty: float = math.inf) -> float:
         """Output `name`, or `penalty` for an infeasible design (what an optimizer sees)."""
-        return float(getattr(self, name)) if self.feasible else penalty
+        return float(self.values[name]) if self.feasible else penalty
 
     def as_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        return {
+            "design": list(self.design),
+            **{k: float(v) for k, v in self.values.items()},
+            "ran": self.ran,
+            "feasible": self.feasible,
+            "reason": self.reason,
+            "kind": self.kind,
+        }
 
 
 @dataclass(frozen=True)
@@ -74,6 +95,8 @@ class EvaluatorSpec:
     fixed: tuple[tuple[str, float], ...]
     stop_time: float
     tolerance: float | None
+    outputs: tuple[str, ...]
+    rule: Rule
 
     def parameters(self, design: Sequence[float]) -> dict[str, float]:
         if len(design) != len(self.names):
@@ -86,25 +109,24 @@ class EvaluatorSpec:
 def evaluate_one(spec: EvaluatorSpec, design: Sequence[float]) -> Evaluation:
     """One design on this process's FMU instance; FMU errors become infeasible results."""
     inst = process_instance(spec.fmu_path)
-    values = dict.fromkeys(OUTPUTS, math.nan)
+    values = dict.fromkeys(spec.outputs, math.nan)
+    initial: dict[str, float] = {}
     point = tuple(float(v) for v in design)
+    watched = [c.output for c in spec.rule.constraints]
     try:
-        inst.start(spec.parameters(point), spec.tolerance)
-        # Omega and the masses are known after initialisation: keep them even if the orbit fails
-        for name, v in zip(
-            ("Omega", "mass", "m3", "m4"), inst.get(["Omega", "mass", "m3", "m4"]), strict=True
-        ):
-            values[name] = float(v)
+        inst.start(spec.parameters(point), spec.tolerance, stop_time=spec.stop_time)
+        if watched:
+            initial = dict(zip(watched, (float(v) for v in inst.get(watched)), strict=True))
         inst.step(spec.stop_time)
-        values.update(zip(OUTPUTS, (float(v) for v in inst.get(list(OUTPUTS))), strict=True))
+        got = inst.get(list(spec.outputs))
+        values.update(zip(spec.outputs, (float(v) for v in got), strict=True))
     except FMUError as err:
-        return Evaluation(point, **values, feasible=False, reason=_short_reason(str(err)))
-    if not values["Omega"] > 0.0:
-        reason = f"Omega = {values['Omega']:.6g} <= 0 (no center at x0)"
-        return Evaluation(point, **values, feasible=False, reason=reason)
-    if not all(math.isfinite(values[n]) for n in OUTPUTS):
-        return Evaluation(point, **values, feasible=False, reason="non-finite FMU output")
-    return Evaluation(point, **values, feasible=True)
+        reason = _short_reason(str(err))
+        return Evaluation(
+            point, values, False, False, reason, kind=_NUMBER.sub("#", reason), initial=initial
+        )
+    ok, kind, why = spec.rule.verdict(values)
+    return Evaluation(point, values, True, ok, why, kind=kind, initial=initial)
 
 
 def _short_reason(message: str) -> str:
@@ -269,9 +291,6 @@ def chunks(items: Sequence[T], size: int) -> list[list[T]]:
 # ----------------------------------------------------------------------------- evaluator
 
 
-_NUMBER = re.compile(r"(?<![A-Za-z_])[-+]?\d[\d.eE+-]*")
-
-
 @dataclass
 class Counts:
     evaluations: int = 0
@@ -284,16 +303,16 @@ class Counts:
             if not r.feasible:
                 self.infeasible += 1
                 # group reasons by their kind, not by the exact time/x where they happened
-                kind = "Omega <= 0" if r.reason.startswith("Omega") else _NUMBER.sub("#", r.reason)
-                self.reasons[kind] = self.reasons.get(kind, 0) + 1
+                self.reasons[r.kind] = self.reasons.get(r.kind, 0) + 1
 
 
 class Evaluator:
-    """Designs -> `Evaluation`s through the ZeroDynamics FMU (serial, pool, or any backend).
+    """Designs -> `Evaluation`s through an FMU (serial, pool, or any backend).
 
     `names` are the FMU parameters that make up a design vector, in order; `fixed` sets
     other FMU parameters (weights, depths, the reference) for every evaluation. A design is
-    a sequence of len(names) numbers or a mapping name -> value.
+    a sequence of len(names) numbers or a mapping name -> value. `outputs` are read after the
+    run (default: all the FMU's outputs); `rule` decides feasibility (default: the FMU ran).
     """
 
     def __init__(
@@ -306,10 +325,14 @@ class Evaluator:
         tolerance: float | None = None,
         workers: int = 1,
         chunk_size: int | None = None,
+        outputs: Sequence[str] | None = None,
+        rule: Rule | None = None,
     ) -> None:
         fmu = extracted(fmu_path)  # extract once, here, before any worker is forked
         fixed = dict(fixed or {})
-        fmu.refs([*names, *fixed])  # unknown names fail now, naming the known ones
+        rule = rule or Rule(objectives=())
+        outputs = tuple(dict.fromkeys([*(outputs or fmu.outputs), *rule.outputs()]))
+        fmu.refs([*names, *fixed, *outputs])  # unknown names fail now, naming the known ones
         overlap = set(names) & set(fixed)
         if overlap:
             raise ValueError(f"{sorted(overlap)} are both design variables and fixed")
@@ -322,6 +345,8 @@ class Evaluator:
                 stop_time if stop_time is not None else fixed.get("T_r", fmu.default_stop)
             ),
             tolerance=tolerance,
+            outputs=outputs,
+            rule=rule,
         )
         self.workers = workers
         self.chunk_size = chunk_size
@@ -403,7 +428,8 @@ class Evaluator:
 def as_arrays(results: Sequence[Evaluation]) -> dict[str, np.ndarray]:
     """Column arrays (design, each output, feasible) of a list of evaluations."""
     out: dict[str, np.ndarray] = {"design": np.array([r.design for r in results], dtype=float)}
-    for name in OUTPUTS:
-        out[name] = np.array([getattr(r, name) for r in results], dtype=float)
+    names = list(dict.fromkeys(n for r in results for n in r.values))
+    for name in names:
+        out[name] = np.array([r.values.get(name, math.nan) for r in results], dtype=float)
     out["feasible"] = np.array([r.feasible for r in results], dtype=bool)
     return out

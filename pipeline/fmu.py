@@ -109,14 +109,18 @@ class _Slave3:
             log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
 
         self._slave.instantiate(logMessage=on_log)
-        self._experiment: tuple[float | None, float] = (None, 0.0)
+        self._experiment: tuple[float | None, float, float | None] = (None, 0.0, None)
 
-    def setupExperiment(self, tolerance: float | None, startTime: float) -> None:
-        self._experiment = (tolerance, startTime)
+    def setupExperiment(
+        self, tolerance: float | None, startTime: float, stopTime: float | None = None
+    ) -> None:
+        self._experiment = (tolerance, startTime, stopTime)
 
     def enterInitializationMode(self) -> None:
-        tolerance, start_time = self._experiment
-        self._slave.enterInitializationMode(tolerance=tolerance, startTime=start_time)
+        tolerance, start_time, stop_time = self._experiment
+        self._slave.enterInitializationMode(
+            tolerance=tolerance, startTime=start_time, stopTime=stop_time
+        )
 
     def exitInitializationMode(self) -> None:
         self._slave.exitInitializationMode()
@@ -186,8 +190,11 @@ class Instance:
         parameters: Mapping[str, float] | None = None,
         tolerance: float | None = None,
         start_time: float = 0.0,
+        stop_time: float | None = None,
     ) -> None:
-        """Reset (unless fresh), set parameters, initialise at `start_time`."""
+        """Reset (unless fresh), set parameters, initialise at `start_time`. A `stop_time`
+        tells the FMU where the run ends (FMI's stopTime): the ZeroDynamics FMU then steps to
+        it whatever the communication points in between."""
         parameters = parameters or {}
         refs = self.fmu.refs(list(parameters))
         if self._started:
@@ -195,7 +202,7 @@ class Instance:
         self._started = True
         self.log.clear()
         tol = self.fmu.default_tolerance if tolerance is None else tolerance
-        self._call("setupExperiment", self._slave.setupExperiment, tol, start_time)
+        self._call("setupExperiment", self._slave.setupExperiment, tol, start_time, stop_time)
         self._call("enterInitializationMode", self._slave.enterInitializationMode)
         if refs:
             values = [float(v) for v in parameters.values()]
@@ -226,7 +233,7 @@ class Instance:
         tolerance: float | None = None,
     ) -> np.ndarray:
         """The end values of `outputs` after one doStep over [0, stop_time]."""
-        self.start(parameters, tolerance)
+        self.start(parameters, tolerance, stop_time=stop_time)
         self.step(stop_time)
         return self.get(outputs)
 
@@ -241,7 +248,7 @@ class Instance:
         """`outputs` at every communication point of a fixed step (and `time`)."""
         n = max(1, round(stop_time / step))
         h = stop_time / n
-        self.start(parameters, tolerance)
+        self.start(parameters, tolerance, stop_time=stop_time)
         rows = [self.get(outputs)]
         for _ in range(n):
             self.step(h)

@@ -1,16 +1,20 @@
 """Figures of the Pareto study. A plot function draws what it is given and computes nothing.
 
-Objectives come as rows (accuracy, energy, mass). Accuracy and energy span many orders of
-magnitude, so they are drawn on log axes; the energy of designs that hardly move goes down
-to ~1e-20, so its axis is logarithmic only above `energy_floor` (symlog; the 3-D figure
-draws log10(energy + energy_floor)). Each function writes `<base>.png` and `<base>.pdf`
-and returns both paths.
+Objectives come as rows, one column per objective of the problem. An objective whose values
+span two decades or more (the paper's accuracy and energy) is drawn on a log axis; where it
+comes down near zero (the energy of designs that hardly move, ~1e-20) the axis is
+logarithmic only above a floor of 1e-8 of its largest value (symlog; the 3-D figure draws
+log10 of the values clipped at that floor). Each function writes `<base>.png` and
+`<base>.pdf` and returns both paths.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -18,18 +22,17 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
+from matplotlib.axes import Axes as MplAxes  # noqa: E402
 from matplotlib.colors import LogNorm, Normalize  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .plots import save  # noqa: E402
 
-LABELS = (
-    "accuracy  $\\int \\epsilon^T Q \\epsilon\\, ds + \\epsilon(T)^T S \\epsilon(T)$",
-    "energy  $\\int \\tau^2 ds$  [N$^2$m$^2$s]",
-    "mass [kg]",
-)
-SHORT = ("accuracy", "energy [N$^2$m$^2$s]", "mass [kg]")
+PRETTY = {  # the paper's objectives, written out; any other output is shown by name and unit
+    "accuracy": "accuracy  $\\int \\epsilon^T Q \\epsilon\\, ds + \\epsilon(T)^T S \\epsilon(T)$",
+    "energy": "energy  $\\int \\tau^2 ds$",
+}
+UNITS = {"N2.m2.s": "N$^2$m$^2$s", "kg.m2": "kg m$^2$", "N.m": "N m", "1/s2": "1/s$^2$"}
 REFERENCE_STYLE = {
     "J1": {"marker": "*", "color": "tab:red", "s": 260},
     "J2": {"marker": "D", "color": "darkorange", "s": 110},
@@ -40,10 +43,41 @@ PICK_STYLES = (
 )
 
 
+@dataclass(frozen=True)
+class Axes:
+    """What an objective axis shows: its name and its label with the FMU's unit."""
+
+    names: tuple[str, ...]
+    labels: tuple[str, ...]
+    short: tuple[str, ...]
+
+    @classmethod
+    def of(cls, problem: Any) -> Axes:
+        labels, short = [], []
+        for n in problem.objectives:
+            unit = problem.fmu.variables[n].unit or ""
+            u = f" [{UNITS.get(unit, unit)}]" if unit else ""
+            labels.append(PRETTY.get(n, n) + u)
+            short.append(n + u)
+        return cls(tuple(problem.objectives), tuple(labels), tuple(short))
+
+
+def _floor(v: np.ndarray) -> float:
+    """Where a log axis of these values starts: 1e-8 of the largest, or the smallest if above."""
+    pos = v[np.isfinite(v) & (v > 0.0)]
+    return float(max(pos.max() * 1e-8, pos.min())) if len(pos) else 1.0
+
+
+def _logarithmic(v: np.ndarray) -> bool:
+    """Log axes for non-negative values spanning two decades or more above the floor."""
+    v = v[np.isfinite(v)]
+    return bool(len(v) and v.min() >= 0.0 and v.max() > 0.0 and v.max() / _floor(v) >= 100.0)
+
+
 def _marks(
     references: Mapping[str, np.ndarray], picks: Mapping[str, np.ndarray]
 ) -> list[tuple[str, np.ndarray, dict]]:
-    """(label, points (k, 3), scatter style) of the paper's optima and the picks."""
+    """(label, points (k, n_obj), scatter style) of the reference designs and the picks."""
     out = []
     for name, f in references.items():
         style = REFERENCE_STYLE.get(name, {"marker": "P", "color": "tab:red", "s": 120})
@@ -56,115 +90,128 @@ def _marks(
 def front_3d_figure(
     base: Path,
     front: np.ndarray,
+    axes: Axes,
     references: Mapping[str, np.ndarray],
     picks: Mapping[str, np.ndarray],
-    energy_floor: float = 1e-6,
 ) -> list[Path]:
-    """The front in 3-D: log10 accuracy, log10(energy + floor), mass; coloured by mass."""
+    """The front in 3-D over the first three objectives (log10 where they span decades),
+    coloured by the third."""
     fig = plt.figure(figsize=(8.5, 7.0), layout="constrained")
     ax = fig.add_subplot(projection="3d")
-    lx, ly = np.log10(front[:, 0]), np.log10(front[:, 1] + energy_floor)
-    sc = ax.scatter(lx, ly, front[:, 2], c=front[:, 2], cmap="viridis", s=6, alpha=0.75)
+    logs = [_logarithmic(front[:, k]) for k in range(3)]
+
+    floors = [_floor(front[:, k]) for k in range(3)]
+
+    def coord(f: np.ndarray, k: int) -> np.ndarray:
+        return np.log10(np.maximum(f[:, k], floors[k])) if logs[k] else f[:, k]
+
+    sc = ax.scatter(
+        coord(front, 0), coord(front, 1), coord(front, 2), c=front[:, 2], cmap="viridis", s=6,
+        alpha=0.75,
+    )  # fmt: skip
     for label, f, style in _marks(references, picks):
         ax.scatter(
-            np.log10(f[:, 0]),
-            np.log10(f[:, 1] + energy_floor),
-            f[:, 2],
-            label=label,
-            edgecolors="white",
-            linewidths=0.6,
-            depthshade=False,
-            **style,
-        )
-    ax.set_xlabel("log$_{10}$ accuracy")
-    ax.set_ylabel(f"log$_{{10}}$(energy + {energy_floor:g}) [N$^2$m$^2$s]")
-    ax.set_zlabel("mass [kg]")
+            coord(f, 0), coord(f, 1), coord(f, 2), label=label, edgecolors="white",
+            linewidths=0.6, depthshade=False, **style,
+        )  # fmt: skip
+    names = [f"log$_{{10}}$ {axes.short[k]}" if logs[k] else axes.short[k] for k in range(3)]
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    ax.set_zlabel(names[2])
     ax.view_init(elev=22, azim=-128)
-    fig.colorbar(sc, ax=ax, label="mass [kg]", shrink=0.6, pad=0.08)
+    fig.colorbar(sc, ax=ax, label=axes.short[2], shrink=0.6, pad=0.08)
     ax.legend(loc="upper left", fontsize=8)
-    ax.set_title(f"Pareto front: {len(front)} nondominated designs")
+    more = f" (of {len(axes.names)} objectives)" if len(axes.names) > 3 else ""
+    ax.set_title(f"Pareto front: {len(front)} nondominated designs{more}")
     return save(fig, base)
 
 
 def projections_figure(
     base: Path,
     front: np.ndarray,
+    axes: Axes,
     references: Mapping[str, np.ndarray],
     picks: Mapping[str, np.ndarray],
-    energy_floor: float = 1e-6,
 ) -> list[Path]:
-    """The three pairwise projections of the front, coloured by the objective left out."""
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5.2), layout="constrained")
-    pairs = ((0, 1, 2), (0, 2, 1), (1, 2, 0))
-    for ax, (i, j, k) in zip(axes, pairs, strict=True):
-        _projection(ax, fig, front, i, j, k, energy_floor)
+    """Every pairwise projection of the front, coloured by another objective."""
+    n = front.shape[1]
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    cols = 3 if len(pairs) >= 3 else len(pairs)
+    rows = math.ceil(len(pairs) / cols)
+    fig, grid = plt.subplots(rows, cols, figsize=(5.4 * cols, 5.0 * rows), layout="constrained")
+    flat = np.atleast_1d(grid).ravel()
+    for ax, (i, j) in zip(flat, pairs, strict=False):
+        k = next(m for m in range(n) if m not in (i, j)) if n > 2 else j
+        _projection(ax, fig, front, axes, i, j, k)
         for label, f, style in _marks(references, picks):
             ax.scatter(f[:, i], f[:, j], label=label, edgecolors="white", linewidths=0.6, **style)
-    axes[0].legend(loc="best", fontsize=8)
-    fig.suptitle(
-        f"Pairwise projections of the Pareto front ({len(front)} designs; "
-        "colour: the objective left out)"
-    )
+    for ax in flat[len(pairs) :]:
+        ax.set_visible(False)
+    flat[0].legend(loc="best", fontsize=8)
+    fig.suptitle(f"Pairwise projections of the Pareto front ({len(front)} designs)")
     return save(fig, base)
 
 
 def _projection(
-    ax: Axes, fig: Figure, front: np.ndarray, i: int, j: int, k: int, energy_floor: float
+    ax: MplAxes, fig: Figure, front: np.ndarray, axes: Axes, i: int, j: int, k: int
 ) -> None:
     color = front[:, k]
     norm: Normalize = Normalize()
     extend = "neither"
-    if k == 0:
-        norm = LogNorm(color.min(), color.max())
-    elif k == 1:
-        norm = LogNorm(max(color.min(), energy_floor), color.max())
-        extend = "min" if color.min() < energy_floor else "neither"
+    if _logarithmic(color):
+        norm = LogNorm(_floor(color), color.max())
+        extend = "min" if color.min() < _floor(color) else "neither"
     sc = ax.scatter(front[:, i], front[:, j], c=color, cmap="viridis", norm=norm, s=6)
-    fig.colorbar(sc, ax=ax, label=SHORT[k], extend=extend)
-    for axis, n in ((ax.xaxis, i), (ax.yaxis, j)):
-        setter = ax.set_xscale if axis is ax.xaxis else ax.set_yscale
-        if n == 0:
-            setter("log")
-        elif n == 1:
-            setter("symlog", linthresh=energy_floor, linscale=0.5)
-    ax.set_xlabel(LABELS[i])
-    ax.set_ylabel(LABELS[j])
+    fig.colorbar(sc, ax=ax, label=axes.short[k], extend=extend)
+    for n, setter in ((i, ax.set_xscale), (j, ax.set_yscale)):
+        v = front[:, n]
+        if _logarithmic(v):
+            if v.min() < _floor(v):
+                setter("symlog", linthresh=_floor(v), linscale=0.5)
+            else:
+                setter("log")
+    ax.set_xlabel(axes.labels[i])
+    ax.set_ylabel(axes.labels[j])
     ax.grid(True, which="major", alpha=0.3)
 
 
 def hypervolume_figure(
     base: Path,
-    generations: np.ndarray,
-    hypervolume: np.ndarray,
     evaluations: np.ndarray,
+    hypervolume: np.ndarray,
     front_size: np.ndarray,
+    phases: Sequence[str],
     reference: Sequence[float],
 ) -> list[Path]:
-    """Hypervolume of the front per generation (fixed reference point) and the front size."""
+    """Hypervolume of the front against the evaluations spent (fixed reference point), each
+    phase of the search (NSGA-II, refinement rounds) in its own colour, and the front size."""
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
-    ax.plot(generations, hypervolume, color="tab:blue", lw=1.6)
-    ax.set_xlabel("generation")
+    colors = plt.get_cmap("tab10")
+    names = list(dict.fromkeys(phases))
+    for n, name in enumerate(names):
+        idx = np.flatnonzero(np.array(phases) == name)
+        lo = max(idx[0] - 1, 0)  # join the previous phase's last point
+        sel = np.r_[lo, idx] if idx[0] > 0 else idx
+        ax.plot(evaluations[sel], hypervolume[sel], color=colors(n), lw=1.6, label=name)
+        ax2.plot(evaluations[sel], front_size[sel], color=colors(n), lw=1.6, label=name)
+    ax.set_xlabel("evaluations")
     ax.set_ylabel("hypervolume (scaled objectives)")
     ref = ", ".join(f"{v:g}" for v in reference)
     ax.set_title(f"Hypervolume, reference point ({ref})")
     ax.grid(True, alpha=0.3)
-    top = ax.secondary_xaxis(
-        "top",
-        functions=(
-            lambda g: np.interp(g, generations, evaluations),
-            lambda e: np.interp(e, evaluations, generations),
-        ),
-    )
-    top.set_xlabel("evaluations")
-    start = len(generations) // 10
-    if len(generations) - start >= 3:  # the slow late growth, invisible at full scale
+    start = len(evaluations) // 10
+    if len(evaluations) - start >= 3:  # the slow late growth, invisible at full scale
         inset = ax.inset_axes((0.38, 0.1, 0.57, 0.5))
-        inset.plot(generations[start:], hypervolume[start:], color="tab:blue", lw=1.2)
-        inset.set_title(f"from generation {generations[start]}", fontsize=8)
+        for n, name in enumerate(names):
+            idx = np.flatnonzero((np.array(phases) == name) & (np.arange(len(phases)) >= start))
+            if len(idx):
+                inset.plot(evaluations[idx], hypervolume[idx], color=colors(n), lw=1.2)
+        inset.set_title(f"from {evaluations[start]} evaluations", fontsize=8)
         inset.tick_params(labelsize=7)
         inset.grid(True, alpha=0.3)
-    ax2.plot(generations, front_size, color="tab:green", lw=1.6)
-    ax2.set_xlabel("generation")
+    if len(names) > 1:
+        ax.legend(loc="upper left", fontsize=8)
+    ax2.set_xlabel("evaluations")
     ax2.set_ylabel("designs on the front")
     ax2.set_title("Size of the nondominated archive")
     ax2.grid(True, alpha=0.3)

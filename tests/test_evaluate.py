@@ -13,14 +13,17 @@ import reference_model as rm
 
 from pipeline.evaluate import Evaluation, Evaluator, PoolBackend, SerialBackend, as_arrays
 from pipeline.paths import fmu_path
+from pipeline.rule import Constraint, Rule
 
 NAMES4 = ("k_b", "k_t", "delta_b", "delta_t")
 REL = 1e-6  # SPEC section 7: J1, J2, accuracy, energy at rtol <= 1e-10
+#: the paper's rule: a centre of the zero dynamics, finite costs
+RULE = Rule(("J1", "J2"), (Constraint.parse("Omega >= 1e-9"),))
 
 
 @pytest.fixture(scope="module")
 def ev4():
-    with Evaluator(fmu_path("ZeroDynamics"), NAMES4) as ev:
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES4, rule=RULE) as ev:
         yield ev
 
 
@@ -80,15 +83,16 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert not light.feasible
     assert "dyad A-C-D near its dead point" in light.reason and "|sin q2| = " in light.reason
     assert math.isnan(light.J1) and math.isnan(light.J2)
-    assert light.Omega < 0.0  # known from initialisation even though the orbit failed
+    assert not light.ran and math.isnan(light.Omega)
+    assert light.initial["Omega"] < 0.0  # known from initialisation though the orbit failed
     # what the independent model says about the same design
     with pytest.raises(rm.InfeasibleDesign):
         rm.simulate_zero_dynamics(rm.Design(0.2, 0.0, 0.01, 0.01))
 
     rest = ev4((0.0, 0.0, 0.02, 0.02))  # no springs: Omega = 0, the mechanism does not move
     assert not rest.feasible
-    assert rest.Omega == 0.0
-    assert "Omega" in rest.reason and "<= 0" in rest.reason
+    assert rest.ran and rest.Omega == 0.0
+    assert rest.reason == "constraint Omega >= 1e-09 violated: Omega = 0"
     assert rest.value("J1", penalty=1e4) == 1e4
     assert math.isfinite(rest.J1)  # the FMU ran: the number is kept, the design is still out
 
@@ -97,7 +101,7 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert ev4.counts.evaluations - before[0] == 3
     assert ev4.counts.infeasible - before[1] == 2
     assert sum(n for k, n in ev4.counts.reasons.items() if "dead point" in k) >= 1
-    assert ev4.counts.reasons.get("Omega <= 0", 0) >= 1
+    assert ev4.counts.reasons.get("constraint Omega >= 1e-09 violated", 0) >= 1
 
 
 def _designs(n: int) -> np.ndarray:
@@ -118,7 +122,7 @@ def _as_table(results: list[Evaluation]) -> dict[str, np.ndarray]:
 
 def test_serial_and_parallel_give_the_same_numbers():
     designs = _designs(60)
-    with Evaluator(fmu_path("ZeroDynamics"), NAMES4) as ev:
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES4, rule=RULE) as ev:
         serial = ev.evaluate_many(designs, workers=1)
         parallel = ev.evaluate_many(designs, workers=2)
         chunked = ev.evaluate_many(designs, backend=PoolBackend(2), chunk_size=7)

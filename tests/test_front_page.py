@@ -22,6 +22,7 @@ from urllib.parse import urlparse
 import numpy as np
 import pandas as pd
 import pytest
+import toml_write
 
 from pipeline import front_page
 from pipeline.config import load_config
@@ -46,16 +47,6 @@ LOAD_LIMIT_S = 15.0  # page load to all four views drawn; measured 1.5-3 s here
 # ----------------------------------------------------------------------------- fixtures
 
 
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    return repr(v)
-
-
 def small_pareto_config(path: Path, out: Path) -> Path:
     """configs/pareto.toml with population 30, 8 generations, serial, no checkpoint."""
     config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
@@ -63,12 +54,7 @@ def small_pareto_config(path: Path, out: Path) -> Path:
     config["nsga2"]["pop_size"] = 30
     config["termination"]["n_gen"] = 8
     config["checkpoint"]["every"] = 0
-    lines = [f"{k} = {toml_value(v)}" for k, v in config.items() if not isinstance(v, dict)]
-    for table, values in config.items():
-        if isinstance(values, dict):
-            lines += [f"[{table}]", *(f"{k} = {toml_value(v)}" for k, v in values.items())]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return toml_write.write(path, config)
 
 
 @pytest.fixture(scope="module")
@@ -214,7 +200,7 @@ def test_the_study_writes_a_self_contained_page(run):
     assert data["n"] == len(front) and [c["name"] for c in data["columns"]] == list(front)
     for name in front.columns:  # the exact doubles of front.csv
         assert data["values"][name] == front[name].tolist(), name
-    assert data["filterable"] == OBJ  # no tau_peak column in this front.csv
+    assert data["filterable"] == [*OBJ, "tau_peak"]  # tau_peak is a column of front.csv
     log = {c["name"]: c["log"] for c in data["columns"]}
     assert log["energy"] and not log["mass"] and not log["delta_b"]
     assert log["accuracy"] == (front["accuracy"].max() / front["accuracy"].min() >= 100)

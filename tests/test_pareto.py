@@ -19,16 +19,18 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import toml_write
 
 from pipeline import cli
 from pipeline.config import ConfigError
 from pipeline.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
+from pipeline.search.archive import Archive
 from pipeline.studies import pareto
 
 NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
 OBJ = ["accuracy", "energy", "mass"]
-COLUMNS = [*NAMES, *OBJ, "J1", "J2", "m3", "m4", "Omega"]
+COLUMNS = [*NAMES, *OBJ, "J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
 POP, GENS = 60, 30
 EVALS = POP * GENS
@@ -37,24 +39,8 @@ EVALS = POP * GENS
 REDUCED_J2_MARGIN = 0.03
 
 
-def toml_value(v) -> str:
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return f'"{v}"'
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    return repr(v)
-
-
 def write_config(path: Path, config: dict) -> Path:
-    lines = [f"{k} = {toml_value(v)}" for k, v in config.items() if not isinstance(v, dict)]
-    for table, values in config.items():
-        if isinstance(values, dict):
-            lines.append(f"[{table}]")
-            lines += [f"{k} = {toml_value(v)}" for k, v in values.items()]
-    path.write_text("\n".join(lines) + "\n")
-    return path
+    return toml_write.write(path, config)
 
 
 def reduced(out: Path, **tables) -> dict:
@@ -126,7 +112,7 @@ def test_archive_equals_brute_force_nondominated_set():
     rows = np.zeros((n, len(COLUMNS)))
     rows[:, 0] = np.arange(n)
     rows[:, 4:7] = f
-    archive = pareto.Archive()
+    archive = Archive(tuple(COLUMNS), 4, 3)
     for i in range(0, n, 37):
         archive.add(rows[i : i + 37])
     dominated = np.array(
@@ -189,7 +175,7 @@ def test_hypervolume_never_decreases_and_matches_an_independent_count(local_run)
     assert np.all(np.diff(raw) >= 0.0)
     # the final values against a slicing hypervolume of front.csv (scaled and raw)
     config = tomllib.loads(local_run["config"].read_text())
-    log_scale = np.array(config["objectives"]["log_scale"])
+    log_scale = np.array(config["problem"]["log_scale"])
     ref = np.array(config["hypervolume"]["reference"])
 
     def scaled(f):
@@ -305,12 +291,18 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
         ({"nsga2": {"popsize": POP}}, "nsga2.popsize"),
         ({"termination": {"n_gen": "many"}}, "termination.n_gen"),
         ({"nsga2": {"pop_size": 2}}, "nsga2.pop_size"),
-        ({"design": {"bounds": [[0, 1], [0, 1], [0.03, 0.01], [0.01, 0.03]]}}, "design.bounds"),
+        (
+            {"problem": {"variables": {"k_b": [0, 1], "delta_b": [0.03, 0.01]}}},
+            "problem.variables.delta_b",
+        ),
         ({"hypervolume": {"reference": [1.0, 100.0]}}, "hypervolume.reference"),
         ({"hypervolume": {"reference": [1.0, -1.0, 0.52]}}, "hypervolume.reference"),
         ({"decision": {"pseudo_weights": [0.5, -0.5, 0.5]}}, "decision.pseudo_weights"),
-        ({"objectives": {"log_scale": [1e-3, -1.0, 0.0]}}, "objectives.log_scale"),
-        ({"reference_designs": {"J2": [0.1, 0.0, 0.005, 0.02]}}, "reference_designs.J2"),
+        ({"problem": {"objectives": ["accuracy"]}}, "problem.objectives"),
+        (
+            {"reference_designs": {"designs": {"J2": [0.1, 0.0, 0.005, 0.02]}}},
+            "reference_designs.designs.J2",
+        ),
         ({"dask": {"batch_size": 0}}, "dask.batch_size"),
         ({"checkpoint": {"every": -1}}, "checkpoint.every"),
         ({"workers": 1.5}, "workers"),
@@ -344,8 +336,8 @@ def test_reduced_run_reaches_the_j2_design_region(local_run, spec):
     opt = spec["optima"]["opt4_J2"]
     ref = local_run["summary"]["reference_designs"]["J2"]
     assert ref["feasible"] and ref["reason"] == ""
-    assert ref["J1"] == pytest.approx(opt["J1"], rel=1e-6)
-    assert ref["J2"] == pytest.approx(opt["J2"], rel=1e-6)
+    assert ref["outputs"]["J1"] == pytest.approx(opt["J1"], rel=1e-6)
+    assert ref["outputs"]["J2"] == pytest.approx(opt["J2"], rel=1e-6)
     assert ref["objectives"]["mass"] == pytest.approx(M12 + opt["m3"] + opt["m4"], rel=1e-6)
     target = np.array([ref["objectives"][o] for o in OBJ])
     f = local_run["front"][OBJ].to_numpy()

@@ -69,9 +69,11 @@ def study1(tmp_path_factory):
 def test_default_configs_are_valid():
     s = stiffness.load(CONFIGS / "stiffness.toml")
     assert s["map"]["n_kb"] == 201 and s["map"]["n_kt"] == 201
-    assert s["design"]["bounds"] == [[0.0, 1.0], [0.0, 1.0]]
+    assert s["problem"]["variables"] == {"k_b": [0.0, 1.0], "k_t": [0.0, 1.0]}
     g = geometry.load(CONFIGS / "geometry.toml")
-    assert g["design"]["bounds"] == [[0.0, 1.0], [0.0, 1.0], [0.01, 0.03], [0.01, 0.03]]
+    assert list(g["problem"]["variables"].values()) == [
+        [0.0, 1.0], [0.0, 1.0], [0.01, 0.03], [0.01, 0.03]
+    ]  # fmt: skip
 
 
 @pytest.mark.parametrize(
@@ -80,8 +82,11 @@ def test_default_configs_are_valid():
         ({"map.n_kbx": None}, "map.n_kbx"),  # unknown key
         ({"ga.seed": '"one"'}, "ga.seed"),  # wrong type
         ({"pso.pop_size": "2.5"}, "pso.pop_size"),  # wrong type (float for integer)
-        ({"design.bounds": "[[0.5, 0.5], [0.0, 1.0]]"}, "design.bounds"),  # empty box
-        ({"design.bounds": "[[0.0, 1.0]]"}, "design.bounds"),  # wrong shape
+        ({"problem.variables.k_b": "[0.5, 0.5]"}, "problem.variables.k_b"),  # empty box
+        ({"problem.variables.k_b": "[0.0]"}, "problem.variables.k_b"),  # not a pair
+        ({"problem.variables.k_b": "[-1.0, 1.0]"}, "problem.variables.k_b"),  # outside its range
+        ({"problem.objectives": '["J3"]'}, "problem.objectives"),  # no such output
+        ({"problem.constraints": '["Omega > 0"]'}, "problem.constraints"),  # not a comparison
         ({"local.x0": "[1.5, 0.8]"}, "local.x0"),  # start outside the box
         ({"polish.method": '"BFGS"'}, "polish.method"),  # not a choice
     ],
@@ -100,17 +105,25 @@ def test_config_errors_name_the_key(tmp_path, changes, key):
     path = tmp_path / "bad.toml"
     path.write_text(text)
     with pytest.raises(ConfigError, match=re.escape(key)):
-        stiffness.load(path)
+        _common.problem_of(stiffness.load(path))
 
 
 def test_geometry_config_error_names_the_key(tmp_path):
     path = write_config(
-        tmp_path / "g.toml",
-        "geometry",
-        **{"design.bounds": "[[0, 1], [0, 1], [0.03, 0.01], [0.01, 0.03]]"},
+        tmp_path / "g.toml", "geometry", **{"problem.variables.delta_b": "[0.03, 0.01]"}
     )
-    with pytest.raises(ConfigError, match=r"design\.bounds.*pair 2 is empty"):
+    with pytest.raises(ConfigError, match=r"problem\.variables\.delta_b.*empty box"):
         geometry.load(path)
+
+
+def test_unknown_variable_lists_the_models_parameters(tmp_path):
+    text = (CONFIGS / "geometry.toml").read_text().replace("k_t = [0.0, 1.0]", "k_x = [0.0, 1.0]")
+    (tmp_path / "g.toml").write_text(text)
+    with pytest.raises(ConfigError) as err:
+        _common.problem_of(geometry.load(tmp_path / "g.toml"))
+    message = str(err.value)
+    assert "problem.variables.k_x: ZeroDynamics has no real parameter 'k_x'" in message
+    assert "k_b, k_t, delta_b, delta_t" in message  # the parameters it has, listed
 
 
 def test_study1_optimum_matches_spec(study1, spec):
@@ -169,7 +182,7 @@ def test_study1_map_and_its_local_minima(study1, spec):
     )
     # only (0, 0) is infeasible (Omega = 0)
     assert not m["feasible"][0, 0] and m["feasible"].sum() == 41 * 41 - 1
-    assert s["infeasible_reasons"] == {"Omega <= 0": s["infeasible"]}
+    assert s["infeasible_reasons"] == {"constraint Omega >= 1e-09 violated": s["infeasible"]}
     # count the grid-local minima independently of the study's vectorised count
     J = np.where(m["feasible"], m["J1"], np.inf)
     count = 0
@@ -219,14 +232,14 @@ def test_study1_orbit_matches_spec_trajectory(study1, spec):
 
 
 def test_same_seed_same_optimum():
-    with Evaluator(fmu_path("ZeroDynamics"), ("k_b", "k_t")) as ev:
-        obj = _common.Objective("J1")
+    problem = _common.problem_of(stiffness.load(CONFIGS / "stiffness.toml"))
+    with problem.evaluator() as ev:
+        obj = _common.Objective(problem, "J1")
         settings = {"pop_size": 12, "n_gen": 6, "seed": 5}
-        box = [[0.0, 1.0], [0.0, 1.0]]
-        a = _common.run_search("GA", ev, box, obj, settings, False, "GA")
-        b = _common.run_search("GA", ev, box, obj, settings, False, "GA")
+        a = _common.run_search("GA", ev, obj, settings, False, "GA")
+        b = _common.run_search("GA", ev, obj, settings, False, "GA")
         ev.workers = 2  # the same in parallel
-        c = _common.run_search("GA", ev, box, obj, settings, False, "GA")
+        c = _common.run_search("GA", ev, obj, settings, False, "GA")
     assert a.x == b.x == c.x and a.f == b.f == c.f
     assert a.best_per_generation == c.best_per_generation
 
@@ -243,7 +256,7 @@ def test_study2_optima_match_spec(tmp_path, spec):
     for cost, key in (("J1", "opt4_J1"), ("J2", "opt4_J2")):
         ref = spec["optima"][key]
         o = s[cost]["optimum"]
-        p = [o["p"][n] for n in geometry.NAMES]
+        p = [o["p"][n] for n in ("k_b", "k_t", "delta_b", "delta_t")]
         assert p == pytest.approx(ref["p"], abs=P_TOL), cost
         assert o[cost] == pytest.approx(ref[cost], rel=J_REL), cost
         assert o["m3"] == pytest.approx(ref["m3"], abs=0.049 * P_TOL / 0.02)

@@ -22,7 +22,8 @@ struct Stepper {
     void *user;
     SUNContext ctx;
     void *mem;          /* CVODE or ERKStep memory */
-    N_Vector y, atol, scratch;
+    void *probe;        /* ERKStep: a second memory for one exact step to an output time */
+    N_Vector y, atol, scratch, probe_y;
     SUNMatrix jac;      /* CVODE only */
     SUNLinearSolver ls;
     SUNNonlinearSolver nls; /* fixed-point iteration for STEP_CVODE_ADAMS_FP */
@@ -110,7 +111,8 @@ Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callba
     s->y = N_VNew_Serial(n, s->ctx);
     s->atol = N_VNew_Serial(n, s->ctx);
     s->scratch = N_VNew_Serial(n, s->ctx);
-    if (!s->y || !s->atol || !s->scratch) goto fail;
+    s->probe_y = N_VNew_Serial(n, s->ctx);
+    if (!s->y || !s->atol || !s->scratch || !s->probe_y) goto fail;
     N_VConst(0.0, s->y);
     /* one loop per linear combination of stages instead of a chain of axpys; the
      * integrators clone their work vectors from y */
@@ -138,10 +140,12 @@ void stepper_free(Stepper *s) {
         if (is_cvode(s)) CVodeFree(&s->mem);
         else ERKStepFree(&s->mem);
     }
+    if (s->probe) ERKStepFree(&s->probe);
     if (s->ls) SUNLinSolFree(s->ls);
     if (s->nls) SUNNonlinSolFree(s->nls);
     if (s->jac) SUNMatDestroy(s->jac);
     if (s->scratch) N_VDestroy(s->scratch);
+    if (s->probe_y) N_VDestroy(s->probe_y);
     if (s->atol) N_VDestroy(s->atol);
     if (s->y) N_VDestroy(s->y);
     if (s->ctx) SUNContext_Free(&s->ctx);
@@ -168,6 +172,22 @@ static int start_cvode(Stepper *s, double t) {
     return flag;
 }
 
+/* The Butcher table of the configuration on an ERKStep memory. */
+static int set_table(const Stepper *s, void *mem) {
+    if (s->cfg.erk_table >= 0) return ERKStepSetTableNum(mem, (ARKODE_ERKTableID)s->cfg.erk_table);
+    ARKodeButcherTable table =
+        s->cfg.erk_table == STEPPER_ERK_PD87
+            ? ARKodeButcherTable_Create(PD87_STAGES, PD87_ORDER, PD87_EMBEDDED_ORDER,
+                                        (sunrealtype *)PD87_C, (sunrealtype *)PD87_A,
+                                        (sunrealtype *)PD87_B, (sunrealtype *)PD87_D)
+            : ARKodeButcherTable_Create(DOP853_STAGES, DOP853_ORDER, DOP853_EMBEDDED_ORDER,
+                                        (sunrealtype *)DOP853_C, (sunrealtype *)DOP853_A,
+                                        (sunrealtype *)DOP853_B, (sunrealtype *)DOP853_D);
+    int flag = table ? ERKStepSetTable(mem, table) : -1; /* ERKStep keeps its own copy */
+    ARKodeButcherTable_Free(table);
+    return flag;
+}
+
 static int start_erk(Stepper *s, double t) {
     int flag;
     if (s->initialised) {
@@ -178,20 +198,7 @@ static int start_erk(Stepper *s, double t) {
     s->mem = ERKStepCreate(rhs_adapter, t, s->y, s->ctx);
     if (!s->mem) return -1;
     flag = ERKStepSetUserData(s->mem, s);
-    if (flag == ARK_SUCCESS && s->cfg.erk_table >= 0)
-        flag = ERKStepSetTableNum(s->mem, (ARKODE_ERKTableID)s->cfg.erk_table);
-    if (flag == ARK_SUCCESS && s->cfg.erk_table < 0) {
-        ARKodeButcherTable table =
-            s->cfg.erk_table == STEPPER_ERK_PD87
-                ? ARKodeButcherTable_Create(PD87_STAGES, PD87_ORDER, PD87_EMBEDDED_ORDER,
-                                            (sunrealtype *)PD87_C, (sunrealtype *)PD87_A,
-                                            (sunrealtype *)PD87_B, (sunrealtype *)PD87_D)
-                : ARKodeButcherTable_Create(DOP853_STAGES, DOP853_ORDER, DOP853_EMBEDDED_ORDER,
-                                            (sunrealtype *)DOP853_C, (sunrealtype *)DOP853_A,
-                                            (sunrealtype *)DOP853_B, (sunrealtype *)DOP853_D);
-        flag = table ? ERKStepSetTable(s->mem, table) : -1; /* ERKStep keeps its own copy */
-        ARKodeButcherTable_Free(table);
-    }
+    if (flag == ARK_SUCCESS) flag = set_table(s, s->mem);
     if (flag == ARK_SUCCESS) flag = ERKStepSetMaxNumSteps(s->mem, s->cfg.max_steps);
     if (flag == ARK_SUCCESS) flag = ERKStepSetMaxHnilWarns(s->mem, -1);
     /* cubic Hermite dense output: degrees 4 and 5 cost two more right-hand sides at every
@@ -239,6 +246,39 @@ static double internal_time(const Stepper *s) {
     return t;
 }
 
+/* y(t_out) for t_out in the last internal step [t_begun, t_done], by one step of the same
+ * method from t_begun on a second memory: as accurate as the internal steps (the cubic
+ * dense output is only ~1e-5 relative on long steps), and the main integration does not
+ * see it. CVODE: its own (order-q) dense output. */
+static int output_at(Stepper *s, double t_out, double *y) {
+    if (is_cvode(s) || t_out == s->t_done) return stepper_dky(s, t_out, 0, y);
+    N_Vector y0 = s->probe_y;
+    if (stepper_dky(s, s->t_begun, 0, N_VGetArrayPointer(y0)) != 0) return -1;
+    if (t_out == s->t_begun) {
+        memcpy(y, N_VGetArrayPointer(y0), sizeof(double) * (size_t)s->cfg.n);
+        return 0;
+    }
+    int flag;
+    if (!s->probe) {
+        s->probe = ERKStepCreate(rhs_adapter, s->t_begun, y0, s->ctx);
+        if (!s->probe) return -1;
+        flag = ERKStepSetUserData(s->probe, s);
+        if (flag == ARK_SUCCESS) flag = set_table(s, s->probe);
+#if SUNDIALS_VERSION_MAJOR < 7
+        if (flag == ARK_SUCCESS) flag = ERKStepSetErrHandlerFn(s->probe, on_error, s);
+#endif
+    } else {
+        flag = ERKStepReInit(s->probe, rhs_adapter, s->t_begun, y0);
+    }
+    if (flag == ARK_SUCCESS) flag = ERKStepSetFixedStep(s->probe, t_out - s->t_begun);
+    if (flag == ARK_SUCCESS) flag = ERKStepSetStopTime(s->probe, t_out);
+    double t = s->t_begun;
+    if (flag == ARK_SUCCESS) flag = ERKStepEvolve(s->probe, t_out, y0, &t, ARK_NORMAL);
+    if (flag < 0) return flag;
+    memcpy(y, N_VGetArrayPointer(y0), sizeof(double) * (size_t)s->cfg.n);
+    return 0;
+}
+
 /* Tell on_step about an internal step that ended after t_done (if one did). */
 static int report_step(Stepper *s, double t_returned) {
     double t_cur = internal_time(s);
@@ -280,9 +320,9 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
     double t = s->t;
     while (flag == 0) {
         if (one_step && s->t_done > s->t_begun && s->t_done >= t_end) {
-            /* the last internal step already passed t_end: interpolate there */
-            if (stepper_dky(s, t_end, 0, N_VGetArrayPointer(s->y)) != 0) {
-                set_message(s, "no dense output at t = %.17g", t_end);
+            /* the last internal step already passed t_end: the state there, exactly */
+            if (output_at(s, t_end, N_VGetArrayPointer(s->y)) != 0) {
+                if (s->message[0] == '\0') set_message(s, "no output at t = %.17g", t_end);
                 return STEPPER_FAILED;
             }
             s->t = *t_reached = t_end;

@@ -4,8 +4,9 @@
  * A stepper owns its SUNDIALS memory (created once, re-initialised by stepper_start, so an
  * FMU keeps it across Reset) and integrates y' = f(t, y) from stepper_start to each
  * stepper_advance target. It never steps past the advance's stop time; below it, it may
- * step past the target and interpolate the state there, so that where the communication
- * points fall does not change the internal steps (and hence the result at the stop time).
+ * step past the target and compute the state there separately (one step of the same method
+ * from the last step's start), so that where the communication points fall does not change
+ * the internal steps (and hence the result at the stop time).
  * Every advance is bounded: at most max_steps internal steps and max_rhs right-hand-side
  * evaluations, so a failing problem ends in an error, never in a hang. After every accepted
  * internal step an optional on_step callback sees the step [t_prev, t] (and may read the
@@ -66,7 +67,7 @@ double *stepper_y(Stepper *s);
 /* (Re)start at t from stepper_y with relative tolerance rtol and absolute tolerances atol[n]. */
 int stepper_start(Stepper *s, double t, double rtol, const double *atol);
 /* Integrate to t_end (>= the current time), stepping no further than t_stop (>= t_end): with
- * t_stop > t_end stepper_y(t_end) is interpolated on the internal step that passed it. On
+ * t_stop > t_end stepper_y(t_end) comes from the internal step that passed it. On
  * STEPPER_ROOT, which[i] != 0 for the crossing root functions (which may be NULL). */
 StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
                               int *which);

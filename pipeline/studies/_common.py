@@ -2,7 +2,8 @@
 
 An optimizer never knows how an evaluation is computed: it sees a pymoo `Problem` whose
 `_evaluate` hands the population to `Evaluator.evaluate_many` and turns each `Evaluation`
-into an objective value (and a constraint value for the GA).
+into an objective value (and the problem's constraint values for the GA). What is evaluated,
+over which box, under which constraints, is the config's [problem] (pipeline/problem.py).
 """
 
 from __future__ import annotations
@@ -18,30 +19,22 @@ import numpy as np
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.algorithms.soo.nonconvex.pso import PSO
 from pymoo.core.callback import Callback
-from pymoo.core.problem import Problem
+from pymoo.core.problem import Problem as PymooProblem
 from pymoo.optimize import minimize as pymoo_minimize
 from scipy.optimize import minimize as scipy_minimize
 from tqdm import tqdm
 
 from ..config import boolean, integer, number, string
 from ..evaluate import Evaluation, Evaluator
-from ..paths import RESULTS, fmu_path
+from ..paths import RESULTS
+from ..problem import SCHEMA as PROBLEM_TABLE
+from ..problem import Problem
 
 # ----------------------------------------------------------------------------- config tables
 
-MODEL_SCHEMA = {
-    "Q": number(100.0, min=0.0, doc="weight of eps in the running cost (Q = Q I2)"),
-    "R": number(10.0, min=0.0, doc="weight of tau^2 in the running cost"),
-    "S": number(10.0, min=0.0, doc="terminal weight (S = S I2)"),
-    "L": number(200.0, min=0.0, doc="mass penalty of J2 (L = L I2)"),
-    "tolerance": number(
-        1e-9, min=1e-14, max=1e-3, doc="ZeroDynamics relative tolerance (its default: 1e-9)"
-    ),
-}
-
-CONSTRAINT_SCHEMA = {
-    "omega_margin": number(1e-9, min=0.0, doc="feasible means Omega >= omega_margin (> 0)"),
-    "penalty": number(1e4, min=0.0, doc="cost an optimizer sees for an infeasible design"),
+PROBLEM_SCHEMA = {
+    **PROBLEM_TABLE,
+    "penalty": number(1e4, min=0.0, doc="cost a search sees for an infeasible design"),
 }
 
 
@@ -58,7 +51,8 @@ def pso_schema(pop: int, gens: int, seed: int) -> dict[str, Any]:
         "pop_size": integer(pop, min=2),
         "n_gen": integer(gens, min=1),
         "seed": integer(seed, min=0),
-        "barrier_c": number(0.1, min=0.0, doc="B(p) = -c log(Omega / (1 + Omega))"),
+        "barrier_c": number(0.1, min=0.0, doc="B(p) = -c log(v / (1 + v)) of barrier_output"),
+        "barrier_output": string("Omega", doc="the output v the PSO's barrier keeps > 0"),
     }
 
 
@@ -76,32 +70,9 @@ COMMON_SCHEMA = {
 }
 
 
-def model_parameters(model: Mapping[str, float]) -> dict[str, float]:
-    """The FMU parameters of the [model] table (weights)."""
-    return {
-        "Q_x": model["Q"],
-        "Q_v": model["Q"],
-        "R": model["R"],
-        "S_x": model["S"],
-        "S_v": model["S"],
-        "L_b": model["L"],
-        "L_t": model["L"],
-    }
-
-
-def make_evaluator(
-    config: Mapping[str, Any], names: Sequence[str], fixed: Mapping[str, float] | None = None
-) -> Evaluator:
-    """The ZeroDynamics evaluator of a study: design variables `names`, the config's model
-    parameters (weights, tolerance) and `fixed` held constant, the config's workers."""
-    model = config["model"]
-    return Evaluator(
-        fmu_path("ZeroDynamics"),
-        names,
-        model_parameters(model) | dict(fixed or {}),
-        tolerance=model["tolerance"],
-        workers=config["workers"],
-    )
+def problem_of(config: Mapping[str, Any]) -> Problem:
+    """The config's [problem], checked against its FMU (ConfigError names the key)."""
+    return Problem.from_config(config["problem"])
 
 
 def output_dir(config: Mapping[str, Any]) -> Path:
@@ -116,54 +87,52 @@ def output_dir(config: Mapping[str, Any]) -> Path:
 class Objective:
     """How an evaluation becomes a number to minimise.
 
-    cost: the FMU output to minimise ("J1" or "J2"). barrier_c > 0 adds the paper's barrier
-    -c log(Omega / (1 + Omega)). Infeasible designs (FMU error, Omega below the margin) cost
-    `penalty`, except in `constrained` mode (the GA), where the constraint handles Omega and
-    only designs the FMU could not run cost `penalty`.
+    cost: the output to minimise (one of the problem's objectives). barrier_c > 0 adds the
+    paper's barrier -c log(v / (1 + v)) of the output `barrier_output` (Omega). Infeasible
+    designs (the problem's rule) cost `penalty`, except in `constrained` mode (the GA), where
+    the problem's constraints are pymoo constraints and only designs the FMU could not run
+    cost `penalty`.
     """
 
+    problem: Problem
     cost: str
     penalty: float = 1e4
-    omega_margin: float = 1e-9
     barrier_c: float = 0.0
-
-    def feasible(self, e: Evaluation) -> bool:
-        return e.feasible and e.Omega >= self.omega_margin
+    barrier_output: str = "Omega"
 
     def value(self, e: Evaluation) -> float:
         """Cost (+ barrier) of a feasible design, `penalty` otherwise."""
-        if not self.feasible(e):
+        if not e.feasible:
             return self.penalty
-        return float(getattr(e, self.cost)) + self.barrier(e.Omega)
+        return float(e.values[self.cost]) + self.barrier(e.values.get(self.barrier_output, 1.0))
 
     def constrained_value(self, e: Evaluation) -> float:
-        """The cost whenever the FMU computed it (the GA's F; G carries Omega > 0)."""
-        v = float(getattr(e, self.cost))
-        return v if math.isfinite(v) else self.penalty
+        """The cost whenever the FMU computed it (the GA's F; G carries the constraints)."""
+        v = float(e.values.get(self.cost, math.nan))
+        return v if e.ran and math.isfinite(v) else self.penalty
 
-    def constraint(self, e: Evaluation) -> float:
-        """G <= 0 means Omega >= margin (pymoo's convention); NaN Omega counts as violated."""
-        return self.omega_margin - e.Omega if math.isfinite(e.Omega) else 1.0
+    def constraints(self, e: Evaluation) -> np.ndarray:
+        """pymoo's G (<= 0 feasible) of the problem's constraints."""
+        return self.problem.violations(e)
 
-    def barrier(self, omega: float) -> float:
+    def barrier(self, v: float) -> float:
         if self.barrier_c == 0.0:
             return 0.0
-        return -self.barrier_c * math.log(omega / (1.0 + omega))
+        return -self.barrier_c * math.log(v / (1.0 + v))
 
 
-class DesignProblem(Problem):
-    """A pymoo problem over a box whose objective comes from the evaluator."""
+class DesignProblem(PymooProblem):
+    """The study's problem as pymoo sees it in one search: one objective, and the problem's
+    constraints as pymoo constraints (GA) or folded into the objective (PSO)."""
 
-    def __init__(
-        self,
-        evaluator: Evaluator,
-        bounds: Sequence[Sequence[float]],
-        objective: Objective,
-        constrained: bool,
-    ) -> None:
-        lo, hi = np.array(bounds, dtype=float).T
+    def __init__(self, evaluator: Evaluator, objective: Objective, constrained: bool) -> None:
+        template = objective.problem.pymoo(n_obj=1)
         super().__init__(
-            n_var=len(bounds), n_obj=1, n_ieq_constr=1 if constrained else 0, xl=lo, xu=hi
+            vars=template.vars,
+            xl=template.xl,
+            xu=template.xu,
+            n_obj=1,
+            n_ieq_constr=len(objective.problem.constraints) if constrained else 0,
         )
         self.evaluator = evaluator
         self.objective = objective
@@ -173,7 +142,7 @@ class DesignProblem(Problem):
         results = self.evaluator.evaluate_many(x)
         if self.constrained:
             out["F"] = np.array([self.objective.constrained_value(r) for r in results])
-            out["G"] = np.array([self.objective.constraint(r) for r in results])
+            out["G"] = np.array([self.objective.constraints(r) for r in results])
         else:
             out["F"] = np.array([self.objective.value(r) for r in results])
 
@@ -218,19 +187,18 @@ class SearchResult:
 def run_search(
     kind: str,
     evaluator: Evaluator,
-    bounds: Sequence[Sequence[float]],
     objective: Objective,
     settings: Mapping[str, Any],
     progress: bool,
     label: str,
 ) -> SearchResult:
-    """pymoo GA (Omega > 0 as an inequality constraint) or PSO (objective with barrier)."""
+    """pymoo GA (the problem's constraints as constraints) or PSO (objective with barrier)."""
     if kind == "GA":
         algorithm: Any = GA(pop_size=settings["pop_size"], eliminate_duplicates=True)
-        problem = DesignProblem(evaluator, bounds, objective, constrained=True)
+        problem = DesignProblem(evaluator, objective, constrained=True)
     elif kind == "PSO":
         algorithm = PSO(pop_size=settings["pop_size"])
-        problem = DesignProblem(evaluator, bounds, objective, constrained=False)
+        problem = DesignProblem(evaluator, objective, constrained=False)
     else:
         raise ValueError(f"unknown search {kind!r}")
     before = (evaluator.counts.evaluations, evaluator.counts.infeasible)
@@ -245,7 +213,7 @@ def run_search(
             callback=callback,
             verbose=False,
         )
-    x = np.atleast_2d(res.X)[0] if res.X is not None else np.full(len(bounds), np.nan)
+    x = np.atleast_2d(res.X)[0] if res.X is not None else np.full(problem.n_var, np.nan)
     f = float(np.atleast_1d(res.F)[0]) if res.F is not None else math.nan
     return SearchResult(
         algorithm=kind,
@@ -274,7 +242,6 @@ def local_solve(
     evaluator: Evaluator,
     objective: Objective,
     x0: Sequence[float],
-    bounds: Sequence[Sequence[float]],
     method: str,
     fd_step: float,
     maxiter: int,
@@ -290,7 +257,7 @@ def local_solve(
     def record(xk: Any) -> None:
         path.append([float(v) for v in np.asarray(getattr(xk, "x", xk))])
 
-    lo, hi = np.array(bounds, dtype=float).T
+    lo, hi = objective.problem.bounds.T
     options: dict[str, Any] = {"maxiter": maxiter}
     jac: str | None = None
     if method == "L-BFGS-B":
@@ -324,7 +291,6 @@ def polish(
     result: SearchResult,
     evaluator: Evaluator,
     objective: Objective,
-    bounds: Sequence[Sequence[float]],
     settings: Mapping[str, Any],
 ) -> None:
     """Refine a global search's best point with a bounded local solve of the true cost."""
@@ -336,7 +302,6 @@ def polish(
         evaluator,
         objective,
         result.x,
-        bounds,
         settings["method"],
         settings["fd_step"],
         settings["maxiter"],
@@ -383,13 +348,14 @@ POLISH_NOTES = [
     "GA and PSO results are polished by a bounded L-BFGS-B solve (central-difference gradient) "
     "of the true cost from each one's best point; x/f are the raw search results, "
     "polished_x/polished_f after the polish.",
-    "PSO minimises cost + B with B = -c log(Omega/(1+Omega)); its polish does not use the barrier.",
+    "PSO minimises cost + B with B = -c log(v/(1+v)) of its barrier output (Omega); its "
+    "polish does not use the barrier.",
 ]
 
 
 def summary_header(
     study: str,
-    names: Sequence[str],
+    problem: Problem,
     ev: Evaluator,
     config: Mapping[str, Any],
     phases: Mapping[str, float],
@@ -399,7 +365,8 @@ def summary_header(
     counts = ev.counts
     return {
         "study": study,
-        "design_variables": list(names),
+        "problem": problem.describe(),
+        "design_variables": list(problem.names),
         "wall_time_excluding_figures_s": wall,
         "phase_times_s": dict(phases),
         "workers": ev.backend().workers,

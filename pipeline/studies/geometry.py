@@ -1,40 +1,37 @@
 """Study 2 (paper Sec. 3.2): stiffness and link depths p = (k_b, k_t, delta_b, delta_t).
 
-GA (Omega > 0 as an inequality constraint) and PSO (cost + barrier) on J1 and on J2
-(J1 + delta' L delta), each polished by a bounded local solve of the cost. Reports the
-optima, the link masses m3, m4 and their change against delta = 0.02 m, the Fig. 5 orbits
-(J1 design and J2 design against the reference) and summary.json.
+GA (the problem's constraints, Omega > 0) and PSO (cost + barrier) on each objective of the
+config's [problem] (the paper: J1 and J2 = J1 + delta' L delta), each polished by a bounded
+local solve of the cost. Reports the optima, the link masses m3, m4 and their change against
+the reference depths ([masses] reference, delta = 0.02 m), the Fig. 5 orbits (each optimum
+against the reference) and summary.json.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .. import plots
-from ..config import bounds, integer, load_config, vector
+from ..config import ConfigError, integer, load_config, number_table, texts
 from ..evaluate import Evaluation, Evaluator
 from ..io import provenance, write_json_atomic
 from . import _common as c
 
-NAMES = ("k_b", "k_t", "delta_b", "delta_t")
-COSTS = ("J1", "J2")
-
 SCHEMA: dict[str, Any] = {
     **c.COMMON_SCHEMA,
-    "model": {
-        **c.MODEL_SCHEMA,
-        "delta_nominal": vector(
-            2, [0.02, 0.02], doc="(delta_b, delta_t) the masses are compared against"
+    "problem": c.PROBLEM_SCHEMA,
+    "masses": {
+        "reference": number_table(
+            {"delta_b": 0.02, "delta_t": 0.02},
+            doc="design variables at these values give the masses the optima are compared with",
         ),
+        "outputs": texts(["m3", "m4"], doc="the mass outputs to compare"),
     },
-    "design": {
-        "bounds": bounds(4, [[0.0, 1.0], [0.0, 1.0], [0.01, 0.03], [0.01, 0.03]], doc="box for p")
-    },
-    "constraint": c.CONSTRAINT_SCHEMA,
     "ga": c.ga_schema(100, 100, 11),
     "pso": c.pso_schema(100, 100, 12),
     "polish": c.POLISH_SCHEMA,
@@ -42,20 +39,31 @@ SCHEMA: dict[str, Any] = {
 }
 
 
+def check(config: dict[str, Any]) -> None:
+    unknown = set(config["masses"]["reference"]) - set(config["problem"]["variables"])
+    if unknown:
+        raise ConfigError(
+            f"masses.reference: {sorted(unknown)} are not design variables "
+            f"({list(config['problem']['variables'])})"
+        )
+
+
 def load(path: str | Path) -> dict[str, Any]:
-    return load_config(path, SCHEMA)
+    return load_config(path, SCHEMA, check)
 
 
-def design_report(ev: Evaluator, e: Evaluation, nominal: list[float]) -> dict[str, Any]:
-    """An optimum with its masses and their change against the nominal depths."""
-    ref = ev((e.design[0], e.design[1], *nominal))
-    out = c.evaluation_summary(e, NAMES)
-    out["mass_change"] = {
-        "m3_nominal": ref.m3,
-        "m4_nominal": ref.m4,
-        "m3_change_percent": 100.0 * (e.m3 - ref.m3) / ref.m3,
-        "m4_change_percent": 100.0 * (e.m4 - ref.m4) / ref.m4,
-    }
+def design_report(
+    ev: Evaluator, e: Evaluation, names: tuple[str, ...], masses: Mapping[str, Any]
+) -> dict[str, Any]:
+    """An optimum with its masses and their change against the reference design."""
+    reference = dict(zip(names, e.design, strict=True)) | masses["reference"]
+    ref = ev(reference)
+    out = c.evaluation_summary(e, names)
+    change: dict[str, float] = {}
+    for m in masses["outputs"]:
+        change[f"{m}_nominal"] = ref.values[m]
+        change[f"{m}_change_percent"] = 100.0 * (e.values[m] - ref.values[m]) / ref.values[m]
+    out["mass_change"] = change
     return out
 
 
@@ -68,32 +76,31 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     t_start = time.perf_counter()
     out = c.output_dir(config)
     out.mkdir(parents=True, exist_ok=True)
-    box = config["design"]["bounds"]
-    cons = config["constraint"]
-    nominal = config["model"]["delta_nominal"]
+    problem = c.problem_of(config)
+    names = problem.names
+    penalty, pso_cfg = config["problem"]["penalty"], config["pso"]
     problems: dict[str, Any] = {}
     orbits: dict[str, dict[str, np.ndarray]] = {}
     phases: dict[str, float] = {}
 
-    with c.make_evaluator(config, NAMES) as ev:
-        for cost in COSTS:
+    with problem.evaluator(config["workers"]) as ev:
+        for cost in problem.objectives:
             t = time.perf_counter()
-            true_cost = c.Objective(cost, cons["penalty"], cons["omega_margin"])
+            true_cost = c.Objective(problem, cost, penalty)
             barrier_cost = c.Objective(
-                cost, cons["penalty"], cons["omega_margin"], config["pso"]["barrier_c"]
+                problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
             )
-            ga = c.run_search(
-                "GA", ev, box, true_cost, config["ga"], config["progress"], f"GA {cost}"
-            )
-            c.polish(ga, ev, true_cost, box, config["polish"])
+            ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], f"GA {cost}")
+            c.polish(ga, ev, true_cost, config["polish"])
             pso = c.run_search(
-                "PSO", ev, box, barrier_cost, config["pso"], config["progress"], f"PSO {cost}"
+                "PSO", ev, barrier_cost, pso_cfg, config["progress"], f"PSO {cost}"
             )
-            c.polish(pso, ev, true_cost, box, config["polish"])
+            c.polish(pso, ev, true_cost, config["polish"])
             best = min((ga, pso), key=lambda r: r.polished_f)
             optimum = ev(best.polished_x)
+            report = design_report(ev, optimum, names, config["masses"])
             problems[cost] = {
-                "optimum": design_report(ev, optimum, nominal) | {"found_by": best.algorithm},
+                "optimum": report | {"found_by": best.algorithm},
                 "ga": ga.as_dict(),
                 "pso": pso.as_dict(),
                 "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
@@ -106,7 +113,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             phases[cost] = time.perf_counter() - t
         summary: dict[str, Any] = {
             **c.summary_header(
-                "geometry", NAMES, ev, config, phases, time.perf_counter() - t_start
+                "geometry", problem, ev, config, phases, time.perf_counter() - t_start
             ),
             **problems,
         }
@@ -115,21 +122,23 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     t = time.perf_counter()
     figures = plots.orbit_figure(
         out / "fig5_geometry_orbits",
-        [("J2 design", orbits["J2"]), ("J1 design", orbits["J1"])],
-        title=_title(summary),
+        [(f"{cost} design", orbits[cost]) for cost in reversed(problem.objectives)],
+        title=_title(summary, problem.objectives),
     )
     summary["phase_times_s"]["figures"] = time.perf_counter() - t
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["figures"] = [p.name for p in figures]
-    summary["provenance"] = provenance(config, {"ZeroDynamics": fmu})
+    summary["provenance"] = provenance(config, {problem.fmu.name: fmu})
     write_json_atomic(out / "summary.json", summary)
-    for cost in COSTS:
+    for cost in problem.objectives:
         o = summary[cost]["optimum"]
         p = ", ".join(f"{v:.6g}" for v in o["p"].values())
+        masses = ", ".join(
+            f"{m} = {o[m]:.4f} ({o['mass_change'][m + '_change_percent']:+.1f} %)"
+            for m in config["masses"]["outputs"]
+        )
         print(
-            f"geometry {cost}: p = ({p}), J1 = {o['J1']:.7g}, J2 = {o['J2']:.7g}, "
-            f"m3 = {o['m3']:.4f} ({o['mass_change']['m3_change_percent']:+.1f} %), "
-            f"m4 = {o['m4']:.4f} ({o['mass_change']['m4_change_percent']:+.1f} %); GA-PSO "
+            f"geometry {cost}: p = ({p}), {cost} = {o[cost]:.7g}, {masses}; GA-PSO "
             f"distance {summary[cost]['distance_ga_pso']:.2e} "
             f"(polished {summary[cost]['distance_ga_pso_polished']:.2e})"
         )
@@ -140,10 +149,10 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     return summary
 
 
-def _title(s: dict[str, Any]) -> str:
+def _title(s: dict[str, Any], costs: Sequence[str]) -> str:
     def fmt(cost: str) -> str:
         o = s[cost]["optimum"]
         p = ", ".join(f"{v:.4g}" for v in o["p"].values())
-        return f"{cost} design ({p}): J1 = {o['J1']:.4g}"
+        return f"{cost} design ({p}): {cost} = {o[cost]:.4g}"
 
-    return f"{fmt('J2')};   {fmt('J1')};   reference in red"
+    return ";   ".join([*(fmt(c) for c in reversed(costs)), "reference in red"])

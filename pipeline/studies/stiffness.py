@@ -1,4 +1,5 @@
-"""Study 1 (paper Sec. 3.1): the spring stiffness p = (k_b, k_t) at delta_b = delta_t = 0.02 m.
+"""Study 1 (paper Sec. 3.1): the spring stiffness p = (k_b, k_t) at delta_b = delta_t = 0.02 m
+(the config's [problem]: any two design variables and one objective).
 
 1. The cost map J1(k_b, k_t) on a grid (saved as map.npz) and its grid-local minima.
 2. pymoo GA (Omega > 0 as an inequality constraint) and PSO (J1 + B, B = -c log(Omega/(1+Omega))),
@@ -25,19 +26,12 @@ from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
 from ..io import provenance, write_json_atomic
+from ..problem import Problem
 from . import _common as c
-
-NAMES = ("k_b", "k_t")
 
 SCHEMA: dict[str, Any] = {
     **c.COMMON_SCHEMA,
-    "model": {
-        **c.MODEL_SCHEMA,
-        "delta_b": number(0.02, min=0.001, doc="depth of link 4 [m]"),
-        "delta_t": number(0.02, min=0.001, doc="depth of link 3 [m]"),
-    },
-    "design": {"bounds": bounds(2, [[0.0, 1.0], [0.0, 1.0]], doc="box for (k_b, k_t)")},
-    "constraint": c.CONSTRAINT_SCHEMA,
+    "problem": c.PROBLEM_SCHEMA,
     "map": {
         "n_kb": integer(201, min=3),
         "n_kt": integer(201, min=3),
@@ -60,18 +54,28 @@ SCHEMA: dict[str, Any] = {
 
 
 def check(config: dict[str, Any]) -> None:
-    box = config["design"]["bounds"]
+    variables = config["problem"]["variables"]
+    if len(variables) != 2:
+        raise ConfigError(
+            "problem.variables: the cost map needs exactly two design variables, got "
+            f"{list(variables)}"
+        )
+    if len(config["problem"]["objectives"]) != 1:
+        raise ConfigError(
+            f"problem.objectives = {config['problem']['objectives']}: this study minimises one"
+        )
+    box = list(variables.values())
     for key, x in (("local.x0", config["local"]["x0"]),):
         if not all(lo <= v <= hi for v, (lo, hi) in zip(x, box, strict=True)):
-            raise ConfigError(f"{key} = {x} lies outside design.bounds = {box}")
+            raise ConfigError(f"{key} = {x} lies outside problem.variables = {variables}")
 
 
 def load(path: str | Path) -> dict[str, Any]:
     return load_config(path, SCHEMA, check)
 
 
-def cost_map(ev: Evaluator, config: dict[str, Any]) -> dict[str, np.ndarray]:
-    (b0, b1), (t0, t1) = config["design"]["bounds"]
+def cost_map(ev: Evaluator, problem: Problem, config: dict[str, Any]) -> dict[str, np.ndarray]:
+    (b0, b1), (t0, t1) = problem.bounds
     kb = np.linspace(b0, b1, config["map"]["n_kb"])
     kt = np.linspace(t0, t1, config["map"]["n_kt"])
     grid = np.stack(np.meshgrid(kb, kt, indexing="ij"), axis=-1).reshape(-1, 2)
@@ -86,19 +90,22 @@ def cost_map(ev: Evaluator, config: dict[str, Any]) -> dict[str, np.ndarray]:
             bar.update(len(part))
     cols = as_arrays(results)
     shape = (len(kb), len(kt))
-    return {
-        "k_b": kb,
-        "k_t": kt,
-        "J1": cols["J1"].reshape(shape),
-        "Omega": cols["Omega"].reshape(shape),
+    cost = problem.objectives[0]
+    out = {
+        problem.names[0]: kb,
+        problem.names[1]: kt,
+        cost: cols[cost].reshape(shape),
         "feasible": cols["feasible"].reshape(shape),
     }
+    for con in problem.constraints:
+        out[con.output] = cols[con.output].reshape(shape)
+    return out
 
 
 def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) -> dict[str, Any]:
-    """SciPy's interior-point trust-constr with Omega >= margin as a nonlinear constraint."""
+    """SciPy's interior-point trust-constr with the problem's constraints as nonlinear ones."""
     cache: dict[tuple[float, ...], Evaluation] = {}
-    box = np.array(config["design"]["bounds"])
+    box = objective.problem.bounds
 
     def evaluate(x: np.ndarray) -> Evaluation:
         key = tuple(float(v) for v in np.clip(x, box[:, 0], box[:, 1]))
@@ -121,7 +128,10 @@ def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) 
             method="trust-constr",
             bounds=Bounds(box[:, 0], box[:, 1]),
             constraints=[
-                NonlinearConstraint(lambda x: evaluate(x).Omega, objective.omega_margin, np.inf)
+                NonlinearConstraint(
+                    lambda x, k=k: -objective.constraints(evaluate(x))[k], 0.0, np.inf
+                )
+                for k in range(len(objective.problem.constraints))
             ],
             options={
                 "maxiter": local["maxiter"],
@@ -146,9 +156,9 @@ def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) 
 
 
 def neighbour_check(
-    ev: Evaluator, x: list[float], steps: tuple[float, float], box: list[list[float]]
+    ev: Evaluator, cost: str, x: list[float], steps: tuple[float, float], box: list[list[float]]
 ) -> dict[str, Any]:
-    """J1 at x and at its 8 neighbours one grid step away (inside the box)."""
+    """The cost at x and at its 8 neighbours one grid step away (inside the box)."""
     centre = ev(x)
     lower = []
     values = []
@@ -163,11 +173,11 @@ def neighbour_check(
             if p == list(x):
                 continue
             e = ev(p)
-            values.append({"p": p, "J1": e.J1})
-            if e.feasible and e.J1 < centre.J1:
+            values.append({"p": p, "J1": e.values[cost]})
+            if e.feasible and e.values[cost] < centre.values[cost]:
                 lower.append(p)
     return {
-        "J1": centre.J1,
+        "J1": centre.values[cost],
         "neighbours": values,
         "lower_neighbours": lower,
         "is_local_minimum": not lower,
@@ -183,54 +193,48 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     t_start = time.perf_counter()
     out = c.output_dir(config)
     out.mkdir(parents=True, exist_ok=True)
-    box = config["design"]["bounds"]
-    cons = config["constraint"]
-    true_cost = c.Objective("J1", cons["penalty"], cons["omega_margin"])
-    barrier_cost = c.Objective(
-        "J1", cons["penalty"], cons["omega_margin"], config["pso"]["barrier_c"]
-    )
+    problem = c.problem_of(config)
+    names, cost = problem.names, problem.objectives[0]
+    box = problem.bounds.tolist()
+    penalty, pso = config["problem"]["penalty"], config["pso"]
+    true_cost = c.Objective(problem, cost, penalty)
+    barrier_cost = c.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
     phases: dict[str, float] = {}
 
-    with c.make_evaluator(
-        config, NAMES, {k: config["model"][k] for k in ("delta_b", "delta_t")}
-    ) as ev:
+    with problem.evaluator(config["workers"]) as ev:
         # 1. cost map and its local minima
         t = time.perf_counter()
-        cmap = cost_map(ev, config)
+        cmap = cost_map(ev, problem, config)
         np.savez_compressed(out / "map.npz", **cmap)
-        minima = c.grid_local_minima(cmap["J1"], cmap["feasible"])
-        i, j = np.unravel_index(
-            np.argmin(np.where(cmap["feasible"], cmap["J1"], np.inf)), cmap["J1"].shape
-        )
-        grid_best = {
-            "p": [float(cmap["k_b"][i]), float(cmap["k_t"][j])],
-            "J1": float(cmap["J1"][i, j]),
-        }
+        kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
+        minima = c.grid_local_minima(jmap, cmap["feasible"])
+        i, j = np.unravel_index(np.argmin(np.where(cmap["feasible"], jmap, np.inf)), jmap.shape)
+        grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
         map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
         phases["map"] = time.perf_counter() - t
 
         # 2. global searches, each polished on the true cost J1
         t = time.perf_counter()
-        ga = c.run_search("GA", ev, box, true_cost, config["ga"], config["progress"], "GA")
-        c.polish(ga, ev, true_cost, box, config["polish"])
-        pso = c.run_search("PSO", ev, box, barrier_cost, config["pso"], config["progress"], "PSO")
-        c.polish(pso, ev, true_cost, box, config["polish"])
+        ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
+        c.polish(ga, ev, true_cost, config["polish"])
+        pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
+        c.polish(pso_run, ev, true_cost, config["polish"])
         phases["global"] = time.perf_counter() - t
-        best = min((ga, pso), key=lambda r: r.polished_f)
+        best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
 
         # 3. the interior-point local solver from (0.8, 0.8)
         t = time.perf_counter()
         local = trust_constr(ev, true_cost, config)
-        steps = (float(cmap["k_b"][1] - cmap["k_b"][0]), float(cmap["k_t"][1] - cmap["k_t"][0]))
-        local["neighbour_check"] = neighbour_check(ev, local["x"], steps, box)
-        ki = int(np.argmin(np.abs(cmap["k_b"] - local["x"][0])))
-        kj = int(np.argmin(np.abs(cmap["k_t"] - local["x"][1])))
-        local["nearest_grid_node"] = [float(cmap["k_b"][ki]), float(cmap["k_t"][kj])]
+        steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
+        local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
+        ki = int(np.argmin(np.abs(kb - local["x"][0])))
+        kj = int(np.argmin(np.abs(kt - local["x"][1])))
+        local["nearest_grid_node"] = [float(kb[ki]), float(kt[kj])]
         local["nearest_grid_node_is_grid_local_minimum"] = bool(
             any((m == (ki, kj)).all() for m in minima)
         )
-        local["cost_ratio_to_global"] = local["J1"] / optimum.J1
+        local["cost_ratio_to_global"] = local["J1"] / optimum.values[cost]
         local["distance_to_global"] = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
         phases["local"] = time.perf_counter() - t
 
@@ -242,23 +246,22 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         wall = time.perf_counter() - t_start
 
         summary: dict[str, Any] = {
-            **c.summary_header("stiffness", NAMES, ev, config, phases, wall),
+            **c.summary_header("stiffness", problem, ev, config, phases, wall),
             "wall_time_s": wall,
-            "optimum": c.evaluation_summary(optimum, NAMES) | {"found_by": best.algorithm},
+            "optimum": c.evaluation_summary(optimum, names) | {"found_by": best.algorithm},
             "ga": ga.as_dict(),
-            "pso": pso.as_dict(),
-            "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
+            "pso": pso_run.as_dict(),
+            "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso_run.x))),
             "distance_ga_pso_polished": float(
-                np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
+                np.linalg.norm(np.subtract(ga.polished_x, pso_run.polished_x))
             ),
             "map": {
                 "file": "map.npz",
-                "shape": list(cmap["J1"].shape),
+                "shape": list(jmap.shape),
                 "bounds": box,
                 "local_minima": len(minima),
                 "local_minima_points": [
-                    [float(cmap["k_b"][a]), float(cmap["k_t"][b]), float(cmap["J1"][a, b])]
-                    for a, b in minima
+                    [float(kb[a]), float(kt[b]), float(jmap[a, b])] for a, b in minima
                 ],
                 "grid_minimum": grid_best,
                 **map_counts,
@@ -272,34 +275,35 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     figures = []
     figures += plots.cost_map_figure(
         out / "fig3_cost_map",
-        cmap["k_b"],
-        cmap["k_t"],
-        np.where(cmap["feasible"], cmap["J1"], np.nan),
+        kb,
+        kt,
+        np.where(cmap["feasible"], jmap, np.nan),
         optimum=list(optimum.design),
         path=np.array(local["path"]),
         zoom=config["map"]["zoom"],
         local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
     )
     figures += plots.orbit_figure(
-        out / "fig4_orbit", [("J1 optimum", traj)], title=_orbit_title(optimum)
+        out / "fig4_orbit", [("J1 optimum", traj)], title=_orbit_title(optimum, names, cost)
     )
     summary["phase_times_s"]["figures"] = time.perf_counter() - t
     summary["wall_time_s"] = time.perf_counter() - t_start
     summary["figures"] = [p.name for p in figures]
-    summary["provenance"] = provenance(config, {"ZeroDynamics": ev.fmu})
+    summary["provenance"] = provenance(config, {problem.fmu.name: ev.fmu})
     write_json_atomic(out / "summary.json", summary)
     _report(summary, out)
     return summary
 
 
-def _orbit_title(e: Evaluation) -> str:
-    return f"k_b = {e.design[0]:.6f}, k_t = {e.design[1]:.6f} Nm/rad, J1 = {e.J1:.7g}"
+def _orbit_title(e: Evaluation, names: tuple[str, ...], cost: str) -> str:
+    p = ", ".join(f"{n} = {v:.6f}" for n, v in zip(names, e.design, strict=True))
+    return f"{p}, {cost} = {e.values[cost]:.7g}"
 
 
 def _report(s: dict[str, Any], out: Path) -> None:
     o = s["optimum"]
     print(
-        f"stiffness: optimum k_b = {o['p']['k_b']:.6f}, k_t = {o['p']['k_t']:.6f}, "
+        f"stiffness: optimum {', '.join(f'{n} = {v:.6f}' for n, v in o['p'].items())}, "
         f"J1 = {o['J1']:.7g} ({o['found_by']}); GA-PSO distance {s['distance_ga_pso']:.2e} "
         f"(polished {s['distance_ga_pso_polished']:.2e}); trust-constr from "
         f"{s['local']['x0']} -> ({s['local']['x'][0]:.4f}, {s['local']['x'][1]:.4f}), "

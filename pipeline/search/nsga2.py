@@ -1,0 +1,219 @@
+"""NSGA-II (pymoo) as an ask/tell loop over a declared problem, with the nondominated archive
+of every feasible design evaluated and the archive's hypervolume after every generation.
+
+The loop keeps its whole state in `State` (the algorithm with its random generator, the
+archive, the counts, the histories), so a study can save it and continue to the same front.
+NSGA-II ranks and crowds in the problem's scaled objective space (log(1 + f/s), increasing),
+so dominance and the front are those of the raw objectives.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.termination import Termination
+from pymoo.indicators.hv import HV
+from pymoo.operators.crossover.sbx import SBX
+from pymoo.operators.mutation.pm import PM
+from pymoo.problems.static import StaticProblem
+from pymoo.termination.collection import TerminationCollection
+from pymoo.termination.default import DefaultMultiObjectiveTermination
+from pymoo.termination.max_eval import MaximumFunctionCallTermination
+from pymoo.termination.max_gen import MaximumGenerationTermination
+from tqdm import tqdm
+
+from ..evaluate import Backend, Counts, Evaluation, Evaluator
+from ..problem import Problem
+from .archive import Archive
+
+CHECKPOINT_VERSION = 2
+
+
+@dataclass
+class History:
+    """The front after every generation (or refinement round): what the figures show."""
+
+    hypervolume: list[float] = field(default_factory=list)
+    hypervolume_raw: list[float] = field(default_factory=list)
+    front_size: list[int] = field(default_factory=list)
+    evaluations: list[int] = field(default_factory=list)
+    phase: list[str] = field(default_factory=list)
+
+
+@dataclass
+class State:
+    """Everything a resumed run needs."""
+
+    algorithm: Any
+    search_hash: str
+    archive: Archive
+    counts: Counts = field(default_factory=Counts)
+    generation: int = 0
+    history: History = field(default_factory=History)
+    optimization_time_s: float = 0.0
+    sessions: int = 1
+    refined: bool = False
+    refine_summary: dict[str, Any] = field(default_factory=dict)
+    version: int = CHECKPOINT_VERSION
+
+
+def make_termination(t: Mapping[str, Any]) -> Termination:
+    n_eval = t["n_eval"] if t["n_eval"] > 0 else math.inf
+    if t["ftol"] > 0.0:
+        return DefaultMultiObjectiveTermination(
+            ftol=t["ftol"], period=t["period"], n_max_gen=t["n_gen"], n_max_evals=n_eval
+        )
+    if t["n_eval"] > 0:
+        return TerminationCollection(
+            MaximumGenerationTermination(t["n_gen"]), MaximumFunctionCallTermination(n_eval)
+        )
+    return MaximumGenerationTermination(t["n_gen"])
+
+
+def new_algorithm(
+    problem: Problem, settings: Mapping[str, Any], termination: Mapping[str, Any]
+) -> Any:
+    algorithm = NSGA2(
+        pop_size=settings["pop_size"],
+        n_offsprings=settings["n_offsprings"] or None,
+        crossover=SBX(eta=settings["crossover_eta"], prob=settings["crossover_prob"]),
+        mutation=PM(eta=settings["mutation_eta"]),
+        eliminate_duplicates=True,
+    )
+    algorithm.setup(
+        problem.pymoo(), termination=make_termination(termination), seed=settings["seed"]
+    )
+    return algorithm
+
+
+def max_generations(settings: Mapping[str, Any], termination: Mapping[str, Any]) -> int:
+    n = termination["n_gen"]
+    if termination["n_eval"] > 0:
+        per_gen = settings["n_offsprings"] or settings["pop_size"]
+        n = min(n, 1 + math.ceil(max(0, termination["n_eval"] - settings["pop_size"]) / per_gen))
+    return n
+
+
+class FrontTracker:
+    """Rows for the archive and the hypervolume of the archive, for any phase of a search."""
+
+    def __init__(
+        self,
+        problem: Problem,
+        columns: Sequence[str],
+        reference: Sequence[float],
+        penalty: float,
+        rejected_violation: float,
+    ) -> None:
+        self.problem = problem
+        self.columns = tuple(columns)
+        self.extra = tuple(columns[len(problem.names) + len(problem.objectives) :])
+        ref = np.asarray(reference, dtype=float)
+        self.hv = HV(ref_point=problem.scaled(ref))
+        self.hv_raw = HV(ref_point=ref)
+        self.penalty = penalty
+        self.rejected_violation = rejected_violation
+
+    def new_archive(self) -> Archive:
+        return Archive(self.columns, len(self.problem.names), len(self.problem.objectives))
+
+    def row(self, e: Evaluation) -> list[float]:
+        f = self.problem.objective_values(e)
+        return [*e.design, *f, *(e.values.get(n, math.nan) for n in self.extra)]
+
+    def arrays(self, results: Sequence[Evaluation]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(feasible mask, F in the scaled space, G) of a batch, as pymoo sees them."""
+        feasible = np.array([e.feasible for e in results], dtype=bool)
+        n_obj = len(self.problem.objectives)
+        raw = np.array(
+            [
+                self.problem.objective_values(e) if ok else np.full(n_obj, self.penalty)
+                for e, ok in zip(results, feasible, strict=True)
+            ],
+            dtype=float,
+        ).reshape(len(results), n_obj)
+        g = np.array(
+            [self.problem.violations(e, self.rejected_violation) for e in results], dtype=float
+        ).reshape(len(results), len(self.problem.constraints))
+        return feasible, self.problem.scaled(raw), g
+
+    def record(self, state: State, results: Sequence[Evaluation], phase: str) -> None:
+        """Count a batch, add its feasible designs to the archive, extend the history."""
+        state.counts.add(results)
+        rows = [self.row(e) for e in results if e.feasible]
+        if rows:
+            state.archive.add(np.array(rows, dtype=float))
+        self.snapshot(state, phase)
+
+    def snapshot(self, state: State, phase: str) -> None:
+        front = state.archive.F
+        h = state.history
+        h.hypervolume.append(float(self.hv(self.problem.scaled(front))) if len(front) else 0.0)
+        h.hypervolume_raw.append(float(self.hv_raw(front)) if len(front) else 0.0)
+        h.front_size.append(len(front))
+        h.evaluations.append(state.counts.evaluations)
+        h.phase.append(phase)
+
+
+def optimize(
+    state: State,
+    ev: Evaluator,
+    tracker: FrontTracker,
+    *,
+    progress: bool,
+    total_generations: int,
+    backend: Backend | None = None,
+    chunk_size: int | None = None,
+    checkpoint: Callable[[State], None] | None = None,
+    every: int = 0,
+    on_generation: Callable[[State], None] | None = None,
+) -> State:
+    """Run NSGA-II (ask/tell) from `state` until its termination; returns the state."""
+    algorithm = state.algorithm
+    start = time.perf_counter()
+    with tqdm(
+        total=total_generations,
+        initial=state.generation,
+        desc="NSGA-II",
+        unit="gen",
+        disable=not progress,
+    ) as bar:
+        while algorithm.has_next():
+            pop = algorithm.ask()
+            results = ev.evaluate_many(pop.get("X"), backend=backend, chunk_size=chunk_size)
+            _, f, g = tracker.arrays(results)
+            algorithm.evaluator.eval(StaticProblem(algorithm.problem, F=f, G=g), pop)
+            algorithm.tell(infills=pop)
+            state.generation += 1
+            tracker.record(state, results, "NSGA-II")
+            state.optimization_time_s += time.perf_counter() - start
+            start = time.perf_counter()
+            if checkpoint is not None and every and state.generation % every == 0:
+                checkpoint(state)
+            bar.update(1)
+            bar.set_postfix(
+                evals=str(state.counts.evaluations),
+                front=len(state.archive.rows),
+                hv=f"{state.history.hypervolume[-1]:.5g}",
+            )
+            if on_generation is not None:
+                on_generation(state)
+    return state
+
+
+def population_front(state: State) -> np.ndarray:
+    """Indices (into the archive's rows) of the last NSGA-II population's nondominated
+    designs: a spread-out subset of the front, thinned by crowding (the archive is dense)."""
+    opt = state.algorithm.opt
+    if opt is None or len(opt) == 0:
+        return np.empty(0, dtype=int)
+    x = np.asarray(opt.get("X"), dtype=float)
+    designs = state.archive.X
+    same = np.all(designs[:, None, :] == x[None, :, :], axis=2)
+    return np.flatnonzero(np.any(same, axis=1))
