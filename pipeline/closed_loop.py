@@ -1,24 +1,34 @@
-"""The closed loop of the plant FMU `Mechanism` and the controller FMU `OrbitalStabilizer`.
+"""The closed loop of a plant FMU (the `Mechanism`, or any FMU with its interface) and the
+controller FMU `OrbitalStabilizer`, as a `pipeline.system.System` run by its Gauss-Seidel
+`Master`.
 
-A fixed-step co-simulation with a zero-order hold: at every communication point t_k the
-plant's measured (x, y, xdot, ydot) go to the controller, the controller's u goes to the plant
-and is held over [t_k, t_k + h]; both FMUs then step by h. The controller designs itself at
-initialisation (orbit, periodic Riccati solution, Floquet multipliers); `design_scalars`
-reads what it found.
+The connections come from the FMUs' model descriptions: every input of the controller (the
+measured x, y, xdot, ydot) from the plant output of the same name, every input of the plant
+(u) from the controller output of the same name; the plant must have an input u. At every
+communication point t_k the controller's u(plant(t_k)) is held over [t_k, t_k + h]. The
+controller designs itself at initialisation (orbit, periodic Riccati solution, Floquet
+multipliers); `design_scalars` reads what it found.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
-from .fmu import FMU, FMUError, Instance
+from .fmu import FMU
+from .system import InvalidSystem, Master, System, SystemResult, component
 
-MEASURED = ["x", "y", "xdot", "ydot"]
-PLANT_OUTPUTS = [*MEASURED, "q1", "q2", "q3", "q4"]
-CONTROLLER_OUTPUTS = ["u", "e", "edot", "I", "phase", "dist", "tau_0", "v", "x_orbit", "xdot_orbit"]
+#: what the loop records besides the measured signals: the plant's joint angles (the
+#: figure's last panel) and the controller's signals
+PLANT_RECORD = ("q1", "q2", "q3", "q4")
+CONTROLLER_RECORD = ("u", "e", "edot", "I", "phase", "dist", "tau_0", "v", "x_orbit", "xdot_orbit")
+#: the controller's output that drives the plant
+ACTUATION = "u"
+#: the plant parameters that set its initial state (x, y, xdot, ydot)
+PLANT_START = ("x_start", "y_start", "xdot_start", "ydot_start")
 DESIGN_SCALARS = [
     "T_q",
     "t_turn",
@@ -48,6 +58,39 @@ DESIGN_SCALARS = [
 DESIGN_KEYS = ("k_b", "k_t", "delta_b", "delta_t")
 
 
+def closed_loop_system(
+    plant: FMU | str | Path,
+    controller: FMU | str | Path,
+    plant_parameters: Mapping[str, float] | None = None,
+    controller_parameters: Mapping[str, float] | None = None,
+    name: str = "ClosedLoop",
+) -> System:
+    """The plant + controller System (see the module docstring); `InvalidSystem` names what
+    an FMU lacks (a missing file, a variable the connections or the record need)."""
+    p = component("plant", plant, plant_parameters)
+    c = component("controller", controller, controller_parameters)
+    measured = c.fmu.inputs
+    actuation = list(dict.fromkeys([ACTUATION, *p.fmu.inputs]))
+    connections = [
+        *(f"plant.{m} -> controller.{m}" for m in measured),
+        *(f"controller.{a} -> plant.{a}" for a in actuation),
+    ]
+    plant_record = list(dict.fromkeys([*measured, *PLANT_RECORD]))
+    twice = sorted(set(plant_record) & set(CONTROLLER_RECORD))
+    if twice:
+        raise InvalidSystem(f"plant and controller both record {twice[0]!r}", "controller")
+    record = [
+        *(f"plant.{m}" for m in plant_record),
+        *(f"controller.{s}" for s in CONTROLLER_RECORD),
+    ]
+    return System(name, [p, c], connections, record)
+
+
+def measured(system: System) -> list[str]:
+    """The plant outputs the controller measures (the connections' plant side)."""
+    return system.outputs("plant")
+
+
 @dataclass
 class ClosedLoopResult:
     """Time series at the communication points (u is the value held from t_k on)."""
@@ -58,6 +101,7 @@ class ClosedLoopResult:
     period: float
     failure: str = ""
     extra: dict[str, float] = field(default_factory=dict)
+    failure_time: float = float("nan")
 
     @property
     def ok(self) -> bool:
@@ -76,26 +120,36 @@ class ClosedLoopResult:
         return float(np.max(np.abs(self.series[name][sel])))
 
 
-class ClosedLoop:
-    """One plant and one controller instance, reused (fmi2Reset) from run to run."""
+def _unprefixed(result: SystemResult) -> dict[str, np.ndarray]:
+    """'plant.x' -> 'x', 'controller.u' -> 'u' (no name is recorded twice)."""
+    series = {"time": result.series["time"]}
+    for key, values in result.series.items():
+        if key != "time":
+            series[key.partition(".")[2]] = values
+    return series
 
-    def __init__(self, plant: FMU, controller: FMU) -> None:
-        self.plant_fmu = plant
-        self.controller_fmu = controller
-        self.plant: Instance = plant.instantiate("plant")
-        self.controller: Instance = controller.instantiate("controller")
+
+class ClosedLoop:
+    """One plant and one controller instance, reused (Reset) from run to run."""
+
+    def __init__(self, plant: FMU | str | Path, controller: FMU | str | Path) -> None:
+        self.system = closed_loop_system(plant, controller)
+        self.plant_fmu = self.system.components["plant"].fmu
+        self.controller_fmu = self.system.components["controller"].fmu
+        self.master = Master(self.system, order="gauss-seidel")
 
     def close(self) -> None:
-        self.plant.close()
-        self.controller.close()
+        self.master.close()
 
     def design(self, controller_parameters: Mapping[str, float]) -> dict[str, float]:
         """Initialise the controller alone and read its design (T_q, P(0), multipliers...)."""
-        self.controller.start(controller_parameters)
+        c = self.system.components["controller"]
+        self.system.check_parameters("controller", controller_parameters)
+        self.master.instances["controller"].start(c.values(controller_parameters))
         return self._design_scalars()
 
     def _design_scalars(self) -> dict[str, float]:
-        values = self.controller.get(DESIGN_SCALARS).tolist()
+        values = self.master.instances["controller"].get(DESIGN_SCALARS).tolist()
         return dict(zip(DESIGN_SCALARS, values, strict=True))
 
     def simulate(
@@ -119,32 +173,23 @@ class ClosedLoop:
         """
         n = max(1, round(t_end / step))
         h = t_end / n
-        x0 = dict(zip(["x_start", "y_start", "xdot_start", "ydot_start"], start, strict=True))
-        self.plant.start({**plant_parameters, **x0}, tolerance)
+        x0 = dict(zip(PLANT_START, start, strict=True))
         params = dict(controller_parameters)
         if predict_half_step:
             params["delay_compensation"] = h / 2.0
-        self.controller.start(params)
+        self.master.start(
+            {"plant": {**plant_parameters, **x0}, "controller": params}, {"plant": tolerance}
+        )
         design = self._design_scalars()
-        rows: list[np.ndarray] = []
-        failure = ""
-        try:
-            for k in range(n + 1):
-                meas = self.plant.get(PLANT_OUTPUTS)
-                self.controller.set(MEASURED, meas[:4])
-                ctrl = self.controller.get(CONTROLLER_OUTPUTS)
-                rows.append(np.concatenate([[k * h], meas, ctrl]))
-                if k == n:
-                    break
-                self.plant.set(["u"], [ctrl[0]])
-                self.plant.step(h)
-                self.controller.step(h)
-        except FMUError as err:
-            failure = str(err)
-        data = np.array(rows)
-        names = ["time", *PLANT_OUTPUTS, *CONTROLLER_OUTPUTS]
-        series = {name: data[:, i] for i, name in enumerate(names)}
-        return ClosedLoopResult(series, design, h, design["T_q"], failure)
+        result = self.master.simulate(t_end, step)
+        return ClosedLoopResult(
+            _unprefixed(result),
+            design,
+            result.step,
+            design["T_q"],
+            result.failure,
+            failure_time=result.failure_time,
+        )
 
 
 def controller_parameters(

@@ -1,5 +1,10 @@
-"""The project's FMUs in a second co-simulation engine, Ecos (`ecospy`), and the fmpy loop
-that uses the same master algorithm.
+"""A `pipeline.system.System` in a second co-simulation engine, Ecos (`ecospy`).
+
+`structure` builds the Ecos structure from the System: one model per component (its FMU
+file), one real connection per connection, and one parameter set named after the System
+with every parameter value of every component (`Component.values`: the FMU's start values
+and the component's, as the pipeline's `Master` sets them). `simulate` runs it and records
+the System's recorded variables, named as in the System ("plant.x").
 
 Ecos's fixed-step algorithm (ecos `simulation::step` + `fixed_step_algorithm`) is a Jacobi
 scheme: every instance takes its inputs, steps from t_k to t_k + h and has its outputs read;
@@ -7,29 +12,28 @@ then the connections copy outputs to inputs and the inputs are written. A feedth
 controller's output read at the end of its step was computed from the inputs it held over
 the step, so in the closed loop the plant holds u_{k+1} = u(plant(t_k)) over
 [t_{k+1}, t_{k+2}] (u_0 = u(plant(t_0)) after the initialisation exchange): one step more of
-delay than the pipeline's Gauss-Seidel loop (`pipeline.closed_loop`, u_k = u(plant(t_k))).
-`fmpy_jacobi_loop` is that algorithm written on the pipeline's fmpy instances, so Ecos and
-fmpy can be compared at the same communication step to round-off.
+delay than the Gauss-Seidel loop (`pipeline.closed_loop`, u_k = u(plant(t_k))). The
+pipeline's `Master(system, order="jacobi")` is that algorithm on fmpy, so Ecos and fmpy can be
+compared at the same communication step to round-off.
 
 ecospy facts used here (0.7.2): `EcosSimulationStructure.add_model(name, path)`,
 `add_parameter_set(name, {"inst::var": float})`, `make_real_connection("a::y", "b::u")`;
 `EcosSimulation(structure=..., step_size=h)`, `init(parameter_set=name)`, `step(n)`,
-`get_real("inst::var")`, `terminate()`. Ecos logs FMU errors and carries on: a failed FMU
-shows as frozen or zero outputs, which the comparisons against fmpy catch.
+`get_real("inst::var")`, `terminate()`. Ecos sets no solver tolerance (the FMU uses its
+default experiment's), so a component with another tolerance is refused. Ecos logs FMU
+errors and carries on: a failed FMU shows as frozen or zero outputs, which the comparisons
+against fmpy catch.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from pathlib import Path
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 
-from .fmu import FMU
-
-MEASURED = ("x", "y", "xdot", "ydot")
-PLANT_START = ("x_start", "y_start", "xdot_start", "ydot_start")
+from .system import System
 
 
 def _ecospy() -> ModuleType:
@@ -41,112 +45,71 @@ def _ecospy() -> ModuleType:
     return ecospy
 
 
-def _parameter_set(instances: Mapping[str, Mapping[str, float]]) -> dict[str, float]:
+def _ecos_name(name: str) -> str:
+    """'plant.x' -> 'plant::x'."""
+    component, _, variable = name.partition(".")
+    return f"{component}::{variable}"
+
+
+def parameter_set(system: System) -> dict[str, float]:
+    """Every parameter value of every component, as Ecos names them ("plant::k_b")."""
     return {
-        f"{inst}::{k}": float(v) for inst, params in instances.items() for k, v in params.items()
+        f"{name}::{k}": float(v)
+        for name, c in system.components.items()
+        for k, v in c.values().items()
     }
 
 
-def _run(
-    structure: object, step: float, n: int, record: Sequence[str], parameter_set: str | None
-) -> dict[str, np.ndarray]:
+def structure(system: System) -> Any:
+    """The Ecos simulation structure of `system` (free it with `.free()`); its parameter set
+    is named `system.name`."""
+    for c in system.components.values():
+        if c.tolerance is not None and c.tolerance != c.fmu.default_tolerance:
+            raise ValueError(
+                f"{c.describe()}: Ecos cannot set the tolerance {c.tolerance:g} "
+                f"(the FMU's default is {c.fmu.default_tolerance})"
+            )
     ecospy = _ecospy()
-    with ecospy.EcosSimulation(structure=structure, step_size=step) as sim:
-        sim.init(parameter_set=parameter_set)
-        rows = [[sim.get_time(), *(sim.get_real(r) for r in record)]]
+    s = ecospy.EcosSimulationStructure()
+    for name, c in system.components.items():
+        s.add_model(name, str(c.fmu.path))
+    for conn in system.connections:
+        s.make_real_connection(f"{conn.source}::{conn.output}", f"{conn.target}::{conn.input}")
+    s.add_parameter_set(system.name, parameter_set(system))
+    return s
+
+
+def simulate(
+    system: System, t_end: float, step: float, record: Sequence[str] | None = None
+) -> dict[str, np.ndarray]:
+    """`system` in Ecos over [0, t_end] (the step rounded so that a whole number fits):
+    "time" and the recorded variables (default: the System's) at every communication point."""
+    names = list(record) if record is not None else [f"{c}.{v}" for c, v in system.record]
+    n = max(1, round(t_end / step))
+    s = structure(system)
+    try:
+        simulation = _ecospy().EcosSimulation(structure=s, step_size=t_end / n)
+        return run(simulation, n, names, system.name)
+    finally:
+        s.free()
+
+
+def run(
+    simulation: Any, n: int, names: Sequence[str], parameter_set: str | None
+) -> dict[str, np.ndarray]:
+    """Initialise an `ecospy.EcosSimulation` (with `parameter_set`), take n steps, record
+    `names` ("plant.x") and time at every communication point; the simulation is freed."""
+    ecos_names = [_ecos_name(r) for r in names]
+    with simulation as sim:
+        if not sim.init(parameter_set=parameter_set):
+            raise RuntimeError(f"Ecos could not initialise the simulation ({parameter_set})")
+        rows = [[sim.get_time(), *(sim.get_real(r) for r in ecos_names)]]
         for _ in range(n):
             sim.step(1)
-            rows.append([sim.get_time(), *(sim.get_real(r) for r in record)])
+            rows.append([sim.get_time(), *(sim.get_real(r) for r in ecos_names)])
         sim.terminate()
     data = np.array(rows)
-    return {"time": data[:, 0], **{r: data[:, i + 1] for i, r in enumerate(record)}}
-
-
-def ecos_single(
-    path: str | Path,
-    parameters: Mapping[str, float],
-    t_end: float,
-    step: float,
-    outputs: Sequence[str],
-    instance: str = "model",
-) -> dict[str, np.ndarray]:
-    """One FMU in Ecos: `outputs` at every communication point of [0, t_end] (and time)."""
-    ecospy = _ecospy()
-    n = max(1, round(t_end / step))
-    structure = ecospy.EcosSimulationStructure()
-    structure.add_model(instance, str(Path(path).resolve()))
-    pset = None
-    if parameters:
-        structure.add_parameter_set("parameters", _parameter_set({instance: parameters}))
-        pset = "parameters"
-    result = _run(structure, t_end / n, n, [f"{instance}::{o}" for o in outputs], pset)
-    structure.free()
-    return {"time": result["time"], **{o: result[f"{instance}::{o}"] for o in outputs}}
-
-
-def ecos_closed_loop(
-    plant: str | Path,
-    controller: str | Path,
-    plant_parameters: Mapping[str, float],
-    controller_parameters: Mapping[str, float],
-    t_end: float,
-    step: float,
-    record: Sequence[str] = ("plant::x", "plant::y", "plant::xdot", "plant::ydot", "plant::u"),
-) -> dict[str, np.ndarray]:
-    """Mechanism (`plant`) + OrbitalStabilizer (`controller`) coupled in Ecos:
-    plant x, y, xdot, ydot -> controller inputs of the same names; controller u -> plant u."""
-    ecospy = _ecospy()
-    n = max(1, round(t_end / step))
-    structure = ecospy.EcosSimulationStructure()
-    structure.add_model("plant", str(Path(plant).resolve()))
-    structure.add_model("controller", str(Path(controller).resolve()))
-    for name in MEASURED:
-        structure.make_real_connection(f"plant::{name}", f"controller::{name}")
-    structure.make_real_connection("controller::u", "plant::u")
-    values = _parameter_set({"plant": plant_parameters, "controller": controller_parameters})
-    structure.add_parameter_set("parameters", values)
-    result = _run(structure, t_end / n, n, list(record), "parameters")
-    structure.free()
-    return result
-
-
-def fmpy_jacobi_loop(
-    plant: FMU,
-    controller: FMU,
-    plant_parameters: Mapping[str, float],
-    controller_parameters: Mapping[str, float],
-    t_end: float,
-    step: float,
-) -> dict[str, np.ndarray]:
-    """The closed loop with Ecos's fixed-step algorithm (see the module docstring), on the
-    pipeline's fmpy instances; recorded like `ecos_closed_loop`'s default `record`."""
-    n = max(1, round(t_end / step))
-    h = t_end / n
-    p = plant.instantiate("plant")
-    c = controller.instantiate("controller")
-    try:
-        p.start(plant_parameters)
-        c.start(controller_parameters)
-        c.set(MEASURED, p.get(MEASURED))
-        u = float(c.get(["u"])[0])
-        p.set(["u"], [u])
-        rows = [[0.0, *p.get(MEASURED), u]]
-        t = 0.0
-        for _ in range(n):
-            p.step(h)
-            c.step(h)
-            t += h
-            u = float(c.get(["u"])[0])  # from the inputs the controller held over the step
-            measured = p.get(MEASURED)
-            c.set(MEASURED, measured)
-            p.set(["u"], [u])
-            rows.append([t, *measured, u])
-    finally:
-        p.close()
-        c.close()
-    data = np.array(rows)
-    names = ["time", *(f"plant::{m}" for m in MEASURED), "plant::u"]
-    return {name: data[:, i] for i, name in enumerate(names)}
+    return {"time": data[:, 0], **{r: data[:, i + 1] for i, r in enumerate(names)}}
 
 
 def max_relative_deviation(

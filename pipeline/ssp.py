@@ -1,31 +1,37 @@
-"""The closed loop as an SSP 1.0 file (System Structure and Parameterization): the two FMUs
-(resources/Mechanism.fmu, resources/OrbitalStabilizer.fmu), their connections (plant x, y,
-xdot, ydot -> controller inputs of the same names; controller u -> plant u) in
-SystemStructure.ssd, with the default experiment, and the parameter set "ClosedLoop": one
-.ssv per component (resources/plant.ssv, resources/controller.ssv, the FMU variable names),
-bound to its component, so both fmpy's reader and Ecos's SSP loader apply it.
+"""A `pipeline.system.System` as an SSP 1.0 file (System Structure and Parameterization), and
+an SSP file run by the pipeline's `Master`.
 
-`export` writes it; `load` reads it back with fmpy's SSP support (`fmpy.ssp.ssd.read_ssd`,
-validated against the SSP schema) and returns the parameter set in the form fmpy's
-simulation functions take (`<component>.<variable>` names; fmpy does not apply an SSD's
-parameter bindings by itself).
+`export` writes SystemStructure.ssd from the System: a component per component (its FMU in
+resources/), its connectors (every connected or recorded variable, with its causality and
+unit; the FMUs' unit definitions in ssd:Units), the connections, the default experiment,
+and the parameter set named after the System: one .ssv per component
+(resources/<component>.ssv, every parameter value the Master sets: the FMU's start values
+and the component's), bound to its component, so both fmpy's reader and Ecos's SSP loader
+apply it. SSP 1.0 has no place for a solver tolerance: a component with another tolerance
+than its FMU's default is refused.
 
-`simulate` runs it with fmpy's SSP machinery (`fmpy.ssp.simulation`: its FMU instantiation
-with the parameter set, its `do_step` per component, its connection transfer after every
-step) and adds the one thing the closed loop needs that `fmpy.ssp.simulation.simulate_ssp`
-lacks: an initial exchange. simulate_ssp starts every connector at 0.0, so the controller's
+`load` reads a file back with fmpy's SSP support (`fmpy.ssp.ssd.read_ssd`, validated against
+the SSP schema) and returns the parameter set in the form fmpy's simulation functions take
+(`<component>.<variable>` names; fmpy does not apply an SSD's parameter bindings by
+itself). `read_system` turns it into a System (a flat system of FMU components), which
+records every connector.
+
+`simulate` runs it through the same `Master` as the closed loop, by default in Jacobi order
+(the scheme of `fmpy.ssp.simulation.simulate_ssp` and of Ecos), with the Master's initial
+exchange, which simulate_ssp lacks: it starts every connector at 0.0, so the controller's
 first step would see the plant at (x, y) = (0, 0), outside the workspace, and fail (measured
 with fmpy 0.3.32: "fmi2DoStep failed", "(x, y) = (0, 0) is outside the workspace"). Here the
 connectors start from the outputs after initialisation, the controller's u evaluated at the
-plant's initial state. The exchange is then the same Jacobi scheme as Ecos's
-(`pipeline.ecos`): u held over [t_{k+1}, t_{k+2}] is u(plant(t_k)).
+plant's initial state; then u held over [t_{k+1}, t_{k+2}] is u(plant(t_k)), as in Ecos.
 """
 
 from __future__ import annotations
 
+import atexit
 import io
 import re
 import shutil
+import tempfile
 import zipfile
 from collections.abc import Mapping
 from pathlib import Path
@@ -33,41 +39,54 @@ from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
-from fmpy import read_model_description
 
+from .fmu import FMU
 from .io import write_bytes_atomic
+from .system import Component, Master, System, component
 
 SSD_NS = (
     'xmlns:ssc="http://ssp-standard.org/SSP1/SystemStructureCommon" '
     'xmlns:ssd="http://ssp-standard.org/SSP1/SystemStructureDescription" '
     'xmlns:ssv="http://ssp-standard.org/SSP1/SystemStructureParameterValues"'
 )
-MEASURED = ("x", "y", "xdot", "ydot")
-CONNECTIONS = [
-    *(("plant", m, "controller", m) for m in MEASURED),
-    ("controller", "u", "plant", "u"),
-]
-PARAMETER_SET = "ClosedLoop"
+FMU_TYPE = "application/x-fmu-sharedlibrary"
 
 
-def _connectors(fmu: Path, names: list[str]) -> str:
-    md = read_model_description(str(fmu))
-    variables = {v.name: v for v in md.modelVariables}
+def _resources(system: System) -> dict[str, str]:
+    """Component -> its FMU's path in the SSP: resources/<file name>, shared by components
+    with the same file, prefixed by the component where two different files share a name."""
+    by_sha: dict[str, str] = {}
+    taken: set[str] = set()
+    out = {}
+    for name, c in system.components.items():
+        resource = by_sha.get(c.fmu.sha256)
+        if resource is None:
+            resource = f"resources/{c.fmu.path.name}"
+            if resource in taken:
+                resource = f"resources/{name}_{c.fmu.path.name}"
+            by_sha[c.fmu.sha256] = resource
+            taken.add(resource)
+        out[name] = resource
+    return out
+
+
+def _connectors(system: System, name: str) -> str:
+    variables = system.components[name].fmu.variables
     lines = []
-    for name in names:
-        v = variables[name]
+    for variable in system.connectors(name):
+        v = variables[variable]
         unit = f" unit={quoteattr(v.unit)}" if v.unit else ""
         lines.append(
-            f'          <ssd:Connector name="{name}" kind="{v.causality}">'
+            f"          <ssd:Connector name={quoteattr(variable)} kind={quoteattr(v.causality)}>"
             f"<ssc:Real{unit}/></ssd:Connector>"
         )
     return "\n".join(lines)
 
 
-def _units(fmus: list[Path]) -> str:
+def _units(fmus: list[FMU]) -> str:
     units: dict[str, Any] = {}
     for fmu in fmus:
-        for unit in read_model_description(str(fmu)).unitDefinitions:
+        for unit in fmu.model_description.unitDefinitions:
             units[unit.name] = unit.baseUnit
     lines = []
     for name, base in sorted(units.items()):
@@ -80,57 +99,55 @@ def _units(fmus: list[Path]) -> str:
     return "\n".join(lines)
 
 
-def _ssd(plant: Path, controller: Path, stop_time: float, step: float) -> str:
+def _component(system: System, name: str, resource: str) -> str:
+    source = quoteattr(resource)
+    return f"""      <ssd:Component name={quoteattr(name)} type="{FMU_TYPE}" source={source}>
+        <ssd:Connectors>
+{_connectors(system, name)}
+        </ssd:Connectors>
+        <ssd:ParameterBindings>
+          <ssd:ParameterBinding source="resources/{name}.ssv"/>
+        </ssd:ParameterBindings>
+      </ssd:Component>"""
+
+
+def _ssd(system: System, stop_time: float, step: float, description: str) -> str:
+    resources = _resources(system)
+    components = "\n".join(_component(system, n, resources[n]) for n in system.components)
     conns = "\n".join(
-        f'      <ssd:Connection startElement="{a}" startConnector="{b}" '
-        f'endElement="{c}" endConnector="{d}"/>'
-        for a, b, c, d in CONNECTIONS
+        f'      <ssd:Connection startElement="{c.source}" startConnector="{c.output}" '
+        f'endElement="{c.target}" endConnector="{c.input}"/>'
+        for c in system.connections
     )
-    plant_connectors = _connectors(plant, ["u", *MEASURED])
-    controller_connectors = _connectors(controller, [*MEASURED, "u"])
-    fmu_type = "application/x-fmu-sharedlibrary"
+    text = description or ", ".join(c.describe() for c in system.components.values())
+    text += f"; fixed communication step {step:g} s"
+    fmus = [c.fmu for c in system.components.values()]
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssd:SystemStructureDescription {SSD_NS} version="1.0" name="ClosedLoop"
+<ssd:SystemStructureDescription {SSD_NS} version="1.0" name={quoteattr(system.name)}
   generationTool="synergistic-design pipeline/ssp.py">
-  <ssd:System name="ClosedLoop" description="Five-bar mechanism (plant) under the orbital
-    stabilizer (controller), fixed communication step {step:g} s">
+  <ssd:System name={quoteattr(system.name)} description={quoteattr(text)}>
     <ssd:Elements>
-      <ssd:Component name="plant" type="{fmu_type}" source="resources/{plant.name}">
-        <ssd:Connectors>
-{plant_connectors}
-        </ssd:Connectors>
-        <ssd:ParameterBindings>
-          <ssd:ParameterBinding source="resources/plant.ssv"/>
-        </ssd:ParameterBindings>
-      </ssd:Component>
-      <ssd:Component name="controller" type="{fmu_type}" source="resources/{controller.name}">
-        <ssd:Connectors>
-{controller_connectors}
-        </ssd:Connectors>
-        <ssd:ParameterBindings>
-          <ssd:ParameterBinding source="resources/controller.ssv"/>
-        </ssd:ParameterBindings>
-      </ssd:Component>
+{components}
     </ssd:Elements>
     <ssd:Connections>
 {conns}
     </ssd:Connections>
   </ssd:System>
   <ssd:Units>
-{_units([plant, controller])}
+{_units(fmus)}
   </ssd:Units>
   <ssd:DefaultExperiment startTime="0" stopTime="{stop_time!r}"/>
 </ssd:SystemStructureDescription>
 """
 
 
-def _ssv(values: Mapping[str, float]) -> str:
+def _ssv(name: str, values: Mapping[str, float]) -> str:
     rows = "\n".join(
-        f'    <ssv:Parameter name="{name}"><ssv:Real value="{float(value)!r}"/></ssv:Parameter>'
-        for name, value in values.items()
+        f'    <ssv:Parameter name={quoteattr(k)}><ssv:Real value="{float(v)!r}"/></ssv:Parameter>'
+        for k, v in values.items()
     )
     return f"""<?xml version="1.0" encoding="UTF-8"?>
-<ssv:ParameterSet {SSD_NS} version="1.0" name="{PARAMETER_SET}">
+<ssv:ParameterSet {SSD_NS} version="1.0" name={quoteattr(name)}>
   <ssv:Parameters>
 {rows}
   </ssv:Parameters>
@@ -140,89 +157,104 @@ def _ssv(values: Mapping[str, float]) -> str:
 
 def export(
     path: str | Path,
-    plant: str | Path,
-    controller: str | Path,
-    plant_parameters: Mapping[str, float],
-    controller_parameters: Mapping[str, float],
+    system: System,
     stop_time: float = 1.0,
     step: float = 1e-3,
+    description: str = "",
 ) -> Path:
-    """Write the closed loop of the FMI 2 FMUs `plant` (Mechanism) and `controller`
-    (OrbitalStabilizer) with their parameters as the SSP file `path`."""
-    plant, controller, path = Path(plant), Path(controller), Path(path)
+    """Write `system` as the SSP file `path` (default experiment [0, stop_time]; the
+    communication step goes into the system's description)."""
+    for c in system.components.values():
+        if c.tolerance is not None and c.tolerance != c.fmu.default_tolerance:
+            raise ValueError(
+                f"{c.describe()}: SSP 1.0 cannot carry the tolerance {c.tolerance:g} "
+                f"(the FMU's default is {c.fmu.default_tolerance})"
+            )
+    path = Path(path)
     buffer = io.BytesIO()
     with zipfile.ZipFile(buffer, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", _ssd(plant, controller, stop_time, step))
-        z.writestr("resources/plant.ssv", _ssv(plant_parameters))
-        z.writestr("resources/controller.ssv", _ssv(controller_parameters))
-        z.write(plant, f"resources/{plant.name}")
-        z.write(controller, f"resources/{controller.name}")
+        z.writestr("SystemStructure.ssd", _ssd(system, stop_time, step, description))
+        for name, c in system.components.items():
+            z.writestr(f"resources/{name}.ssv", _ssv(system.name, c.values()))
+        written: set[str] = set()
+        for name, resource in _resources(system).items():
+            if resource not in written:
+                z.write(system.components[name].fmu.path, resource)
+                written.add(resource)
     write_bytes_atomic(path, buffer.getvalue())
     return path
 
 
+def _bound_parameters(element: Any) -> dict[str, float]:
+    """The Real parameter values bound to an SSD element (its .ssv files and inline sets; a
+    binding's prefix selects the names that start with it and is stripped from them)."""
+    values = {}
+    for binding in element.parameterBindings:
+        prefix = binding.prefix or ""
+        for parameter_set in binding.parameterValues:
+            for p in parameter_set.parameters:
+                if not p.name.startswith(prefix):
+                    continue
+                if p.type != "Real":
+                    raise ValueError(f"{element.name}: parameter {p.name} is {p.type}, not Real")
+                values[p.name[len(prefix) :]] = float(p.value)
+    return values
+
+
+def load(path: str | Path) -> tuple[Any, Any]:
+    """The SSD as fmpy reads it (schema-validated) and the components' parameter set, with
+    the names prefixed by the component (`plant.k_b`) as fmpy's `set_parameters` wants."""
+    from fmpy.ssp.ssd import Parameter, ParameterSet, find_components, read_ssd
+
+    ssd = read_ssd(str(path), validate=True)
+    merged = ParameterSet(name=ssd.name)
+    for c in find_components(ssd.system):
+        for name, value in _bound_parameters(c).items():
+            merged.parameters.append(
+                Parameter(name=f"{c.name}.{name}", type="Real", value=repr(value))
+            )
+    return ssd, merged
+
+
+def read_system(path: str | Path) -> System:
+    """The SSP file as a System: its FMU components with their bound parameters, its
+    connections, every connector recorded. The FMUs are extracted for the process's life."""
+    from fmpy.ssp.ssd import Component as SsdComponent
+
+    ssd, _ = load(path)
+    folder = Path(tempfile.mkdtemp(prefix="ssp-"))
+    atexit.register(shutil.rmtree, folder, True)
+    with zipfile.ZipFile(path) as z:
+        z.extractall(folder)
+    components: list[Component] = []
+    record = []
+    for element in ssd.system.elements:
+        if not isinstance(element, SsdComponent) or element.type not in (None, FMU_TYPE):
+            raise ValueError(
+                f"{path}: {element.name} is not an FMU component (nested systems and other "
+                "elements are not supported)"
+            )
+        parameters = _bound_parameters(element)
+        components.append(component(element.name, folder / element.source, parameters))
+        record += [f"{element.name}.{c.name}" for c in element.connectors]
+    connections = [
+        f"{c.startElement}.{c.startConnector} -> {c.endElement}.{c.endConnector}"
+        for c in ssd.system.connections
+    ]
+    return System(ssd.system.name, components, connections, record)
+
+
 def simulate(
-    path: str | Path, stop_time: float | None = None, step: float = 1e-3
+    path: str | Path, stop_time: float | None = None, step: float = 1e-3, order: str = "jacobi"
 ) -> dict[str, np.ndarray]:
     """Simulate the SSP file over [0, stop_time] (default: its default experiment) with the
     communication step `step`; every connector at every communication point, named
-    `<component>.<connector>`, and `time`."""
-    from fmpy import extract
-    from fmpy.ssp.simulation import (
-        add_path,
-        do_step,
-        find_components,
-        find_connectors,
-        free_fmu,
-        get_connections,
-        get_value,
-        instantiate_fmu,
-        set_value,
-    )
-
-    ssd, parameter_set = load(path)
+    `<component>.<connector>`, and `time`. An FMU error raises `FMUError`."""
+    system = read_system(path)
     if stop_time is None:
         stop_time = _default_stop_time(path)
-    n = max(1, round(stop_time / step))
-    h = stop_time / n
-    add_path(ssd.system)
-    components = find_components(ssd.system)
-    connectors = find_connectors(ssd.system)
-    connections = get_connections(ssd.system)
-    unzipdir = extract(str(path))
-    try:
-        for component in components:
-            instantiate_fmu(component, unzipdir, 0.0, stop_time, parameter_set)
-        try:
-            # initial exchange: outputs after initialisation, then the feedthrough
-            # controller's u at the plant's initial state (two passes)
-            for _ in range(2):
-                for component in components:
-                    for c in component.connectors:
-                        if c.kind == "input" and hasattr(c, "value"):
-                            set_value(component, c.name, c.value)
-                    for c in component.connectors:
-                        if c.kind == "output":
-                            c.value = get_value(component, c.name)
-                for start, end in connections:
-                    end.value = start.value
-            rows = [[0.0, *(c.value for c in connectors)]]
-            t = 0.0
-            for _ in range(n):
-                for component in components:
-                    do_step(component, t, h)
-                for start, end in connections:
-                    end.value = start.value
-                t += h
-                rows.append([t, *(c.value for c in connectors)])
-        finally:
-            for component in components:
-                free_fmu(component)
-    finally:
-        shutil.rmtree(unzipdir, ignore_errors=True)
-    data = np.array(rows, dtype=float)
-    names = ["time", *(c.path for c in connectors)]
-    return {name: data[:, i] for i, name in enumerate(names)}
+    with Master(system, order, raise_on_failure=True) as master:
+        return master.run(stop_time, step).series
 
 
 def _default_stop_time(path: str | Path) -> float:
@@ -232,19 +264,3 @@ def _default_stop_time(path: str | Path) -> float:
     if not match:
         raise ValueError(f"{path}: no default experiment stop time")
     return float(match.group(1))
-
-
-def load(path: str | Path) -> tuple[Any, Any]:
-    """The SSD as fmpy reads it (schema-validated) and the components' parameter set, with
-    the names prefixed by the component (`plant.k_b`) as fmpy's `set_parameters` wants."""
-    from fmpy.ssp.ssd import ParameterSet, find_components, read_ssd
-
-    ssd = read_ssd(str(path), validate=True)
-    merged = ParameterSet(name=PARAMETER_SET)
-    for component in find_components(ssd.system):
-        for binding in component.parameterBindings:
-            for parameter_set in binding.parameterValues:
-                for parameter in parameter_set.parameters:
-                    parameter.name = f"{component.name}.{parameter.name}"
-                    merged.parameters.append(parameter)
-    return ssd, merged

@@ -1,5 +1,6 @@
-"""`make crosscheck` (pipeline/studies/crosscheck.py): the table and summary.json, and a
-tolerance it cannot meet turning into a failed row and exit status 1."""
+"""`make crosscheck` (pipeline/studies/crosscheck.py): the table and summary.json (in the
+results folder the other studies use), and a tolerance it cannot meet turning into a failed
+row and exit status 1."""
 
 from __future__ import annotations
 
@@ -9,15 +10,15 @@ from pathlib import Path
 import pytest
 
 from pipeline.paths import CONFIGS
-from pipeline.studies import crosscheck
+from pipeline.studies import _common, crosscheck
 
 
-def config(tmp_path: Path, **tolerances: float) -> Path:
+def config(tmp_path: Path, output: str | None = None, **tolerances: float) -> Path:
     text = (CONFIGS / "crosscheck.toml").read_text()
-    text = text.replace('output = "results/crosscheck"', f'output = "{tmp_path}"')
-    for key, value in tolerances.items():
+    values = {"output": f'"{output or tmp_path}"', **{k: repr(v) for k, v in tolerances.items()}}
+    for key, value in values.items():
         lines = [
-            f"{key} = {value!r}" if line.startswith(f"{key} =") else line
+            f"{key} = {value}" if line.startswith(f"{key} =") else line
             for line in text.splitlines()
         ]
         text = "\n".join(lines)
@@ -26,11 +27,13 @@ def config(tmp_path: Path, **tolerances: float) -> Path:
     return path
 
 
-def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys):
-    crosscheck.run(config(tmp_path))
+def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys, monkeypatch):
+    # a relative output is in the results folder (SYNERGY_RESULTS), as for the other studies
+    monkeypatch.setattr(_common, "RESULTS", tmp_path / "results")
+    crosscheck.run(config(tmp_path, output="cc"))
     printed = capsys.readouterr().out
     assert "tool" in printed and "max deviation" in printed and "pass/fail" in printed
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((tmp_path / "results" / "cc" / "summary.json").read_text())
     rows = summary["rows"]
     tools = {r["tool"] for r in rows}
     assert {"FMI 2 vs FMI 3 (fmpy)", "Ecos vs fmpy", "rumoca Modelica vs C FMU"} <= tools
@@ -41,9 +44,12 @@ def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys):
             assert r["passed"] is True and r["max_deviation"] <= r["tolerance"], r
     modelica = [r for r in rows if r["tool"] == "rumoca Modelica vs C FMU"]
     assert len(modelica) == 7 and all(0 < r["max_deviation"] < 1e-6 for r in modelica)
-    # the Jacobi vs Gauss-Seidel row shows the coupling delay, O(h) = O(1e-3) relative
+    # Ecos, the SSP file and the Jacobi Master run the same System: bitwise equal
+    same = [r for r in rows if r["tool"].startswith(("Ecos vs fmpy", "SSP file", "FMI 2"))]
+    assert len(same) == 9 and all(r["max_deviation"] == 0.0 for r in same), same
+    # the Jacobi vs Gauss-Seidel row shows the coupling delay, O(h): 0.054 at h = 1 ms
     info = [r for r in rows if r["passed"] is None]
-    assert len(info) == 1 and 1e-3 < info[0]["max_deviation"] < 0.5
+    assert len(info) == 1 and info[0]["max_deviation"] == pytest.approx(0.0540055, rel=1e-5)
 
 
 def test_crosscheck_fails_a_tolerance_it_cannot_meet(tmp_path, capsys):

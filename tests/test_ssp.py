@@ -1,7 +1,7 @@
-"""The closed loop exported as SSP (pipeline/ssp.py): fmpy's SSP support loads it (schema
-validation), its simulation machinery runs it, and Ecos runs the same file; both agree with
-the fmpy-driven Jacobi loop (pipeline.ecos) to 1e-6 relative to each signal's peak
-(measured: 0, bitwise equal)."""
+"""The closed loop System exported as SSP (pipeline/ssp.py): fmpy's SSP support loads it
+(schema validation), it reads back as the same System, the pipeline's Master runs it, and
+Ecos runs the same file; both agree with the Jacobi Master on the System to 1e-6 relative to
+each signal's peak (measured: 0, bitwise equal)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,11 @@ import numpy as np
 import pytest
 from fmu_files import built
 
-from pipeline.ecos import fmpy_jacobi_loop, max_relative_deviation
-from pipeline.fmu import FMU
-from pipeline.ssp import export, load, simulate
+from pipeline import ecos
+from pipeline.closed_loop import closed_loop_system
+from pipeline.ecos import max_relative_deviation
+from pipeline.ssp import export, load, read_system, simulate
+from pipeline.system import Master
 
 TOL = 1e-6
 DESIGN = {"k_b": 0.12832292992290736, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
@@ -22,19 +24,28 @@ SIGNALS = ("x", "y", "xdot", "ydot", "u")
 
 
 @pytest.fixture(scope="module")
-def ssp(tmp_path_factory):
-    path = tmp_path_factory.mktemp("ssp") / "ClosedLoop.ssp"
+def system():
     plant, controller = built("Mechanism", 2), built("OrbitalStabilizer", 2)
-    return export(path, plant, controller, PLANT, DESIGN, stop_time=0.5, step=1e-3)
+    return closed_loop_system(plant, controller, PLANT, DESIGN)
 
 
 @pytest.fixture(scope="module")
-def reference():
-    plant, controller = FMU(built("Mechanism", 2)), FMU(built("OrbitalStabilizer", 2))
-    return fmpy_jacobi_loop(plant, controller, PLANT, DESIGN, 0.5, 1e-3)
+def ssp(tmp_path_factory, system):
+    path = tmp_path_factory.mktemp("ssp") / "ClosedLoop.ssp"
+    return export(path, system, stop_time=0.5, step=1e-3)
 
 
-def test_ssp_holds_the_structure_fmus_and_parameter_set(ssp):
+@pytest.fixture(scope="module")
+def reference(system):
+    """The System itself, Jacobi order, every connector of the SSP file recorded."""
+    connectors = [f"{c}.{v}" for c in system.components for v in system.connectors(c)]
+    with Master(system.recording(connectors), "jacobi") as master:
+        result = master.run(0.5, 1e-3)
+    assert result.ok, result.failure
+    return result.series
+
+
+def test_ssp_holds_the_structure_fmus_and_parameter_set(ssp, system):
     with zipfile.ZipFile(ssp) as z:
         names = set(z.namelist())
     assert {
@@ -58,18 +69,43 @@ def test_ssp_holds_the_structure_fmus_and_parameter_set(ssp):
         *(("plant", m, "controller", m) for m in ("x", "y", "xdot", "ydot")),
         ("controller", "u", "plant", "u"),
     }
+    # connectors: the connected and the recorded variables, with causality and unit
+    plant = next(c for c in ssd.system.elements if c.name == "plant")
+    kinds = {c.name: c.kind for c in plant.connectors}
+    assert kinds == {"u": "input", **dict.fromkeys(["x", "y", "xdot", "ydot"], "output"),
+                     **dict.fromkeys(["q1", "q2", "q3", "q4"], "output")}  # fmt: skip
+    with zipfile.ZipFile(ssp) as z:
+        ssd_text = z.read("SystemStructure.ssd").decode()
+    assert '<ssd:Connector name="u" kind="input"><ssc:Real unit="N.m"/>' in ssd_text
+    assert '<ssd:Connector name="xdot" kind="output"><ssc:Real unit="m/s"/>' in ssd_text
+    # the parameter set: every value the Master sets (start values, then the system's)
     values = {p.name: float(p.value) for p in parameters.parameters}
     assert values["plant.x_start"] == -0.02 and values["plant.y_start"] == 0.176
     assert values["controller.k_b"] == DESIGN["k_b"] == values["plant.k_b"]
-    assert len(values) == len(PLANT) + len(DESIGN)
+    assert values["plant.Jc_2"] == 0.001041 and values["plant.xdot_start"] == 0.0
+    plant_c, controller_c = system.components["plant"], system.components["controller"]
+    assert len(values) == len(plant_c.fmu.parameters) + len(controller_c.fmu.parameters)
 
 
-def test_fmpy_ssp_machinery_simulates_it_like_the_fmpy_loop(ssp, reference):
+def test_the_ssp_file_reads_back_as_the_system(ssp, system):
+    back = read_system(ssp)
+    assert back.name == "ClosedLoop" == system.name
+    assert back.connections == system.connections
+    for name, c in system.components.items():
+        assert back.components[name].fmu.sha256 == c.fmu.sha256
+        assert back.components[name].values() == c.values()
+    assert [f"{c}.{v}" for c, v in back.record] == [
+        f"{c}.{v}" for c in system.components for v in system.connectors(c)
+    ]
+
+
+def test_the_master_runs_the_ssp_file_like_the_system(ssp, reference):
     result = simulate(ssp, step=1e-3)  # default experiment: 0.5 s
     assert len(result["time"]) == 501
     assert result["plant.x"][0] == -0.02 and result["plant.y"][0] == 0.176  # parameters applied
-    ours = {"time": result["time"], **{f"plant::{s}": result[f"plant.{s}"] for s in SIGNALS}}
-    deviation, where = max_relative_deviation(reference, ours, [f"plant::{s}" for s in SIGNALS])
+    names = [k for k in reference if k != "time"]
+    assert set(names) == set(result) - {"time"}
+    deviation, where = max_relative_deviation(reference, result, names)
     assert deviation <= TOL, f"{where}: {deviation:.3g}"
     np.testing.assert_array_equal(result["controller.x"], result["plant.x"])  # connected
     assert np.ptp(result["controller.u"]) > 0.01
@@ -78,20 +114,16 @@ def test_fmpy_ssp_machinery_simulates_it_like_the_fmpy_loop(ssp, reference):
 def test_ecos_runs_the_same_ssp_file(ssp, reference):
     from ecospy import EcosSimulation
 
-    with EcosSimulation(ssp_path=str(ssp), step_size=1e-3) as sim:
-        sim.init(parameter_set="ClosedLoop")
-        assert sim.get_real("plant::x") == -0.02
-        sim.step(500)
-        final = [sim.get_real(f"plant::{s}") for s in SIGNALS]
-        sim.terminate()
-    for s, value in zip(SIGNALS, final, strict=True):
-        ref = reference[f"plant::{s}"]
-        assert abs(value - ref[-1]) <= TOL * np.max(np.abs(ref)), s
+    names = [f"plant.{s}" for s in SIGNALS]
+    got = ecos.run(EcosSimulation(ssp_path=str(ssp), step_size=1e-3), 500, names, "ClosedLoop")
+    assert got["plant.x"][0] == -0.02
+    deviation, where = max_relative_deviation(reference, got, names)
+    assert deviation <= TOL, f"{where}: {deviation:.3g}"
 
 
 def test_plain_simulate_ssp_starts_the_connectors_at_zero_and_fails(ssp, tmp_path, monkeypatch):
-    """Why pipeline.ssp.simulate adds the initial exchange: fmpy's simulate_ssp feeds the
-    controller (x, y) = (0, 0) on the first step, outside the workspace."""
+    """Why the Master's initial exchange matters: fmpy's simulate_ssp feeds the controller
+    (x, y) = (0, 0) on the first step, outside the workspace."""
     import tempfile
 
     from fmpy.ssp.simulation import simulate_ssp

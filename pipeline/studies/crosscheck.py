@@ -6,35 +6,40 @@
   rumoca Modelica vs C FMU      every simulable model of the library (the examples:     1e-6
                                 the DAE and the minimal form, unforced and under the
                                 test torque; ZeroDynamics at the config's design)
-  SSP file (pipeline/ssp.py)    the closed loop in fmpy.ssp and in Ecos vs fmpy      1e-6
-  Ecos vs pipeline.closed_loop  the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
-(the closed loop = Mechanism + OrbitalStabilizer at the design of the config)
+  SSP file (pipeline/ssp.py)    the closed loop exported, read back by fmpy.ssp and   1e-6
+                                run by the Master, and run by Ecos, vs the System
+  Ecos vs Gauss-Seidel Master   the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
+(the closed loop = Mechanism + OrbitalStabilizer at the design of the config, one
+`pipeline.system.System` that the Master, Ecos and the SSP export all run)
 
 Deviation = max over the compared signals of max_t |a - b| / max_t |a|. A comparison that
-raises is a failed row carrying the error. Writes results/crosscheck/summary.json; exits 1
-if any row fails.
+raises is a failed row carrying the error. Writes <output>/summary.json (relative to the
+results folder, `SYNERGY_RESULTS` or results/); exits 1 if any row fails.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..closed_loop import ClosedLoop
+from .. import ecos as ecos_engine
+from ..closed_loop import PLANT_START, closed_loop_system
 from ..config import integer, load_config, number, string, vector
-from ..ecos import ecos_closed_loop, ecos_single, fmpy_jacobi_loop, max_relative_deviation
+from ..ecos import max_relative_deviation
 from ..fmu import FMU
 from ..io import provenance, write_json_atomic
 from ..modelica import FMU_COMPARISONS, FmuComparison
 from ..paths import ROOT, fmu_path
+from ..system import Master, System, component
+from ._common import output_dir
 
 SCHEMA = {
-    "output": string("results/crosscheck"),
+    "output": string("crosscheck", doc="results folder (relative to results/ or absolute)"),
     "design": {
         "k_b": number(min=0.0),
         "k_t": number(min=0.0),
@@ -66,7 +71,6 @@ SCHEMA = {
 
 MECH = ["x", "y", "xdot", "ydot", "q1", "q2", "q3", "q4", "E"]
 ZD = ["x", "xdot", "tau", "r_x", "r_xdot", "accuracy", "energy", "J1", "J2", "Omega", "x0"]
-LOOP = ["x", "y", "xdot", "ydot", "u"]
 
 
 @dataclass
@@ -117,32 +121,18 @@ def _trajectory(
         inst.close()
 
 
-def _gauss_seidel(version: int, design: Mapping[str, float], loop: Mapping[str, Any]) -> dict:
-    cl = ClosedLoop(
-        FMU(fmu_path("Mechanism", version)), FMU(fmu_path("OrbitalStabilizer", version))
-    )
-    try:
-        result = cl.simulate(design, design, loop["start"], loop["t_end"], loop["step"])
-    finally:
-        cl.close()
-    if not result.ok:
-        raise RuntimeError(result.failure)
-    return {"time": result.series["time"], **{f"plant::{n}": result.series[n] for n in LOOP}}
+def _loop(version: int, design: Mapping[str, float], start: Sequence[float]) -> System:
+    """The closed loop of the FMI `version` builds at the design, from the plant state
+    `start`, recording the plant's connectors (x, y, xdot, ydot, u)."""
+    plant_parameters = {**design, **dict(zip(PLANT_START, start, strict=True))}
+    plant, controller = fmu_path("Mechanism", version), fmu_path("OrbitalStabilizer", version)
+    system = closed_loop_system(plant, controller, plant_parameters, design)
+    return system.recording([f"plant.{v}" for v in system.connectors("plant")])
 
 
-def _ecos_ssp(path: Path, step: float, n: int) -> dict[str, np.ndarray]:
-    from ecospy import EcosSimulation
-
-    names = [f"plant::{s}" for s in LOOP]
-    with EcosSimulation(ssp_path=str(path), step_size=step) as sim:
-        sim.init(parameter_set="ClosedLoop")
-        rows = [[sim.get_time(), *(sim.get_real(v) for v in names)]]
-        for _ in range(n):
-            sim.step(1)
-            rows.append([sim.get_time(), *(sim.get_real(v) for v in names)])
-        sim.terminate()
-    data = np.array(rows)
-    return {"time": data[:, 0], **{v: data[:, i + 1] for i, v in enumerate(names)}}
+def _master(system: System, order: str, t_end: float, step: float) -> dict[str, np.ndarray]:
+    with Master(system, order, raise_on_failure=True) as master:
+        return master.run(t_end, step).series
 
 
 def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None, Comparison]]:
@@ -154,10 +144,8 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
     zd_fmu = FMU(fmu_path("ZeroDynamics"))
     period = zd_fmu.parameters["T_r"]
     zd_step = period / config["zero_dynamics"]["samples"]
-    plant_params = {**design, **dict(zip(("x_start", "y_start", "xdot_start", "ydot_start"),
-                                         loop["start"], strict=True))}  # fmt: skip
-    loop_names = [f"plant::{n}" for n in LOOP]
     mech_t, mech_dt = mech.pop("t_end"), mech.pop("dt")
+    t_end, step = loop["t_end"], loop["step"]
 
     def fmi_versions(model: str, params: Mapping[str, float], t_end: float, step: float,
                      names: list[str]) -> Comparison:  # fmt: skip
@@ -168,30 +156,31 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
         )
 
     def fmi_loop() -> tuple[float, str]:
-        return max_relative_deviation(
-            _gauss_seidel(2, design, loop), _gauss_seidel(3, design, loop), loop_names
-        )
+        systems = [_loop(v, design, loop["start"]) for v in (2, 3)]
+        runs = [_master(s, "gauss-seidel", t_end, step) for s in systems]
+        return max_relative_deviation(*runs, [k for k in runs[0] if k != "time"])
 
     def ecos_zd(version: int) -> Comparison:
         path = fmu_path("ZeroDynamics", version)
-        return lambda: max_relative_deviation(
-            _trajectory(path, design, period, zd_step, ZD),
-            ecos_single(path, design, period, zd_step, ZD),
-            ZD,
-        )
-
-    def ecos_loop(version: int, reference: str) -> Comparison:
-        plant, controller = fmu_path("Mechanism", version), fmu_path("OrbitalStabilizer", version)
 
         def compare() -> tuple[float, str]:
-            ecos = ecos_closed_loop(plant, controller, plant_params, design, loop["t_end"],
-                                    loop["step"])  # fmt: skip
-            if reference == "jacobi":
-                ref = fmpy_jacobi_loop(FMU(plant), FMU(controller), plant_params, design,
-                                       loop["t_end"], loop["step"])  # fmt: skip
-                return max_relative_deviation(ref, ecos, loop_names)
-            return max_relative_deviation(_gauss_seidel(version, design, loop), ecos,
-                                          loop_names[:4])  # fmt: skip
+            names = [f"model.{n}" for n in ZD]
+            system = System("ZeroDynamics", [component("model", path, design)], [], names)
+            traj = _trajectory(path, design, period, zd_step, ZD)
+            fmpy_run = {"time": traj["time"], **{f"model.{n}": traj[n] for n in ZD}}
+            ecos_run = ecos_engine.simulate(system, period, zd_step)
+            return max_relative_deviation(fmpy_run, ecos_run, names)
+
+        return compare
+
+    def ecos_loop(version: int, order: str) -> Comparison:
+        def compare() -> tuple[float, str]:
+            system = _loop(version, design, loop["start"])
+            ecos_run = ecos_engine.simulate(system, t_end, step)
+            names = [k for k in ecos_run if k != "time"]
+            if order == "gauss-seidel":  # the plant's state (u is one step earlier by design)
+                names = [f"plant.{m}" for m in system.outputs("plant")]
+            return max_relative_deviation(_master(system, order, t_end, step), ecos_run, names)
 
         return compare
 
@@ -201,19 +190,19 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
 
             from ..ssp import export, simulate
 
-            plant, controller = fmu_path("Mechanism"), fmu_path("OrbitalStabilizer")
-            ref = fmpy_jacobi_loop(FMU(plant), FMU(controller), plant_params, design,
-                                   loop["t_end"], loop["step"])  # fmt: skip
+            system = _loop(2, design, loop["start"])
+            ref = _master(system, "jacobi", t_end, step)
+            names = [k for k in ref if k != "time"]
             with tempfile.TemporaryDirectory() as tmp:
-                path = export(Path(tmp) / "ClosedLoop.ssp", plant, controller, plant_params,
-                              design, loop["t_end"], loop["step"])  # fmt: skip
+                path = export(Path(tmp) / "ClosedLoop.ssp", system, t_end, step)
                 if engine == "fmpy":
-                    result = simulate(path, step=loop["step"])
-                    got = {"time": result["time"]}
-                    got.update({f"plant::{n}": result[f"plant.{n}"] for n in LOOP})
+                    got = simulate(path, step=step)
                 else:
-                    got = _ecos_ssp(path, loop["step"], round(loop["t_end"] / loop["step"]))
-            return max_relative_deviation(ref, got, loop_names)
+                    from ecospy import EcosSimulation
+
+                    sim = EcosSimulation(ssp_path=str(path), step_size=step)
+                    got = ecos_engine.run(sim, round(t_end / step), names, system.name)
+            return max_relative_deviation(ref, got, names)
 
         return compare
 
@@ -246,9 +235,10 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
         (ecos, "ZeroDynamics (FMI 3)", tol["ecos_vs_fmpy"], ecos_zd(3)),
         (ecos, loop_label + " (FMI 2)", tol["ecos_vs_fmpy"], ecos_loop(2, "jacobi")),
         (ecos, loop_label + " (FMI 3)", tol["ecos_vs_fmpy"], ecos_loop(3, "jacobi")),
-        ("SSP file: fmpy.ssp vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("fmpy")),
+        ("SSP file: read by fmpy.ssp, run by the Master vs the System", loop_label,
+         tol["ecos_vs_fmpy"], ssp_run("fmpy")),
         ("SSP file: Ecos vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("ecos")),
-        ("Ecos vs pipeline.closed_loop", loop_label + ": Jacobi vs Gauss-Seidel",
+        ("Ecos vs the Gauss-Seidel Master", loop_label + ": Jacobi vs Gauss-Seidel",
          None, ecos_loop(2, "gauss-seidel")),
         *((mo, c.model, tol["modelica_vs_fmu"], modelica(c)) for c in FMU_COMPARISONS),
     ]  # fmt: skip
@@ -276,7 +266,7 @@ def table(rows: list[Row]) -> str:
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load_config(config_path, SCHEMA)
-    out = ROOT / config["output"]
+    out = output_dir(config)
     rows = [_row(*c) for c in comparisons(config)]
     print(table(rows))
     names = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
@@ -293,7 +283,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         "provenance": provenance(config, fmus),
     }
     write_json_atomic(out / "summary.json", summary)
-    print(f"wrote {out / 'summary.json'}")
+    print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}/summary.json")
     if not summary["all_passed"]:
         raise SystemExit(1)
     return summary
