@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib
 import time
+import tomllib
 from pathlib import Path
 
 from ..config import integer, load_config, number, string, strings
@@ -12,11 +13,12 @@ from ..evaluate import Evaluator
 from ..io import provenance, write_csv_atomic, write_json_atomic
 from ..paths import CONFIGS, ROOT, fmu_path
 from ..plots import orbit_figure
+from ._common import output_dir
 
 STUDIES = ("stiffness", "geometry", "pareto", "stabilize", "crosscheck")
 
 SCHEMA = {
-    "output": string("results/demo"),
+    "output": string("demo", doc="results folder (relative to results/ or absolute)"),
     "studies": strings(STUDIES, [], doc="studies run after the orbit, each on its default config"),
     "design": {
         "k_b": number(min=0.0, doc="bottom spring stiffness [N m/rad]"),
@@ -31,9 +33,14 @@ SCHEMA = {
 }
 
 
+def _shown(path: Path) -> str:
+    """`path` relative to the repository when it is inside it."""
+    return str(path.relative_to(ROOT) if path.is_relative_to(ROOT) else path)
+
+
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA)
-    out = ROOT / config["output"]
+    out = output_dir(config)
     design = config["design"]
     started = time.perf_counter()
     with Evaluator(
@@ -72,16 +79,18 @@ def run(config_path: Path, resume: bool = False) -> None:
     write_json_atomic(out / "summary.json", summary)
     print(
         f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
-        f"wrote {out}/summary.json, orbit.png"
+        f"wrote {_shown(out)}/summary.json, orbit.png"
     )
 
     # the main job grows with the studies: each on its own default config, in order
     for name in config["studies"]:
         print(f"\n=== {name} (configs/{name}.toml) ===", flush=True)
         t = time.perf_counter()
-        importlib.import_module(f"{__package__}.{name}").run(CONFIGS / f"{name}.toml", resume)
+        study_config = CONFIGS / f"{name}.toml"
+        importlib.import_module(f"{__package__}.{name}").run(study_config, resume)
+        study_out = output_dir(tomllib.loads(study_config.read_text()))
         summary["studies"][name] = {
             "wall_time_s": time.perf_counter() - t,
-            "summary": f"results/{name}/summary.json",
+            "summary": _shown(study_out / "summary.json"),
         }
         write_json_atomic(out / "summary.json", summary)

@@ -5,7 +5,16 @@ the controller's design (T_q, P(0), Floquet multipliers), the closed loop at the
 communication step with a zero-order hold (and with the half-step prediction), the step
 sweep, the paper's 8-panel figure, the time series as CSV, and a seeded Monte Carlo run with
 masses, inertias and stiffnesses of the plant perturbed (the controller stays nominal).
-Everything lands in results/stabilize/ (summary.json lists the files).
+Everything lands in the output folder (relative to the results folder, `SYNERGY_RESULTS`
+or results/, as for the other studies; summary.json lists the files).
+
+The plant and the controller are the FMUs named by `plant_fmu` and `controller_fmu` (empty:
+the built FMI 2 Mechanism and OrbitalStabilizer), so another plant with the same interface
+(the FMI 3 build, a Mechanism with other defaults, a user's own) can be swapped in. Each is
+checked before anything runs: the file exists and is an FMU, it has every variable the
+closed loop connects or records and every parameter the study sets; an error names the key,
+the missing variable and what the FMU has. The plant runs with its own parameter defaults
+(its model description's start values), the Monte Carlo perturbs those.
 """
 
 from __future__ import annotations
@@ -18,12 +27,21 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..closed_loop import DESIGN_KEYS, ClosedLoop, ClosedLoopResult, controller_parameters
+from ..closed_loop import (
+    DESIGN_KEYS,
+    PLANT_START,
+    ClosedLoop,
+    ClosedLoopResult,
+    closed_loop_system,
+    controller_parameters,
+)
 from ..config import ConfigError, boolean, integer, load_config, number, string, vector
 from ..fmu import FMU
 from ..io import provenance, write_csv_atomic, write_json_atomic
 from ..paths import ROOT, fmu_path
 from ..plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
+from ..system import InvalidSystem
+from ._common import output_dir
 
 
 def _design_schema(label: str, k_b: float, k_t: float, db: float, dt: float) -> dict[str, Any]:
@@ -37,8 +55,10 @@ def _design_schema(label: str, k_b: float, k_t: float, db: float, dt: float) -> 
 
 
 SCHEMA = {
-    "output": string("results/stabilize"),
+    "output": string("stabilize", doc="results folder (relative to results/ or absolute)"),
     "progress": boolean(True),
+    "plant_fmu": string("", doc="plant FMU (relative to the repository); empty: the FMI 2 build"),
+    "controller_fmu": string("", doc="controller FMU; empty: the FMI 2 OrbitalStabilizer build"),
     "design_2p": _design_schema("2-parameter optimum", 0.128323, 0.0, 0.02, 0.02),
     "design_4p": _design_schema(
         "4-parameter J2 optimum",
@@ -88,10 +108,46 @@ PERTURBED = (
 )
 
 
+#: role -> (config key, the built FMU used when the key is empty)
+FMU_KEYS = {
+    "plant": ("plant_fmu", "Mechanism"),
+    "controller": ("controller_fmu", "OrbitalStabilizer"),
+}
+
+
+def fmu_file(config: dict[str, Any], role: str) -> Path:
+    """The FMU file of `role` ("plant", "controller"): the config's path (relative to the
+    repository root) or, when empty, the built FMI 2 FMU."""
+    key, default = FMU_KEYS[role]
+    if not config[key]:
+        return fmu_path(default)
+    path = Path(config[key])
+    return path if path.is_absolute() else ROOT / path
+
+
 def _check(config: dict[str, Any]) -> None:
     steps = config["simulation"]["sweep_steps"]
     if not steps or any(not (1e-6 <= h <= 0.05) for h in steps):
         raise ConfigError(f"simulation.sweep_steps = {steps} must be steps in [1e-6, 0.05] s")
+    _check_fmus(config)
+
+
+def _check_fmus(config: dict[str, Any]) -> None:
+    """The plant and controller FMUs fit the closed loop and the parameters the study sets."""
+    needs = {
+        "plant": [*DESIGN_KEYS, *PLANT_START, *PERTURBED],
+        "controller": [*DESIGN_KEYS, *config["controller"], "delay_compensation"],
+    }
+    try:
+        system = closed_loop_system(fmu_file(config, "plant"), fmu_file(config, "controller"))
+        for role, names in needs.items():
+            system.check_parameters(role, names)
+    except InvalidSystem as err:
+        roles = [err.component] if err.component in FMU_KEYS else list(FMU_KEYS)
+        keys = ", ".join(
+            f"{FMU_KEYS[r][0]} = {config[FMU_KEYS[r][0]]!r} ({fmu_file(config, r)})" for r in roles
+        )
+        raise ConfigError(f"{keys}: {err}") from None
 
 
 def _metrics(r: ClosedLoopResult, periods: int) -> dict[str, Any]:
@@ -151,16 +207,22 @@ def _series_csv(path: Path, r: ClosedLoopResult, header: list[str]) -> None:
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA, _check)
-    out = Path(config["output"])
-    out = out if out.is_absolute() else ROOT / out
+    out = output_dir(config)
     sim, rob, ctrl = config["simulation"], config["robustness"], config["controller"]
-    fmus = {n: FMU(fmu_path(n)) for n in ("Mechanism", "OrbitalStabilizer", "ZeroDynamics")}
-    loop = ClosedLoop(fmus["Mechanism"], fmus["OrbitalStabilizer"])
+    loop = ClosedLoop(fmu_file(config, "plant"), fmu_file(config, "controller"))
+    fmus = {
+        "plant": loop.plant_fmu,
+        "controller": loop.controller_fmu,
+        "ZeroDynamics": FMU(fmu_path("ZeroDynamics")),
+    }
     started = time.perf_counter()
-    summary: dict[str, Any] = {"designs": {}}
+    summary: dict[str, Any] = {
+        "fmus": {role: str(fmus[role].path) for role in FMU_KEYS},
+        "designs": {},
+    }
     files: list[str] = []
     rng = np.random.default_rng(rob["seed"])
-    nominal_plant = fmus["Mechanism"].parameters
+    nominal_plant = loop.plant_fmu.parameters
 
     for key in ("design_2p", "design_4p"):
         entry = config[key]
@@ -225,8 +287,7 @@ def run(config_path: Path, resume: bool = False) -> None:
                 [
                     label,
                     f"communication step {run_.step:.9g} s, {what}",
-                    f"Mechanism {fmus['Mechanism'].sha256}",
-                    f"OrbitalStabilizer {fmus['OrbitalStabilizer'].sha256}",
+                    *(f"{r} {fmus[r].path.name} {fmus[r].sha256}" for r in FMU_KEYS),
                 ],
             )
             files += [f"{base.name}.png", f"{base.name}.pdf", f"{base.name}.csv"]
