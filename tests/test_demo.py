@@ -5,7 +5,7 @@ import json
 import pytest
 
 from pipeline.config import ConfigError
-from pipeline.studies import demo
+from pipeline.studies import _common, demo
 
 
 def write(tmp_path, text: str):
@@ -29,6 +29,14 @@ def test_demo_writes_the_orbit_and_its_costs(tmp_path, spec):
     assert (
         rows[0].startswith("# ZeroDynamics FMU") and len(rows) == 2 + 1 + 401
     )  # comments, header, t = 0 and 400 steps
+
+
+def test_a_relative_output_is_in_the_results_folder(tmp_path, monkeypatch):
+    """As for the other studies: relative to SYNERGY_RESULTS (results/ by default)."""
+    monkeypatch.setattr(_common, "RESULTS", tmp_path / "elsewhere")
+    demo.run(write(tmp_path, f'output = "my_demo"\nstudies = []\n{DESIGN}'))
+    summary = json.loads((tmp_path / "elsewhere" / "my_demo" / "summary.json").read_text())
+    assert summary["files"] == ["orbit.png", "orbit.pdf", "orbit.csv"]
 
 
 @pytest.mark.parametrize(
