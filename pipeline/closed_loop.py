@@ -86,11 +86,6 @@ def closed_loop_system(
     return System(name, [p, c], connections, record)
 
 
-def measured(system: System) -> list[str]:
-    """The plant outputs the controller measures (the connections' plant side)."""
-    return system.outputs("plant")
-
-
 @dataclass
 class ClosedLoopResult:
     """Time series at the communication points (u is the value held from t_k on)."""

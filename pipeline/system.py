@@ -241,14 +241,6 @@ class System:
         recorded = [v for c, v in self.record if c == name]
         return list(dict.fromkeys([*self.inputs(name), *self.outputs(name), *recorded]))
 
-    def with_parameters(self, parameters: Mapping[str, Mapping[str, float]]) -> System:
-        """A copy whose components' parameters are updated by `parameters[name]`."""
-        components = [
-            component(c.name, c.fmu, {**c.parameters, **parameters.get(c.name, {})}, c.tolerance)
-            for c in self.components.values()
-        ]
-        return System(self.name, components, self.connections, [f"{c}.{v}" for c, v in self.record])
-
     def recording(self, record: Sequence[str] | None) -> System:
         """A copy that records `record` instead (None: every connector)."""
         return System(self.name, list(self.components.values()), self.connections, record)

@@ -200,9 +200,7 @@ def test_a_failure_is_recorded_with_the_fmus_message_and_time(fmus, loop):
         assert not result.ok and result.failed_component == "plant"
         assert result.failure_time == pytest.approx(0.032, abs=1e-12)
         assert "doStep from t = 0.032 failed" in result.failure
-        assert (
-            "stopped at t = 0.0329649" in result.failure and "|sin q4| < 0.02" in result.failure
-        )
+        assert "stopped at t = 0.0329649" in result.failure and "|sin q4| < 0.02" in result.failure
         # the rows before it are kept: t = 0 .. 0.032
         assert len(result["time"]) == 33 and result["time"][-1] == pytest.approx(0.032)
         assert np.all(np.isfinite(result["plant.q4"]))
@@ -212,3 +210,13 @@ def test_a_failure_is_recorded_with_the_fmus_message_and_time(fmus, loop):
     with Master(loop, raise_on_failure=True) as master:
         with pytest.raises(FMUError, match="leaves the minimal-form domain N"):
             master.run(1.0, 1e-3, leaving)
+
+
+def test_a_failure_in_the_initial_exchange_leaves_an_empty_series(loop):
+    # the controller refuses the plant's initial state: x = -0.033 m is outside its range
+    with Master(loop) as master:
+        result = master.run(0.1, 1e-3, {"plant": {"x_start": -0.033}})
+    assert result.failed_component == "controller" and result.failure_time == 0.0
+    assert "x = -0.033 is outside the controller's range" in result.failure
+    assert list(result.series) == ["time", *(f"{c}.{v}" for c, v in loop.record)]
+    assert all(len(v) == 0 for v in result.series.values())
