@@ -5,7 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "model.h"
+#include "instance.h"
 
 typedef struct {
     const char *name;
@@ -116,9 +116,14 @@ static void experiment(void) {
            MODEL.default_stop, MODEL.default_tolerance, MODEL.default_step);
 }
 
+/* every category an error can be logged with (instance.c: the core's, then the model's) */
 static void log_categories(void) {
     puts("  <LogCategories>");
-    puts("    <Category name=\"logStatusError\" description=\"errors: rejected values, failed steps\"/>");
+    for (int id = 0; inst_category(id); id++) {
+        printf("    <Category name=\"%s\" description=\"", inst_category(id)->name);
+        xml_text(inst_category(id)->description);
+        puts("\"/>");
+    }
     puts("    <Category name=\"logAll\" description=\"all messages\"/>");
     puts("  </LogCategories>");
 }

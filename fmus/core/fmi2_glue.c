@@ -20,7 +20,18 @@ static void forward_log(void *env, const char *name, Status status, const char *
     c->logger(c->env, name, (fmi2Status)status, category, "%s", message);
 }
 
-static Instance *I_(fmi2Component c) { return ((Component *)c)->inst; }
+/* The instance behind c, told which FMI function runs (for its messages); NULL for a NULL
+ * component, which has no logger to report to. */
+static Instance *enter(fmi2Component c, const char *function) {
+    if (!c) return NULL;
+    Instance *inst = ((Component *)c)->inst;
+    inst_call(inst, function);
+    return inst;
+}
+
+#define ENTER(function)                       \
+    Instance *inst = enter(c, function);      \
+    if (!inst) return fmi2Error
 
 const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
 const char *fmi2GetVersion(void) { return fmi2Version; }
@@ -32,15 +43,16 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     (void)resource_location, (void)visible;
     if (!functions || !functions->logger) return NULL;
     if (type != fmi2CoSimulation) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError",
-                          "%s supports Co-Simulation only", MODEL.name);
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "unsupported",
+                          "fmi2Instantiate: fmuType = %d: %s supports Co-Simulation (fmi2CoSimulation "
+                          "= 1) only", (int)type, MODEL.name);
         return NULL;
     }
     Component *c = calloc(1, sizeof *c);
     if (!c) return NULL;
     c->logger = functions->logger;
     c->env = functions->componentEnvironment;
-    c->inst = inst_new(name, guid, forward_log, c, logging_on);
+    c->inst = inst_new("fmi2Instantiate", name, guid, forward_log, c, logging_on);
     if (!c->inst) {
         free(c);
         return NULL;
@@ -50,165 +62,195 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
 
 void fmi2FreeInstance(fmi2Component c) {
     if (!c) return;
-    inst_free(I_(c));
+    inst_free(((Component *)c)->inst);
     free(c);
 }
 
 fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[]) {
-    (void)n, (void)cat;
-    inst_set_logging(I_(c), on);
-    return fmi2OK;
+    ENTER("fmi2SetDebugLogging");
+    return (fmi2Status)inst_set_logging(inst, on, n, cat);
 }
 
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tol_defined, fmi2Real tol,
                                fmi2Real t_start, fmi2Boolean stop_defined, fmi2Real t_stop) {
-    (void)stop_defined, (void)t_stop;
-    return (fmi2Status)inst_setup(I_(c), tol_defined, tol, t_start);
+    ENTER("fmi2SetupExperiment");
+    return (fmi2Status)inst_setup(inst, tol_defined, tol, t_start, stop_defined, t_stop);
 }
 
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-    return (fmi2Status)inst_enter_initialization(I_(c));
+    ENTER("fmi2EnterInitializationMode");
+    return (fmi2Status)inst_enter_initialization(inst);
 }
 
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
-    return (fmi2Status)inst_exit_initialization(I_(c));
+    ENTER("fmi2ExitInitializationMode");
+    return (fmi2Status)inst_exit_initialization(inst);
 }
 
-fmi2Status fmi2Terminate(fmi2Component c) { return (fmi2Status)inst_terminate(I_(c)); }
-fmi2Status fmi2Reset(fmi2Component c) { return (fmi2Status)inst_reset(I_(c)); }
+fmi2Status fmi2Terminate(fmi2Component c) {
+    ENTER("fmi2Terminate");
+    return (fmi2Status)inst_terminate(inst);
+}
+
+fmi2Status fmi2Reset(fmi2Component c) {
+    ENTER("fmi2Reset");
+    return (fmi2Status)inst_reset(inst);
+}
 
 fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]) {
-    return (fmi2Status)inst_get_real(I_(c), vr, n, v);
+    ENTER("fmi2GetReal");
+    /* FMI 2 has no values to get before the initialization mode (FMI 3 has the start values) */
+    if (inst_mode(inst) == MODE_INSTANTIATED)
+        return (fmi2Status)inst_error(inst, CAT_BAD_CALL_SEQUENCE, "not allowed in Instantiated "
+                                      "(call fmi2EnterInitializationMode first)");
+    return (fmi2Status)inst_get_real(inst, vr, n, v);
 }
 
 fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                        const fmi2Real v[]) {
-    return (fmi2Status)inst_set_real(I_(c), vr, n, v);
+    ENTER("fmi2SetReal");
+    return (fmi2Status)inst_set_real(inst, vr, n, v);
 }
 
 /* The models have Real variables only: other types exist for no value reference. */
-static fmi2Status no_variables(fmi2Component c, size_t n, const char *function) {
-    return n == 0 ? fmi2OK : (fmi2Status)inst_unsupported(I_(c), function);
+static fmi2Status no_variables(fmi2Component c, size_t n, const char *function, const char *type) {
+    ENTER(function);
+    if (n == 0) return fmi2OK;
+    return (fmi2Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%zu value reference%s given, but "
+                                  "%s has no %s variables", n, n == 1 ? "" : "s", MODEL.name, type);
+}
+
+static fmi2Status unsupported(fmi2Component c, const char *function, const char *why) {
+    ENTER(function);
+    return (fmi2Status)inst_unsupported(inst, why);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2GetInteger (the model has no Integer variables)");
+    return no_variables(c, n, "fmi2GetInteger", "Integer");
 }
 
 fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2GetBoolean (the model has no Boolean variables)");
+    return no_variables(c, n, "fmi2GetBoolean", "Boolean");
 }
 
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2GetString (the model has no String variables)");
+    return no_variables(c, n, "fmi2GetString", "String");
 }
 
 fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Integer v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2SetInteger (the model has no Integer variables)");
+    return no_variables(c, n, "fmi2SetInteger", "Integer");
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                           const fmi2Boolean v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2SetBoolean (the model has no Boolean variables)");
+    return no_variables(c, n, "fmi2SetBoolean", "Boolean");
 }
 
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                          const fmi2String v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi2SetString (the model has no String variables)");
+    return no_variables(c, n, "fmi2SetString", "String");
 }
 
 /* canGetAndSetFMUstate, providesDirectionalDerivative and canInterpolateInputs are false. */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
     (void)s;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetFMUstate");
+    return unsupported(c, "fmi2GetFMUstate", "fmi2GetFMUstate (canGetAndSetFMUstate=\"false\")");
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     (void)s;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2SetFMUstate");
+    return unsupported(c, "fmi2SetFMUstate", "fmi2SetFMUstate (canGetAndSetFMUstate=\"false\")");
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
     (void)s;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2FreeFMUstate");
+    return unsupported(c, "fmi2FreeFMUstate", "fmi2FreeFMUstate (canGetAndSetFMUstate=\"false\")");
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
     (void)s, (void)size;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2SerializedFMUstateSize");
+    return unsupported(c, "fmi2SerializedFMUstateSize", "fmi2SerializedFMUstateSize");
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size) {
     (void)s, (void)b, (void)size;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2SerializeFMUstate");
+    return unsupported(c, "fmi2SerializeFMUstate", "fmi2SerializeFMUstate");
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t size,
                                    fmi2FMUstate *s) {
     (void)b, (void)size, (void)s;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2DeSerializeFMUstate");
+    return unsupported(c, "fmi2DeSerializeFMUstate", "fmi2DeSerializeFMUstate");
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dv[], fmi2Real dz[]) {
     (void)u, (void)nu, (void)z, (void)nz, (void)dv, (void)dz;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetDirectionalDerivative");
+    return unsupported(c, "fmi2GetDirectionalDerivative",
+                       "fmi2GetDirectionalDerivative (providesDirectionalDerivative=\"false\")");
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real v[]) {
     (void)vr, (void)order, (void)v;
-    return no_variables(c, n, "fmi2SetRealInputDerivatives (inputs are held constant over a step)");
+    if (n == 0) return c ? fmi2OK : fmi2Error;
+    return unsupported(c, "fmi2SetRealInputDerivatives",
+                       "fmi2SetRealInputDerivatives (inputs are held constant over a step)");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer order[], fmi2Real v[]) {
     (void)vr, (void)order, (void)v;
-    return no_variables(c, n, "fmi2GetRealOutputDerivatives");
+    if (n == 0) return c ? fmi2OK : fmi2Error;
+    return unsupported(c, "fmi2GetRealOutputDerivatives",
+                       "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder is 0)");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state) {
     (void)no_prior_state;
-    return (fmi2Status)inst_do_step(I_(c), t, h);
+    ENTER("fmi2DoStep");
+    return (fmi2Status)inst_do_step(inst, t, h);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2CancelStep (doStep is synchronous)");
+    return unsupported(c, "fmi2CancelStep", "fmi2CancelStep (doStep is synchronous)");
 }
 
 /* Status queries belong to asynchronous stepping, which these FMUs do not do. */
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
     (void)k, (void)v;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetStatus");
+    return unsupported(c, "fmi2GetStatus", "fmi2GetStatus (doStep is synchronous)");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
+    ENTER("fmi2GetRealStatus");
     if (k == fmi2LastSuccessfulTime) {
-        *v = inst_time(I_(c));
+        if (!v) return (fmi2Status)inst_error(inst, CAT_BAD_ARGUMENT, "value is NULL");
+        *v = inst_time(inst);
         return fmi2OK;
     }
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetRealStatus (only fmi2LastSuccessfulTime)");
+    return (fmi2Status)inst_unsupported(inst, "fmi2GetRealStatus (only fmi2LastSuccessfulTime)");
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
     (void)k, (void)v;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetIntegerStatus");
+    return unsupported(c, "fmi2GetIntegerStatus", "fmi2GetIntegerStatus");
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
     (void)k, (void)v;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetBooleanStatus");
+    return unsupported(c, "fmi2GetBooleanStatus", "fmi2GetBooleanStatus");
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     (void)k, (void)v;
-    return (fmi2Status)inst_unsupported(I_(c), "fmi2GetStringStatus");
+    return unsupported(c, "fmi2GetStringStatus", "fmi2GetStringStatus");
 }

@@ -3,7 +3,7 @@
  * Every function of fmi3Functions.h is defined (importers such as fmpy bind all of them);
  * the ones outside Co-Simulation with Float64 variables log "... is not supported" and
  * return fmi3Error. The declarations in fmi3Functions.h make the compiler check each
- * signature against the standard. */
+ * signature against the standard. Every message names the fmi3 function it comes from. */
 #include <stdlib.h>
 
 #include "fmi3Functions.h"
@@ -23,10 +23,23 @@ static void forward_log(void *env, const char *name, Status status, const char *
     c->logger(c->env, (fmi3Status)status, category, message);
 }
 
-static Instance *I_(fmi3Instance c) { return ((Component *)c)->inst; }
+/* The instance behind c, told which FMI function runs (for its messages); NULL for a NULL
+ * instance, which has no logger to report to. */
+static Instance *enter(fmi3Instance c, const char *function) {
+    if (!c) return NULL;
+    Instance *inst = ((Component *)c)->inst;
+    inst_call(inst, function);
+    return inst;
+}
 
-static fmi3Status unsupported(fmi3Instance c, const char *function) {
-    return c ? (fmi3Status)inst_unsupported(I_(c), function) : fmi3Error;
+#define ENTER(function)                  \
+    Instance *inst = enter(c, function); \
+    if (!inst) return fmi3Error
+
+/* function: the fmi3 function; what: what is not supported, for the message */
+static fmi3Status unsupported(fmi3Instance c, const char *function, const char *what) {
+    ENTER(function);
+    return (fmi3Status)inst_unsupported(inst, what);
 }
 
 /* ---------------------------------------------------------------- common functions */
@@ -35,9 +48,8 @@ const char *fmi3GetVersion(void) { return fmi3Version; }
 
 fmi3Status fmi3SetDebugLogging(fmi3Instance c, fmi3Boolean on, size_t n,
                                const fmi3String categories[]) {
-    (void)n, (void)categories;
-    inst_set_logging(I_(c), on);
-    return fmi3OK;
+    ENTER("fmi3SetDebugLogging");
+    return (fmi3Status)inst_set_logging(inst, on, n, categories);
 }
 
 fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3String resources,
@@ -49,19 +61,25 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String name, fmi3String token, fmi3
                                          fmi3LogMessageCallback logger,
                                          fmi3IntermediateUpdateCallback intermediate_update) {
     (void)resources, (void)visible, (void)early_return_allowed, (void)required,
-        (void)n_required, (void)intermediate_update;
+        (void)intermediate_update;
     if (!logger) return NULL;
     if (event_mode_used) {
-        logger(env, fmi3Error, "logStatusError",
-               "event mode is not supported (hasEventMode=\"false\"): instantiate with "
-               "eventModeUsed = false");
+        logger(env, fmi3Error, "unsupported",
+               "fmi3InstantiateCoSimulation: eventModeUsed = true, but event mode is not "
+               "supported (hasEventMode=\"false\"): instantiate with eventModeUsed = false");
+        return NULL;
+    }
+    if (n_required > 0) {
+        logger(env, fmi3Error, "unsupported",
+               "fmi3InstantiateCoSimulation: nRequiredIntermediateVariables > 0, but no variable "
+               "has intermediateUpdate=\"true\"");
         return NULL;
     }
     Component *c = calloc(1, sizeof *c);
     if (!c) return NULL;
     c->logger = logger;
     c->env = env;
-    c->inst = inst_new(name, token, forward_log, c, logging_on);
+    c->inst = inst_new("fmi3InstantiateCoSimulation", name, token, forward_log, c, logging_on);
     if (!c->inst) {
         free(c);
         return NULL;
@@ -74,8 +92,8 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String name, fmi3String token, fmi
                                           fmi3InstanceEnvironment env,
                                           fmi3LogMessageCallback logger) {
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on;
-    if (logger) logger(env, fmi3Error, "logStatusError", "Model Exchange is not supported: "
-                       "this FMU is Co-Simulation only");
+    if (logger) logger(env, fmi3Error, "unsupported", "fmi3InstantiateModelExchange: Model "
+                       "Exchange is not supported: this FMU is Co-Simulation only");
     return NULL;
 }
 
@@ -88,71 +106,87 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String name, fmi3String token
                                                fmi3UnlockPreemptionCallback unlock) {
     (void)name, (void)token, (void)resources, (void)visible, (void)logging_on,
         (void)clock_update, (void)lock, (void)unlock;
-    if (logger) logger(env, fmi3Error, "logStatusError", "Scheduled Execution is not supported: "
-                       "this FMU is Co-Simulation only");
+    if (logger) logger(env, fmi3Error, "unsupported", "fmi3InstantiateScheduledExecution: "
+                       "Scheduled Execution is not supported: this FMU is Co-Simulation only");
     return NULL;
 }
 
 void fmi3FreeInstance(fmi3Instance c) {
     if (!c) return;
-    inst_free(I_(c));
+    inst_free(((Component *)c)->inst);
     free(c);
 }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance c, fmi3Boolean tol_defined, fmi3Float64 tol,
                                        fmi3Float64 t_start, fmi3Boolean stop_defined,
                                        fmi3Float64 t_stop) {
-    (void)stop_defined, (void)t_stop;
-    Status st = inst_setup(I_(c), tol_defined, tol, t_start);
+    ENTER("fmi3EnterInitializationMode");
+    Status st = inst_setup(inst, tol_defined, tol, t_start, stop_defined, t_stop);
     if (st != ST_OK) return (fmi3Status)st;
-    return (fmi3Status)inst_enter_initialization(I_(c));
+    return (fmi3Status)inst_enter_initialization(inst);
 }
 
 fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
-    return (fmi3Status)inst_exit_initialization(I_(c));
+    ENTER("fmi3ExitInitializationMode");
+    return (fmi3Status)inst_exit_initialization(inst);
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterEventMode (hasEventMode=\"false\")");
+    return unsupported(c, "fmi3EnterEventMode", "fmi3EnterEventMode (hasEventMode=\"false\")");
 }
 
-fmi3Status fmi3Terminate(fmi3Instance c) { return (fmi3Status)inst_terminate(I_(c)); }
-fmi3Status fmi3Reset(fmi3Instance c) { return (fmi3Status)inst_reset(I_(c)); }
+fmi3Status fmi3Terminate(fmi3Instance c) {
+    ENTER("fmi3Terminate");
+    return (fmi3Status)inst_terminate(inst);
+}
+
+fmi3Status fmi3Reset(fmi3Instance c) {
+    ENTER("fmi3Reset");
+    return (fmi3Status)inst_reset(inst);
+}
 
 /* ---------------------------------------------------------------- variables */
 
 /* Scalar variables only: one value per value reference. */
-#define SCALARS_ONLY " with nValues != nValueReferences (the variables are scalars)"
+static fmi3Status scalars_only(Instance *inst, size_t n, size_t n_values) {
+    return (fmi3Status)inst_error(inst, CAT_BAD_ARGUMENT, "nValues = %zu differs from "
+                                  "nValueReferences = %zu (every variable is a scalar)", n_values, n);
+}
 
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                           fmi3Float64 v[], size_t n_values) {
-    if (n_values != n) return unsupported(c, "fmi3GetFloat64" SCALARS_ONLY);
-    return (fmi3Status)inst_get_real(I_(c), vr, n, v);
+    ENTER("fmi3GetFloat64");
+    if (n_values != n) return scalars_only(inst, n, n_values);
+    return (fmi3Status)inst_get_real(inst, vr, n, v);
 }
 
 fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                           const fmi3Float64 v[], size_t n_values) {
-    if (n_values != n) return unsupported(c, "fmi3SetFloat64" SCALARS_ONLY);
-    return (fmi3Status)inst_set_real(I_(c), vr, n, v);
+    ENTER("fmi3SetFloat64");
+    if (n_values != n) return scalars_only(inst, n, n_values);
+    return (fmi3Status)inst_set_real(inst, vr, n, v);
 }
 
 /* The models have Float64 variables only: other types exist for no value reference, so a
  * call with references is an error and one without is a no-op. */
-static fmi3Status no_variables(fmi3Instance c, size_t n, const char *function) {
-    return n == 0 ? fmi3OK : unsupported(c, function);
+static fmi3Status no_variables(fmi3Instance c, size_t n, const char *function, const char *type) {
+    ENTER(function);
+    if (n == 0) return fmi3OK;
+    return (fmi3Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%zu value reference%s given, but "
+                                  "%s has no %s variables", n, n == 1 ? "" : "s", MODEL.name, type);
 }
 
-#define NO_GETTER(TYPE)                                                                       \
-    fmi3Status fmi3Get##TYPE(fmi3Instance c, const fmi3ValueReference vr[], size_t n,         \
-                             fmi3##TYPE v[], size_t n_values) {                               \
-        (void)vr, (void)v, (void)n_values;                                                    \
-        return no_variables(c, n, "fmi3Get" #TYPE " (the model has no " #TYPE " variables)"); \
+#define NO_GETTER(TYPE)                                                               \
+    fmi3Status fmi3Get##TYPE(fmi3Instance c, const fmi3ValueReference vr[], size_t n, \
+                             fmi3##TYPE v[], size_t n_values) {                       \
+        (void)vr, (void)v, (void)n_values;                                            \
+        return no_variables(c, n, "fmi3Get" #TYPE, #TYPE);                            \
     }
-#define NO_SETTER(TYPE)                                                                       \
-    fmi3Status fmi3Set##TYPE(fmi3Instance c, const fmi3ValueReference vr[], size_t n,         \
-                             const fmi3##TYPE v[], size_t n_values) {                         \
-        (void)vr, (void)v, (void)n_values;                                                    \
-        return no_variables(c, n, "fmi3Set" #TYPE " (the model has no " #TYPE " variables)"); \
+#define NO_SETTER(TYPE)                                                               \
+    fmi3Status fmi3Set##TYPE(fmi3Instance c, const fmi3ValueReference vr[], size_t n, \
+                             const fmi3##TYPE v[], size_t n_values) {                 \
+        (void)vr, (void)v, (void)n_values;                                            \
+        return no_variables(c, n, "fmi3Set" #TYPE, #TYPE);                            \
     }
 #define NO_VARIABLES(TYPE) NO_GETTER(TYPE) NO_SETTER(TYPE)
 
@@ -171,31 +205,31 @@ NO_VARIABLES(String)
 fmi3Status fmi3GetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n, size_t sizes[],
                          fmi3Binary v[], size_t n_values) {
     (void)vr, (void)sizes, (void)v, (void)n_values;
-    return no_variables(c, n, "fmi3GetBinary (the model has no Binary variables)");
+    return no_variables(c, n, "fmi3GetBinary", "Binary");
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                          const size_t sizes[], const fmi3Binary v[], size_t n_values) {
     (void)vr, (void)sizes, (void)v, (void)n_values;
-    return no_variables(c, n, "fmi3SetBinary (the model has no Binary variables)");
+    return no_variables(c, n, "fmi3SetBinary", "Binary");
 }
 
 fmi3Status fmi3GetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n, fmi3Clock v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi3GetClock (the model has no clocks)");
+    return no_variables(c, n, "fmi3GetClock", "Clock");
 }
 
 fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                         const fmi3Clock v[]) {
     (void)vr, (void)v;
-    return no_variables(c, n, "fmi3SetClock (the model has no clocks)");
+    return no_variables(c, n, "fmi3SetClock", "Clock");
 }
 
 /* ---------------------------------------------------------------- not supported */
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n) {
     (void)vr, (void)n;
-    return unsupported(c, "fmi3GetNumberOfVariableDependencies");
+    return unsupported(c, "fmi3GetNumberOfVariableDependencies", "fmi3GetNumberOfVariableDependencies");
 }
 
 fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dependent,
@@ -204,39 +238,39 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
                                        size_t n) {
     (void)dependent, (void)element_dependent, (void)independents, (void)element_independents,
         (void)kinds, (void)n;
-    return unsupported(c, "fmi3GetVariableDependencies");
+    return unsupported(c, "fmi3GetVariableDependencies", "fmi3GetVariableDependencies");
 }
 
 /* canGetAndSetFMUState, canSerializeFMUState and the derivatives are false */
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s) {
     (void)s;
-    return unsupported(c, "fmi3GetFMUState");
+    return unsupported(c, "fmi3GetFMUState", "fmi3GetFMUState");
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s) {
     (void)s;
-    return unsupported(c, "fmi3SetFMUState");
+    return unsupported(c, "fmi3SetFMUState", "fmi3SetFMUState");
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s) {
     (void)s;
-    return unsupported(c, "fmi3FreeFMUState");
+    return unsupported(c, "fmi3FreeFMUState", "fmi3FreeFMUState");
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
     (void)s, (void)size;
-    return unsupported(c, "fmi3SerializedFMUStateSize");
+    return unsupported(c, "fmi3SerializedFMUStateSize", "fmi3SerializedFMUStateSize");
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t size) {
     (void)s, (void)b, (void)size;
-    return unsupported(c, "fmi3SerializeFMUState");
+    return unsupported(c, "fmi3SerializeFMUState", "fmi3SerializeFMUState");
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t size,
                                    fmi3FMUState *s) {
     (void)b, (void)size, (void)s;
-    return unsupported(c, "fmi3DeserializeFMUState");
+    return unsupported(c, "fmi3DeserializeFMUState", "fmi3DeserializeFMUState");
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference unknowns[],
@@ -245,7 +279,7 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference
                                         fmi3Float64 sensitivity[], size_t n_sensitivity) {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed,
         (void)sensitivity, (void)n_sensitivity;
-    return unsupported(c, "fmi3GetDirectionalDerivative");
+    return unsupported(c, "fmi3GetDirectionalDerivative", "fmi3GetDirectionalDerivative");
 }
 
 fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unknowns[],
@@ -254,68 +288,68 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unk
                                     fmi3Float64 sensitivity[], size_t n_sensitivity) {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed,
         (void)sensitivity, (void)n_sensitivity;
-    return unsupported(c, "fmi3GetAdjointDerivative");
+    return unsupported(c, "fmi3GetAdjointDerivative", "fmi3GetAdjointDerivative");
 }
 
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterConfigurationMode (the model has no structural parameters)");
+    return unsupported(c, "fmi3EnterConfigurationMode", "fmi3EnterConfigurationMode (the model has no structural parameters)");
 }
 
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) {
-    return unsupported(c, "fmi3ExitConfigurationMode (the model has no structural parameters)");
+    return unsupported(c, "fmi3ExitConfigurationMode", "fmi3ExitConfigurationMode (the model has no structural parameters)");
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                   fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
     (void)vr, (void)n, (void)intervals, (void)qualifiers;
-    return unsupported(c, "fmi3GetIntervalDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3GetIntervalDecimal", "fmi3GetIntervalDecimal (the model has no clocks)");
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                    fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                    fmi3IntervalQualifier qualifiers[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions, (void)qualifiers;
-    return unsupported(c, "fmi3GetIntervalFraction (the model has no clocks)");
+    return unsupported(c, "fmi3GetIntervalFraction", "fmi3GetIntervalFraction (the model has no clocks)");
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                fmi3Float64 shifts[]) {
     (void)vr, (void)n, (void)shifts;
-    return unsupported(c, "fmi3GetShiftDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3GetShiftDecimal", "fmi3GetShiftDecimal (the model has no clocks)");
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                 fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3GetShiftFraction (the model has no clocks)");
+    return unsupported(c, "fmi3GetShiftFraction", "fmi3GetShiftFraction (the model has no clocks)");
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                   const fmi3Float64 intervals[]) {
     (void)vr, (void)n, (void)intervals;
-    return unsupported(c, "fmi3SetIntervalDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3SetIntervalDecimal", "fmi3SetIntervalDecimal (the model has no clocks)");
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3SetIntervalFraction (the model has no clocks)");
+    return unsupported(c, "fmi3SetIntervalFraction", "fmi3SetIntervalFraction (the model has no clocks)");
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                const fmi3Float64 shifts[]) {
     (void)vr, (void)n, (void)shifts;
-    return unsupported(c, "fmi3SetShiftDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3SetShiftDecimal", "fmi3SetShiftDecimal (the model has no clocks)");
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                 const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3SetShiftFraction (the model has no clocks)");
+    return unsupported(c, "fmi3SetShiftFraction", "fmi3SetShiftFraction (the model has no clocks)");
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) {
-    return unsupported(c, "fmi3EvaluateDiscreteStates (the model has no discrete states)");
+    return unsupported(c, "fmi3EvaluateDiscreteStates", "fmi3EvaluateDiscreteStates (the model has no discrete states)");
 }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need_update,
@@ -324,88 +358,89 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need_update,
                                     fmi3Float64 *next_time) {
     (void)need_update, (void)terminate, (void)nominals_changed, (void)values_changed,
         (void)next_defined, (void)next_time;
-    return unsupported(c, "fmi3UpdateDiscreteStates (hasEventMode=\"false\")");
+    return unsupported(c, "fmi3UpdateDiscreteStates", "fmi3UpdateDiscreteStates (hasEventMode=\"false\")");
 }
 
 /* Model Exchange */
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterContinuousTimeMode (Model Exchange)");
+    return unsupported(c, "fmi3EnterContinuousTimeMode", "fmi3EnterContinuousTimeMode (Model Exchange)");
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean no_set_state,
                                        fmi3Boolean *enter_event_mode, fmi3Boolean *terminate) {
     (void)no_set_state, (void)enter_event_mode, (void)terminate;
-    return unsupported(c, "fmi3CompletedIntegratorStep (Model Exchange)");
+    return unsupported(c, "fmi3CompletedIntegratorStep", "fmi3CompletedIntegratorStep (Model Exchange)");
 }
 
 fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) {
     (void)t;
-    return unsupported(c, "fmi3SetTime (Model Exchange)");
+    return unsupported(c, "fmi3SetTime", "fmi3SetTime (Model Exchange)");
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
     (void)x, (void)n;
-    return unsupported(c, "fmi3SetContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3SetContinuousStates", "fmi3SetContinuousStates (Model Exchange)");
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t n) {
     (void)dx, (void)n;
-    return unsupported(c, "fmi3GetContinuousStateDerivatives (Model Exchange)");
+    return unsupported(c, "fmi3GetContinuousStateDerivatives", "fmi3GetContinuousStateDerivatives (Model Exchange)");
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t n) {
     (void)z, (void)n;
-    return unsupported(c, "fmi3GetEventIndicators (Model Exchange)");
+    return unsupported(c, "fmi3GetEventIndicators", "fmi3GetEventIndicators (Model Exchange)");
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
     (void)x, (void)n;
-    return unsupported(c, "fmi3GetContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetContinuousStates", "fmi3GetContinuousStates (Model Exchange)");
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[], size_t n) {
     (void)nominals, (void)n;
-    return unsupported(c, "fmi3GetNominalsOfContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetNominalsOfContinuousStates", "fmi3GetNominalsOfContinuousStates (Model Exchange)");
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
     (void)n;
-    return unsupported(c, "fmi3GetNumberOfEventIndicators (Model Exchange)");
+    return unsupported(c, "fmi3GetNumberOfEventIndicators", "fmi3GetNumberOfEventIndicators (Model Exchange)");
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)n;
-    return unsupported(c, "fmi3GetNumberOfContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetNumberOfContinuousStates", "fmi3GetNumberOfContinuousStates (Model Exchange)");
 }
 
 /* ---------------------------------------------------------------- Co-Simulation */
 
 fmi3Status fmi3EnterStepMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterStepMode (hasEventMode=\"false\": the FMU enters Step Mode "
+    return unsupported(c, "fmi3EnterStepMode", "fmi3EnterStepMode (hasEventMode=\"false\": the FMU enters Step Mode "
                           "at fmi3ExitInitializationMode)");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                     const fmi3Int32 orders[], fmi3Float64 v[], size_t n_values) {
     (void)vr, (void)n, (void)orders, (void)v, (void)n_values;
-    return unsupported(c, "fmi3GetOutputDerivatives (maxOutputDerivativeOrder is 0)");
+    return unsupported(c, "fmi3GetOutputDerivatives", "fmi3GetOutputDerivatives (maxOutputDerivativeOrder is 0)");
 }
 
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_state,
                       fmi3Boolean *event_handling_needed, fmi3Boolean *terminate,
                       fmi3Boolean *early_return, fmi3Float64 *last_successful_time) {
     (void)no_set_state;
-    Status st = inst_do_step(I_(c), t, h);
+    ENTER("fmi3DoStep");
+    Status st = inst_do_step(inst, t, h);
     /* no events and no early return; on an error the FMU stays at the time it reached */
     if (event_handling_needed) *event_handling_needed = fmi3False;
     if (terminate) *terminate = st >= ST_ERROR ? fmi3True : fmi3False;
     if (early_return) *early_return = fmi3False;
-    if (last_successful_time) *last_successful_time = inst_time(I_(c));
+    if (last_successful_time) *last_successful_time = inst_time(inst);
     return (fmi3Status)st;
 }
 
 /* Scheduled Execution */
 fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t) {
     (void)clock, (void)t;
-    return unsupported(c, "fmi3ActivateModelPartition (Scheduled Execution)");
+    return unsupported(c, "fmi3ActivateModelPartition", "fmi3ActivateModelPartition (Scheduled Execution)");
 }

@@ -1,6 +1,8 @@
 /* Variable store, life cycle and the CVODE stepper shared by every FMU (see instance.h). */
 #include "instance.h"
 
+#include <ctype.h>
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -13,9 +15,15 @@
 #include <sunlinsol/sunlinsol_dense.h>
 #include <sunmatrix/sunmatrix_dense.h>
 
-/* An upper bound on CVODE's internal steps per communication step: a failing design must
- * end in an error, never in a hang. */
+/* Upper bounds on CVODE's work per communication step: a failing design must end in an
+ * error, never in a hang. 200 000 steps, or 500 000 right-hand-side evaluations (Newton
+ * iterations and Jacobians included), take about 0.6 s on the reference machine. */
 #define MAX_INTERNAL_STEPS 200000L
+#define MAX_RHS_EVALS 500000L
+/* A communication step this much shorter than 1 s (or than the time itself) is below what
+ * CVODE resolves: the core takes it as one explicit Euler step (error O(h^2), far below the
+ * tolerance) instead. */
+#define TINY_STEP 1e-12
 
 struct Instance {
     char *name;
@@ -34,6 +42,12 @@ struct Instance {
     int initial_outputs_stale; /* Initialization Mode: a value was set since the initial
                                 * outputs were computed (or they never were) */
     char message[512];
+    int category;      /* category of the model's message (CAT_*), or -1: the context's */
+    const char *function; /* the FMI function being executed (set by the glue) */
+    int stop_defined;  /* stepping past stop_time is an error */
+    double stop_time;
+    int outputs_valid; /* the outputs were computed in this run */
+    long rhs_left;     /* right-hand-side evaluations left in this communication step */
     /* CVODE, created once and kept across Reset */
     SUNContext ctx;
     void *cvode;
@@ -45,6 +59,43 @@ struct Instance {
 };
 
 /* ---------------------------------------------------------------- logging and messages */
+
+#define CAT_UNSET (-1)
+
+static const CategoryInfo CORE_CATEGORIES[CAT_MODEL] = {
+    {"logStatusError", "an error of no more specific class"},
+    {"badArgument", "an argument of an FMI function is invalid: a NULL pointer, a non-finite or "
+                    "out-of-range time, step size or tolerance, a wrong instantiation token"},
+    {"badCallSequence", "the function, or setting this variable, is not allowed in the FMU's "
+                        "current state"},
+    {"badValueReference", "a value reference that does not exist, or that cannot be set (an "
+                          "output, the independent variable)"},
+    {"badParameter", "a parameter value is refused: not finite, outside its declared range, "
+                     "or it makes the model undefined (the message names it)"},
+    {"badInput", "an input value is refused: not finite or outside its declared range"},
+    {"domainLeft", "the trajectory leaves the domain in which the model is defined"},
+    {"nonFinite", "a computed value (a derivative, an output) is not finite"},
+    {"solverFailure", "the integrator failed (repeated convergence or error-test failures)"},
+    {"workLimit", "a bound on the integrator's work was reached before the requested time"},
+    {"unsupported", "a function or feature this FMU does not support"},
+    {"outOfMemory", "memory could not be allocated"},
+};
+
+const CategoryInfo *inst_category(int id) {
+    if (id >= 0 && id < CAT_MODEL) return &CORE_CATEGORIES[id];
+    if (id >= CAT_MODEL && id < CAT_MODEL + MODEL.n_categories) return &MODEL.categories[id - CAT_MODEL];
+    return NULL;
+}
+
+static const char *category_name(int id) {
+    const CategoryInfo *c = inst_category(id);
+    return c ? c->name : CORE_CATEGORIES[CAT_ERROR].name;
+}
+
+/* "fmi2" or "fmi3" from the function being executed, for advice such as "call fmi3Reset" */
+static const char *fmi_prefix(const Instance *inst) {
+    return inst->function && strncmp(inst->function, "fmi3", 4) == 0 ? "fmi3" : "fmi2";
+}
 
 static void logf_(Instance *inst, Status status, const char *category, const char *fmt, ...)
     __attribute__((format(printf, 4, 5)));
@@ -60,23 +111,50 @@ static void logf_(Instance *inst, Status status, const char *category, const cha
     inst->log(inst->log_env, inst->name, status, category, buf);
 }
 
-static Status fail(Instance *inst, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
-
-static Status fail(Instance *inst, const char *fmt, ...) {
+/* An error of the current call, logged as "<function>: <message>" under `category`. */
+static Status vfail(Instance *inst, int category, const char *fmt, va_list ap) {
     char buf[1024];
-    va_list ap;
-    va_start(ap, fmt);
     vsnprintf(buf, sizeof buf, fmt, ap);
-    va_end(ap);
-    logf_(inst, ST_ERROR, "logStatusError", "%s", buf);
+    logf_(inst, ST_ERROR, category_name(category), "%s: %s",
+          inst->function ? inst->function : MODEL.name, buf);
     return ST_ERROR;
 }
+
+static Status fail(Instance *inst, int category, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+
+static Status fail(Instance *inst, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vfail(inst, category, fmt, ap);
+    va_end(ap);
+    return ST_ERROR;
+}
+
+Status inst_error(Instance *inst, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vfail(inst, category, fmt, ap);
+    va_end(ap);
+    return ST_ERROR;
+}
+
+void inst_call(Instance *inst, const char *function) { inst->function = function; }
 
 int inst_fail(Instance *inst, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     vsnprintf(inst->message, sizeof inst->message, fmt, ap);
     va_end(ap);
+    inst->category = CAT_UNSET;
+    return MODEL_ERROR;
+}
+
+int inst_fail_as(Instance *inst, int category, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vsnprintf(inst->message, sizeof inst->message, fmt, ap);
+    va_end(ap);
+    inst->category = inst_category(category) ? category : CAT_ERROR;
     return MODEL_ERROR;
 }
 
@@ -86,7 +164,55 @@ int inst_check(Instance *inst, int ok, const char *fmt, ...) {
     va_start(ap, fmt);
     vsnprintf(inst->message, sizeof inst->message, fmt, ap);
     va_end(ap);
+    inst->category = CAT_BAD_PARAMETER;
     return MODEL_ERROR;
+}
+
+/* The category of the model's last message, or `context` if it gave none. */
+static int model_category(const Instance *inst, int context) {
+    return inst->category == CAT_UNSET ? context : inst->category;
+}
+
+static void clear_message(Instance *inst) {
+    inst->message[0] = '\0';
+    inst->category = CAT_UNSET;
+}
+
+/* Is `name` a whole word of `text`? */
+static int names(const char *text, const char *name) {
+    size_t n = strlen(name);
+    for (const char *p = strstr(text, name); p; p = strstr(p + 1, name)) {
+        int before = p > text && (isalnum((unsigned char)p[-1]) || p[-1] == '_');
+        int after = isalnum((unsigned char)p[n]) || p[n] == '_';
+        if (!before && !after) return 1;
+    }
+    return 0;
+}
+
+/* Which values could have caused a model failure: " (non-default values: k_b = 1000, u = 2)"
+ * lists the parameters and inputs that differ from their start values and that the model's
+ * message does not already name (the start values are a working design, so when one value
+ * differs it is the cause). Empty when there are none. */
+static const char *suspects(const Instance *inst, char *buf, size_t size) {
+    size_t len = 0;
+    int listed = 0, more = 0;
+    buf[0] = '\0';
+    for (int i = 0; i < MODEL.n_vars; i++) {
+        const VarInfo *v = &MODEL.vars[i];
+        if (v->causality != CAUS_PARAMETER && v->causality != CAUS_INPUT) continue;
+        if (inst->values[i] == v->start || names(inst->message, v->name)) continue;
+        if (listed == 6) {
+            more++;
+            continue;
+        }
+        int w = snprintf(buf + len, size - len, "%s%s = %.10g", listed ? ", " : " (non-default values: ",
+                         v->name, inst->values[i]);
+        if (w < 0 || (size_t)w >= size - len - 24) break;
+        len += (size_t)w;
+        listed++;
+    }
+    if (listed) snprintf(buf + len, size - len, more ? " and %d more)" : ")", more);
+    return buf;
 }
 
 const double *inst_values(const Instance *inst) { return inst->values; }
@@ -94,7 +220,22 @@ double *inst_out(Instance *inst) { return inst->out; }
 void *inst_data(Instance *inst) { return inst->data; }
 double inst_time(const Instance *inst) { return inst->time; }
 Mode inst_mode(const Instance *inst) { return inst->mode; }
-void inst_set_logging(Instance *inst, int on) { inst->logging_on = on; }
+
+Status inst_set_logging(Instance *inst, int on, size_t n, const char *const categories[]) {
+    if (n > 0 && !categories)
+        return fail(inst, CAT_BAD_ARGUMENT, "categories is NULL with nCategories = %zu", n);
+    for (size_t k = 0; k < n; k++) {
+        int known = categories[k] && strcmp(categories[k], "logAll") == 0;
+        for (int id = 0; categories[k] && !known && inst_category(id); id++)
+            known = strcmp(categories[k], inst_category(id)->name) == 0;
+        if (!known)
+            return fail(inst, CAT_BAD_ARGUMENT, "categories[%zu] = %s%s%s is not one of the "
+                        "model description's <LogCategories>", k, categories[k] ? "\"" : "",
+                        categories[k] ? categories[k] : "NULL", categories[k] ? "\"" : "");
+    }
+    inst->logging_on = on;
+    return ST_OK;
+}
 
 /* ---------------------------------------------------------------- CVODE plumbing */
 
@@ -115,12 +256,18 @@ static void cvode_error(int code, const char *module, const char *func, char *ms
 
 static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     Instance *inst = user;
+    if (--inst->rhs_left < 0) {
+        inst_fail_as(inst, CAT_WORK_LIMIT, "the work limit of %ld right-hand-side evaluations per "
+                     "communication step was reached at t = %.9g: the motion is too fast or "
+                     "stiff for this step (take shorter communication steps)", MAX_RHS_EVALS, t);
+        return -1;
+    }
     double *dy = N_VGetArrayPointer(ydot);
     int rc = MODEL.rhs(inst, t, N_VGetArrayPointer(y), dy);
     if (rc != MODEL_OK) return rc;
     for (int i = 0; i < MODEL.n_states; i++) {
         if (!isfinite(dy[i])) {
-            inst_fail(inst, "the derivative of state %d is not finite at t = %.9g", i, t);
+            inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at t = %.9g", i, t);
             return MODEL_RECOVERABLE;
         }
     }
@@ -129,7 +276,14 @@ static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
 
 static int cvode_roots(sunrealtype t, N_Vector y, sunrealtype *g, void *user) {
     Instance *inst = user;
-    return MODEL.roots(inst, t, N_VGetArrayPointer(y), g) == MODEL_OK ? 0 : -1;
+    if (MODEL.roots(inst, t, N_VGetArrayPointer(y), g) != MODEL_OK) return -1;
+    for (int i = 0; i < MODEL.n_roots; i++) {
+        if (!isfinite(g[i])) { /* CVODE's root search cannot end on a NaN */
+            inst_fail_as(inst, CAT_NON_FINITE, "domain margin %d is not finite at t = %.9g", i, t);
+            return -1;
+        }
+    }
+    return 0;
 }
 
 static int cvode_create(Instance *inst) {
@@ -196,37 +350,60 @@ static void load_start_values(Instance *inst) {
     inst->time = 0.0;
     inst->tolerance = MODEL.default_tolerance;
     inst->tolerance_defined = 0;
+    inst->stop_defined = 0;
+    inst->stop_time = 0.0;
     inst->needs_reinit = 1;
     inst->inputs_dirty = 0;
     inst->initial_outputs_stale = 1;
-    inst->message[0] = '\0';
+    inst->outputs_valid = 0;
+    clear_message(inst);
     inst->mode = MODE_INSTANTIATED;
 }
 
-Instance *inst_new(const char *instance_name, const char *token, LogFn log, void *log_env,
-                   int logging_on) {
+static int blank(const char *s) {
+    for (; s && *s; s++)
+        if (!isspace((unsigned char)*s)) return 0;
+    return 1;
+}
+
+Instance *inst_new(const char *function, const char *instance_name, const char *token, LogFn log,
+                   void *log_env, int logging_on) {
     Instance *inst = calloc(1, sizeof *inst);
     if (!inst) return NULL;
     inst->log = log;
     inst->log_env = log_env;
     inst->logging_on = logging_on;
+    inst->function = function;
     inst->name = malloc(strlen(instance_name ? instance_name : "") + 1);
     inst->values = calloc((size_t)MODEL.n_vars, sizeof(double));
     inst->out = calloc((size_t)MODEL.n_vars, sizeof(double));
     inst->data = MODEL.data_size ? calloc(1, MODEL.data_size) : NULL;
     if (!inst->name || !inst->values || !inst->out || (MODEL.data_size && !inst->data)) {
+        if (inst->name) strcpy(inst->name, instance_name ? instance_name : "");
+        fail(inst, CAT_OUT_OF_MEMORY, "out of memory for the %s instance", MODEL.name);
         inst_free(inst);
         return NULL;
     }
     strcpy(inst->name, instance_name ? instance_name : "");
-    if (token && strcmp(token, MODEL.token) != 0) {
-        fail(inst, "instantiation token %s does not match %s of this %s binary", token,
-             MODEL.token, MODEL.name);
+    const int v3 = function && strncmp(function, "fmi3", 4) == 0;
+    const char *token_arg = v3 ? "instantiationToken" : "fmuGUID";
+    Status refused = ST_OK;
+    if (!instance_name || blank(instance_name))
+        refused = fail(inst, CAT_BAD_ARGUMENT, "instanceName is %s: it must have a character that "
+                       "is not a white space", instance_name ? "blank" : "NULL");
+    else if (!token)
+        refused = fail(inst, CAT_BAD_ARGUMENT, "%s is NULL: pass the model description's %s, %s",
+                       token_arg, v3 ? "instantiationToken" : "guid", MODEL.token);
+    else if (strcmp(token, MODEL.token) != 0)
+        refused = fail(inst, CAT_BAD_ARGUMENT, "%s \"%.80s\" does not match %s of this %s binary "
+                       "(the model description's %s)", token_arg, token, MODEL.token, MODEL.name,
+                       v3 ? "instantiationToken" : "guid");
+    if (refused != ST_OK) {
         inst_free(inst);
         return NULL;
     }
     if (MODEL.n_states > 0 && cvode_create(inst) != 0) {
-        fail(inst, "could not create the CVODE solver (out of memory?)");
+        fail(inst, CAT_OUT_OF_MEMORY, "could not create the CVODE solver (out of memory?)");
         inst_free(inst);
         return NULL;
     }
@@ -256,66 +433,98 @@ static const char *mode_name(Mode m) {
     case MODE_INITIALIZATION: return "Initialization Mode";
     case MODE_STEP: return "Step Mode";
     case MODE_TERMINATED: return "Terminated";
-    case MODE_ERROR: return "Error (call Reset)";
+    case MODE_ERROR: return "Error";
     }
     return "?";
 }
 
-static Status wrong_mode(Instance *inst, const char *function) {
-    return fail(inst, "%s is not allowed in %s", function, mode_name(inst->mode));
+/* what may come next in each mode, in the caller's FMI version */
+static Status wrong_mode(Instance *inst) {
+    const char *v = fmi_prefix(inst);
+    char next[160];
+    switch (inst->mode) {
+    case MODE_INSTANTIATED:
+        snprintf(next, sizeof next, "%s", v[3] == '3' ? "fmi3EnterInitializationMode first"
+                                                      : "fmi2SetupExperiment and fmi2EnterInitializationMode first");
+        break;
+    case MODE_INITIALIZATION: snprintf(next, sizeof next, "%sExitInitializationMode first", v); break;
+    case MODE_STEP: snprintf(next, sizeof next, "%sTerminate or %sReset first", v, v); break;
+    case MODE_TERMINATED:
+    case MODE_ERROR: snprintf(next, sizeof next, "%sReset first", v); break;
+    }
+    logf_(inst, ST_ERROR, category_name(CAT_BAD_CALL_SEQUENCE), "%s is not allowed in %s (call %s)",
+          inst->function ? inst->function : "this function", mode_name(inst->mode), next);
+    return ST_ERROR;
 }
 
 Status inst_unsupported(Instance *inst, const char *function) {
-    return fail(inst, "%s is not supported by %s", function, MODEL.name);
+    logf_(inst, ST_ERROR, category_name(CAT_UNSUPPORTED), "%s is not supported by %s", function, MODEL.name);
+    return ST_ERROR;
 }
 
-Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start) {
-    if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst, "SetupExperiment");
+Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start,
+                  int stop_defined, double t_stop) {
+    if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst);
+    if (tolerance_defined && !isfinite(tolerance))
+        return fail(inst, CAT_BAD_ARGUMENT, "tolerance = %g is not a finite number", tolerance);
+    if (tolerance_defined && !(tolerance >= 1e-14 && tolerance <= 1e-2))
+        return fail(inst, CAT_BAD_ARGUMENT, "tolerance = %g is outside the allowed range [1e-14, 1e-2]", tolerance);
+    if (!isfinite(t_start)) return fail(inst, CAT_BAD_ARGUMENT, "startTime = %g is not a finite number", t_start);
+    if (stop_defined && !isfinite(t_stop))
+        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %g is not a finite number (stopTimeDefined is true)", t_stop);
+    if (stop_defined && t_stop < t_start)
+        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %.17g is before startTime = %.17g", t_stop, t_start);
     if (tolerance_defined) {
-        if (!(tolerance >= 1e-14 && tolerance <= 1e-2))
-            return fail(inst, "tolerance = %g is outside the allowed range [1e-14, 1e-2]", tolerance);
         inst->tolerance = tolerance;
         inst->tolerance_defined = 1;
     }
-    if (!isfinite(t_start)) return fail(inst, "startTime = %g is not a finite number", t_start);
     inst->time = t_start;
+    inst->stop_defined = stop_defined != 0;
+    inst->stop_time = t_stop;
     return ST_OK;
 }
 
 Status inst_enter_initialization(Instance *inst) {
-    if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst, "EnterInitializationMode");
+    if (inst->mode != MODE_INSTANTIATED) return wrong_mode(inst);
     inst->mode = MODE_INITIALIZATION;
     return ST_OK;
 }
 
 /* Copy the staged outputs into the store if all of them are finite. */
 static Status commit_outputs(Instance *inst, double t, const double *y) {
-    inst->message[0] = '\0';
+    char why[400];
+    clear_message(inst);
     if (MODEL.outputs(inst, t, y) != MODEL_OK)
-        return fail(inst, "outputs at t = %.9g: %s", t, inst->message);
+        return fail(inst, model_category(inst, CAT_DOMAIN_LEFT), "outputs at t = %.9g%s: %s", t,
+                    suspects(inst, why, sizeof why), inst->message);
     for (int i = 0; i < MODEL.n_vars; i++) {
         if (MODEL.vars[i].causality == CAUS_OUTPUT && !isfinite(inst->out[i]))
-            return fail(inst, "output %s is not finite at t = %.9g", MODEL.vars[i].name, t);
+            return fail(inst, CAT_NON_FINITE, "output %s is not finite at t = %.9g%s", MODEL.vars[i].name,
+                        t, suspects(inst, why, sizeof why));
     }
     for (int i = 0; i < MODEL.n_vars; i++) {
         if (MODEL.vars[i].causality == CAUS_OUTPUT) inst->values[i] = inst->out[i];
     }
+    inst->outputs_valid = 1;
     return ST_OK;
 }
 
 Status inst_exit_initialization(Instance *inst) {
-    if (inst->mode != MODE_INITIALIZATION) return wrong_mode(inst, "ExitInitializationMode");
+    if (inst->mode != MODE_INITIALIZATION) return wrong_mode(inst);
     double *y0 = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
-    inst->message[0] = '\0';
+    char why[400];
+    clear_message(inst);
+    inst->outputs_valid = 0;
     if (MODEL.initialize(inst, inst->time, y0) != MODEL_OK) {
         inst->mode = MODE_ERROR;
-        return fail(inst, "initialization failed: %s", inst->message);
+        return fail(inst, model_category(inst, CAT_BAD_PARAMETER), "initialization failed%s: %s",
+                    suspects(inst, why, sizeof why), inst->message);
     }
     if (MODEL.n_states) {
         int flag = cvode_start(inst, inst->time);
         if (flag != CV_SUCCESS) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "CVODE could not start (flag %d): %s", flag, inst->message);
+            return fail(inst, CAT_SOLVER_FAILURE, "CVODE could not start (flag %d): %s", flag, inst->message);
         }
     }
     inst->needs_reinit = 0;
@@ -325,7 +534,7 @@ Status inst_exit_initialization(Instance *inst) {
 }
 
 Status inst_terminate(Instance *inst) {
-    if (inst->mode != MODE_STEP && inst->mode != MODE_ERROR) return wrong_mode(inst, "Terminate");
+    if (inst->mode != MODE_STEP && inst->mode != MODE_ERROR) return wrong_mode(inst);
     inst->mode = MODE_TERMINATED;
     return ST_OK;
 }
@@ -341,15 +550,32 @@ static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
         wanted = vr[i] < (unsigned)MODEL.n_vars && MODEL.vars[vr[i]].causality == CAUS_OUTPUT;
     if (!wanted || !inst->initial_outputs_stale) return ST_OK;
     double *y0 = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
-    inst->message[0] = '\0';
+    char why[400];
+    clear_message(inst);
+    inst->outputs_valid = 0;
     if (MODEL.initialize(inst, inst->time, y0) != MODEL_OK)
-        return fail(inst, "initial outputs: %s", inst->message);
+        return fail(inst, model_category(inst, CAT_BAD_PARAMETER), "initial outputs%s: %s",
+                    suspects(inst, why, sizeof why), inst->message);
     Status st = commit_outputs(inst, inst->time, y0);
     if (st == ST_OK) inst->initial_outputs_stale = 0;
     return st;
 }
 
+static Status check_arrays(Instance *inst, const void *vr, size_t n, const void *value) {
+    if (n > 0 && !vr) return fail(inst, CAT_BAD_ARGUMENT, "valueReferences is NULL with nValueReferences = %zu", n);
+    if (n > 0 && !value) return fail(inst, CAT_BAD_ARGUMENT, "values is NULL with nValueReferences = %zu", n);
+    return ST_OK;
+}
+
+static Status no_such_reference(Instance *inst, size_t i, unsigned vr) {
+    return fail(inst, CAT_BAD_VALUE_REFERENCE, "valueReferences[%zu] = %u does not exist in %s "
+                "(0 .. %d)", i, vr, MODEL.name, MODEL.n_vars - 1);
+}
+
 Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value) {
+    if (check_arrays(inst, vr, n, value) != ST_OK) return ST_ERROR;
+    for (size_t i = 0; i < n; i++)
+        if (vr[i] >= (unsigned)MODEL.n_vars) return no_such_reference(inst, i, vr[i]);
     if (inst->mode == MODE_INITIALIZATION) {
         Status st = initial_outputs(inst, vr, n);
         if (st != ST_OK) return st;
@@ -360,29 +586,33 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
         inst->inputs_dirty = 0;
     }
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= (unsigned)MODEL.n_vars)
-            return fail(inst, "GetReal: value reference %u does not exist (0..%d)", vr[i], MODEL.n_vars - 1);
+        if (MODEL.vars[vr[i]].causality == CAUS_OUTPUT && !inst->outputs_valid)
+            return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s", MODEL.vars[vr[i]].name,
+                        inst->mode == MODE_INSTANTIATED ? "before the initialization mode"
+                        : "(the initialization failed: see the error before, and call Reset)");
         value[i] = (vr[i] == 0) ? inst->time : inst->values[vr[i]];
     }
     return ST_OK;
 }
 
 Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double *value) {
-    if (inst->mode == MODE_TERMINATED || inst->mode == MODE_ERROR) return wrong_mode(inst, "SetReal");
+    if (inst->mode == MODE_TERMINATED || inst->mode == MODE_ERROR) return wrong_mode(inst);
+    if (check_arrays(inst, vr, n, value) != ST_OK) return ST_ERROR;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= (unsigned)MODEL.n_vars)
-            return fail(inst, "SetReal: value reference %u does not exist (0..%d)", vr[i], MODEL.n_vars - 1);
+        if (vr[i] >= (unsigned)MODEL.n_vars) return no_such_reference(inst, i, vr[i]);
         const VarInfo *v = &MODEL.vars[vr[i]];
+        int category = v->causality == CAUS_INPUT ? CAT_BAD_INPUT : CAT_BAD_PARAMETER;
         if (v->causality != CAUS_PARAMETER && v->causality != CAUS_INPUT)
-            return fail(inst, "%s is %s and cannot be set", v->name,
+            return fail(inst, CAT_BAD_VALUE_REFERENCE, "%s is %s and cannot be set", v->name,
                         v->causality == CAUS_OUTPUT ? "an output" : "the independent variable");
         if (inst->mode == MODE_STEP && v->causality == CAUS_PARAMETER && v->variability == VAR_FIXED)
-            return fail(inst,
-                        "%s is a fixed parameter: it can only be set before ExitInitializationMode "
-                        "(call Reset to change it)", v->name);
-        if (!isfinite(value[i])) return fail(inst, "%s = %g is not a finite number", v->name, value[i]);
+            return fail(inst, CAT_BAD_CALL_SEQUENCE,
+                        "%s is a fixed parameter: it can only be set before %sExitInitializationMode "
+                        "(call %sReset to change it)", v->name, fmi_prefix(inst), fmi_prefix(inst));
+        if (!isfinite(value[i]))
+            return fail(inst, category, "%s = %g is not a finite number", v->name, value[i]);
         if (value[i] < v->min || value[i] > v->max)
-            return fail(inst, "%s = %.10g is outside the allowed range [%g, %g] %s", v->name,
+            return fail(inst, category, "%s = %.10g is outside the allowed range [%g, %g] %s", v->name,
                         value[i], v->min, v->max, v->unit);
     }
     for (size_t i = 0; i < n; i++) {
@@ -399,42 +629,92 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
 
 /* ---------------------------------------------------------------- stepping */
 
+/* A step too short for CVODE (TINY_STEP): one explicit Euler step of length dt. */
+static int euler_step(Instance *inst, double t, double dt) {
+    double *y = N_VGetArrayPointer(inst->y), dy[64];
+    if (MODEL.n_states > 64) return inst_fail_as(inst, CAT_ERROR, "too many states for a tiny step");
+    if (MODEL.rhs(inst, t, y, dy) != MODEL_OK) return MODEL_ERROR;
+    for (int i = 0; i < MODEL.n_states; i++) {
+        if (!isfinite(dy[i]))
+            return inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at t = %.9g", i, t);
+    }
+    for (int i = 0; i < MODEL.n_states; i++) y[i] += dt * dy[i];
+    inst->needs_reinit = 1; /* CVODE restarts from the new state at the next step */
+    return MODEL_OK;
+}
+
 Status inst_do_step(Instance *inst, double t, double h) {
-    if (inst->mode != MODE_STEP) return wrong_mode(inst, "DoStep");
-    if (!(h >= 0.0) || !isfinite(h)) return fail(inst, "communication step size %g must be >= 0", h);
+    if (inst->mode != MODE_STEP) return wrong_mode(inst);
+    /* the arguments first: a refused step leaves the FMU as it was */
+    if (!isfinite(t))
+        return fail(inst, CAT_BAD_ARGUMENT, "currentCommunicationPoint = %g is not a finite number", t);
+    if (!isfinite(h))
+        return fail(inst, CAT_BAD_ARGUMENT, "communicationStepSize = %g is not a finite number", h);
+    if (!(h > 0.0))
+        return fail(inst, CAT_BAD_ARGUMENT, "communicationStepSize = %g must be > 0", h);
     if (fabs(t - inst->time) > 1e-9 * fmax(1.0, fabs(t)))
-        return fail(inst, "DoStep from t = %.12g, but the FMU is at t = %.12g", t, inst->time);
+        return fail(inst, CAT_BAD_ARGUMENT, "currentCommunicationPoint = %.17g is not the FMU's time "
+                    "%.17g (where the last step ended)", t, inst->time);
     double t_end = t + h;
+    if (!isfinite(t_end))
+        return fail(inst, CAT_BAD_ARGUMENT, "currentCommunicationPoint + communicationStepSize = "
+                    "%g + %g is not a finite number", t, h);
+    if (inst->stop_defined && t_end > inst->stop_time + 1e-9 * fmax(1.0, fabs(inst->stop_time)))
+        return fail(inst, CAT_BAD_ARGUMENT, "currentCommunicationPoint + communicationStepSize = "
+                    "%.17g is past stopTime = %.17g (communicationStepSize = %g)", t_end,
+                    inst->stop_time, h);
+    if (inst->stop_defined && t_end > inst->stop_time) t_end = inst->stop_time; /* rounding */
+    if (t_end < inst->time) t_end = inst->time;
     double *y = MODEL.n_states ? N_VGetArrayPointer(inst->y) : NULL;
-    inst->message[0] = '\0';
+    char why[400];
+    clear_message(inst);
     if (inst->needs_reinit) {
         if (MODEL.retune && MODEL.retune(inst) != MODEL_OK) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "new parameter values rejected: %s", inst->message);
+            return fail(inst, model_category(inst, CAT_BAD_PARAMETER), "new parameter values "
+                        "rejected%s: %s", suspects(inst, why, sizeof why), inst->message);
         }
         if (MODEL.n_states && cvode_start(inst, inst->time) != CV_SUCCESS) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "CVODE could not restart at t = %.9g: %s", inst->time, inst->message);
+            return fail(inst, CAT_SOLVER_FAILURE, "CVODE could not restart at t = %.9g: %s", inst->time,
+                        inst->message);
         }
         inst->needs_reinit = 0;
     }
-    if (MODEL.n_states && h > 0.0) {
+    double dt = t_end - inst->time; /* the step as it can be represented */
+    if (MODEL.n_states && dt > 0.0 && dt < TINY_STEP * fmax(1.0, fabs(inst->time))) {
+        if (euler_step(inst, inst->time, dt) != MODEL_OK) {
+            inst->mode = MODE_ERROR;
+            return fail(inst, model_category(inst, CAT_SOLVER_FAILURE), "step of %g s from t = %.9g%s: %s",
+                        dt, inst->time, suspects(inst, why, sizeof why), inst->message);
+        }
+    } else if (MODEL.n_states && dt > 0.0) {
         double t_reached = inst->time;
+        inst->rhs_left = MAX_RHS_EVALS;
         CVodeSetStopTime(inst->cvode, t_end);
         int flag = CVode(inst->cvode, t_end, inst->y, &t_reached, CV_NORMAL);
         if (flag == CV_ROOT_RETURN) {
             int found[16] = {0};
             CVodeGetRootInfo(inst->cvode, found);
-            inst->message[0] = '\0';
+            clear_message(inst);
             for (int i = 0; i < MODEL.n_roots && i < 16; i++)
                 if (found[i]) MODEL.root_failure(inst, t_reached, y, i);
             inst->mode = MODE_ERROR;
             inst->time = t_reached;
-            return fail(inst, "stopped at t = %.9g: %s", t_reached, inst->message);
+            return fail(inst, model_category(inst, CAT_DOMAIN_LEFT), "stopped at t = %.9g%s: %s",
+                        t_reached, suspects(inst, why, sizeof why), inst->message);
+        }
+        if (flag == CV_TOO_MUCH_WORK) {
+            inst->mode = MODE_ERROR;
+            return fail(inst, CAT_WORK_LIMIT, "integration failed at t = %.9g%s: more than %ld "
+                        "internal steps were needed to reach t = %.9g (%s): the motion is too fast "
+                        "for this communication step", t_reached, suspects(inst, why, sizeof why),
+                        MAX_INTERNAL_STEPS, t_end, inst->message[0] ? inst->message : "mxstep");
         }
         if (flag < 0) {
             inst->mode = MODE_ERROR;
-            return fail(inst, "integration failed at t = %.9g (CVODE flag %d): %s", t_reached, flag,
+            return fail(inst, model_category(inst, CAT_SOLVER_FAILURE), "integration failed at t = "
+                        "%.9g (CVODE flag %d)%s: %s", t_reached, flag, suspects(inst, why, sizeof why),
                         inst->message[0] ? inst->message : "no further detail");
         }
     }

@@ -19,13 +19,30 @@ typedef enum {
 typedef void (*LogFn)(void *env, const char *instance_name, Status status, const char *category,
                       const char *message);
 
-Instance *inst_new(const char *instance_name, const char *token, LogFn log, void *log_env,
-                   int logging_on);
+/* function: the FMI function that instantiates ("fmi2Instantiate", ...), for its messages.
+ * A NULL or blank instance name or a NULL or wrong token is refused (logged, NULL). */
+Instance *inst_new(const char *function, const char *instance_name, const char *token, LogFn log,
+                   void *log_env, int logging_on);
 void inst_free(Instance *inst);
 Status inst_reset(Instance *inst);
-void inst_set_logging(Instance *inst, int on);
+/* Debug logging on or off, for all categories (n = 0) or the n named ones, each of which
+ * must be one of the model description's <LogCategories>. */
+Status inst_set_logging(Instance *inst, int on, size_t n, const char *const categories[]);
 
-Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start);
+/* The glue names the FMI function it is executing before calling into the instance: every
+ * message of the call starts with it ("fmi3DoStep: ..."), and the advice in messages uses
+ * the same FMI version's names. */
+void inst_call(Instance *inst, const char *function);
+/* An error found by the glue itself (printf format), logged under `category` (CAT_*). */
+Status inst_error(Instance *inst, int category, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
+
+/* The log categories, core and model, by id: name and description (NULL past the end). */
+const CategoryInfo *inst_category(int id);
+
+/* stop_defined: stepping past t_stop is then an error (FMI 2 and FMI 3 require it). */
+Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, double t_start,
+                  int stop_defined, double t_stop);
 Status inst_enter_initialization(Instance *inst);
 Status inst_exit_initialization(Instance *inst);
 Status inst_terminate(Instance *inst);

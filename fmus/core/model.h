@@ -27,6 +27,31 @@ typedef struct Instance Instance;
 /* Return codes of the model callbacks. */
 enum { MODEL_OK = 0, MODEL_RECOVERABLE = 1, MODEL_ERROR = -1 };
 
+/* Why a call failed: every error is logged with the FMI log category of its cause class,
+ * declared in the model description's <LogCategories>, so that an importer can tell the
+ * classes apart without reading the message. The core's classes come first; a model
+ * declares its own in ModelSpec.categories, numbered from CAT_MODEL. */
+enum {
+    CAT_ERROR = 0,         /* logStatusError: an error of no more specific class */
+    CAT_BAD_ARGUMENT,      /* badArgument */
+    CAT_BAD_CALL_SEQUENCE, /* badCallSequence */
+    CAT_BAD_VALUE_REFERENCE, /* badValueReference */
+    CAT_BAD_PARAMETER,     /* badParameter */
+    CAT_BAD_INPUT,         /* badInput */
+    CAT_DOMAIN_LEFT,       /* domainLeft */
+    CAT_NON_FINITE,        /* nonFinite */
+    CAT_SOLVER_FAILURE,    /* solverFailure */
+    CAT_WORK_LIMIT,        /* workLimit */
+    CAT_UNSUPPORTED,       /* unsupported */
+    CAT_OUT_OF_MEMORY,     /* outOfMemory */
+    CAT_MODEL              /* the first of ModelSpec.categories */
+};
+
+typedef struct {
+    const char *name;        /* the FMI log category, e.g. "riccatiFailure" */
+    const char *description; /* what the class of failure means, for <LogCategories> */
+} CategoryInfo;
+
 typedef struct {
     const char *name;         /* model identifier: the shared object's name */
     const char *token;        /* FMI 2 guid / FMI 3 instantiationToken */
@@ -63,6 +88,10 @@ typedef struct {
     int (*root_failure)(Instance *inst, double t, const double *y, int i);
     /* Free what the model allocated in its data (at FreeInstance). May be NULL. */
     void (*release)(Instance *inst);
+    /* The model's own failure categories (inst_fail_as(inst, CAT_MODEL + i, ...)); may be
+     * NULL with n_categories = 0. */
+    const CategoryInfo *categories;
+    int n_categories;
 } ModelSpec;
 
 extern const ModelSpec MODEL;
@@ -71,8 +100,13 @@ extern const ModelSpec MODEL;
 const double *inst_values(const Instance *inst); /* every variable, indexed by value reference */
 double *inst_out(Instance *inst);                /* the staging copy outputs are written to */
 void *inst_data(Instance *inst);                 /* model-private data */
-/* Record why the model failed (printf format); returns MODEL_ERROR for convenience. */
+/* Record why the model failed (printf format); returns MODEL_ERROR for convenience. Where
+ * one parameter or input is the cause, name it and its value. The core logs the message with
+ * the category of the context (badParameter in initialize and retune, domainLeft in
+ * root_failure and outputs, solverFailure in rhs); inst_fail_as gives it explicitly. */
 int inst_fail(Instance *inst, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+int inst_fail_as(Instance *inst, int category, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 /* Check a parameter against a bound the variable table cannot state (e.g. a relation). */
 int inst_check(Instance *inst, int ok, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 
