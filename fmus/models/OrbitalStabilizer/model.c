@@ -117,6 +117,17 @@ static const VarInfo VARS[N_VARS] = {
 #define NSTATE 9       /* CVODE vector length: the largest problem (the monodromy matrix) */
 #define MAX_STEPS 50000L
 #define ALPHA_MARGIN 1e-3
+/* Work limits, in right-hand-side evaluations (counted in cv_rhs): a design that CVODE can
+ * integrate only with far more work than the default one ends initialisation in an error
+ * that names the stage and the likely cause, instead of running for minutes. The default
+ * design needs about 550 evaluations per orbit integration, 620 per Riccati pass (3 to 5
+ * passes) and 600 for the monodromy matrix; an evaluation costs 1-4 us, so even a design
+ * that exhausts every limit returns from ExitInitializationMode within about 1 s. */
+#define ORBIT_RHS 100000L   /* each of the two orbit integrations */
+#define XTAB_RHS 100000L    /* each side of the table of I */
+#define PASS_RHS 60000L     /* one backward Riccati pass */
+#define RICCATI_RHS 120000L /* all Riccati passes together */
+#define FLOQUET_RHS 60000L  /* the monodromy matrix */
 #define N_ORBIT_ROOTS (3 + MECH_N_MARGINS)
 
 typedef enum { PB_ORBIT, PB_SHIRIAEV, PB_RICCATI, PB_FLOQUET } Problem;
@@ -133,6 +144,8 @@ typedef struct {
     int cv_init;
     Problem problem;
     char cv_msg[256];
+    long rhs_left;   /* right-hand-side evaluations left in the current stage */
+    int budget_hit;  /* the last CVode call ended because rhs_left ran out */
     /* zero dynamics and orbit */
     double alpha_sign, alpha_start, x0, Omega;
     double T, h, t_turn, x_turn, Delta1, Delta2;
@@ -148,6 +161,17 @@ typedef struct {
     int passes;
     double floq_re[3], floq_im[3];
 } OSData;
+
+/* The model's own failure categories (CAT_MODEL + i), declared in <LogCategories>. */
+enum { CAT_NO_ORBIT = CAT_MODEL, CAT_RICCATI, CAT_CONTROLLER_RANGE };
+
+static const CategoryInfo CATEGORIES[] = {
+    {"noOrbit", "the parameters give no closed zero-dynamics orbit to stabilize (no centre, "
+                "Omega <= 0; x_start at the centre; an orbit that does not close)"},
+    {"riccatiFailure", "the periodic Riccati equation has no positive definite periodic solution "
+                       "for these weights and this orbit"},
+    {"controllerRange", "the measured state is outside the range the controller is built for"},
+};
 
 /* P is stored as its upper triangle: 11 12 13 22 23 33 */
 static const int SYM[3][3] = {{0, 1, 2}, {1, 3, 4}, {2, 4, 5}};
@@ -315,6 +339,10 @@ static int zd_fails(const OSData *d, double x, MechZD *zd) {
 
 static int cv_rhs(sunrealtype t, N_Vector yv, N_Vector ydv, void *user) {
     OSData *d = user;
+    if (--d->rhs_left < 0) { /* the stage's work limit: CVode returns CV_RHSFUNC_FAIL */
+        d->budget_hit = 1;
+        return -1;
+    }
     const double *y = N_VGetArrayPointer(yv);
     double *dy = N_VGetArrayPointer(ydv);
     for (int i = 0; i < NSTATE; i++) dy[i] = 0.0;
@@ -360,6 +388,8 @@ static int cv_roots(sunrealtype t, N_Vector yv, sunrealtype *g, void *user) {
     g[0] = y[1];
     g[1] = -(zd.beta * y[1] * y[1] + zd.gamma) / zd.alpha;
     g[2] = d->alpha_sign * zd.alpha / d->alpha_start - ALPHA_MARGIN;
+    for (int i = 0; i < N_ORBIT_ROOTS; i++)
+        if (!isfinite(g[i])) return -1; /* CVODE's root search cannot end on a NaN */
     return 0;
 }
 
@@ -409,11 +439,14 @@ static int cv_create(OSData *d) {
     return 0;
 }
 
-/* Start CVODE on a problem at t0 from y0 (n states; the rest are zero and constant). */
+/* Start CVODE on a problem at t0 from y0 (n states; the rest are zero and constant), with
+ * a work limit of `rhs` right-hand-side evaluations until the next cv_start or cv_budget. */
 static int cv_start(OSData *d, Problem pb, double t0, const double *y0, int n, double rtol,
-                    const double *atol, int roots) {
+                    const double *atol, int roots, long rhs) {
     d->problem = pb;
     d->cv_msg[0] = '\0';
+    d->rhs_left = rhs;
+    d->budget_hit = 0;
     double *y = N_VGetArrayPointer(d->y), *at = N_VGetArrayPointer(d->atol);
     for (int i = 0; i < NSTATE; i++) {
         y[i] = i < n ? y0[i] : 0.0;
@@ -507,13 +540,26 @@ static void eig3(const double M[9], double re[3], double im[3]) {
 
 /* ------------------------------------------------------------------ initialisation steps */
 
+/* why the CVode call of a stage failed: its work limit, or CVODE's own message */
+static const char *cv_why(const OSData *d, char *buf, size_t size, long limit) {
+    if (d->budget_hit)
+        snprintf(buf, size, "the work limit of %ld right-hand-side evaluations was reached", limit);
+    else
+        snprintf(buf, size, "%.150s", d->cv_msg[0] ? d->cv_msg : "CVODE failed");
+    return buf;
+}
+
+static int cv_category(const OSData *d) { return d->budget_hit ? CAT_WORK_LIMIT : CAT_SOLVER_FAILURE; }
+
 /* 1 + 2: the orbit, its period and ranges, the table */
 static int build_orbit(Instance *inst, OSData *d) {
     const double y0[2] = {d->xs, 0.0}, atol[2] = {1e-15, 1e-14};
     double period_guess = 2.0 * MECH_PI / sqrt(d->Omega);
     double t_max = 20.0 * period_guess, t = 0.0;
-    int flag = cv_start(d, PB_ORBIT, 0.0, y0, 2, 1e-12, atol, 1);
-    if (flag != CV_SUCCESS) return inst_fail(inst, "CVODE could not start the orbit (flag %d) %s", flag, d->cv_msg);
+    char why[200];
+    int flag = cv_start(d, PB_ORBIT, 0.0, y0, 2, 1e-12, atol, 1, ORBIT_RHS);
+    if (flag != CV_SUCCESS)
+        return inst_fail_as(inst, CAT_SOLVER_FAILURE, "CVODE could not start the orbit (flag %d) %s", flag, d->cv_msg);
     CVodeSetStopTime(d->cvode, t_max);
     int n_xd_roots = 0;
     double vmax = -INF, vmin = INF;
@@ -526,12 +572,12 @@ static int build_orbit(Instance *inst, OSData *d) {
             for (int i = 2; i < N_ORBIT_ROOTS; i++) {
                 if (!found[i]) continue;
                 if (i == 2)
-                    return inst_fail(inst, "the zero-dynamics orbit from x_start = %.9g reaches alpha = 0 "
-                                     "(g_y = 0) at x = %.9g, t = %.6g: it leaves the domain N",
-                                     d->xs, y[0], t);
-                return inst_fail(inst, "the zero-dynamics orbit from x_start = %.9g leaves the domain N "
-                                 "at x = %.9g, t = %.6g: %s", d->xs, y[0], t,
-                                 mech_status_text(mech_margin_status(i - 3)));
+                    return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the zero-dynamics orbit from x_start = "
+                                        "%.9g (r_y = %.9g) reaches alpha = 0 (g_y = 0) at x = %.9g, "
+                                        "t = %.6g: it leaves the domain N", d->xs, d->ry, y[0], t);
+                return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the zero-dynamics orbit from x_start = %.9g "
+                                    "(r_y = %.9g) leaves the domain N at x = %.9g, t = %.6g: %s", d->xs,
+                                    d->ry, y[0], t, mech_status_text(mech_margin_status(i - 3)));
             }
             if (found[1]) {
                 vmax = fmax(vmax, y[1]);
@@ -547,36 +593,48 @@ static int build_orbit(Instance *inst, OSData *d) {
                 }
             }
         } else if (flag == CV_TSTOP_RETURN || flag == CV_SUCCESS) {
-            return inst_fail(inst, "the zero-dynamics orbit from x_start = %.9g does not return to "
-                             "xdot = 0 within %.3g s (20 linearized periods): no closed orbit",
-                             d->xs, t_max);
+            return inst_fail_as(inst, CAT_NO_ORBIT, "the zero-dynamics orbit from x_start = %.9g does "
+                                "not return to xdot = 0 within %.3g s (20 linearized periods, Omega = "
+                                "%.6g): no closed orbit", d->xs, t_max, d->Omega);
+        } else if (d->budget_hit) {
+            return inst_fail_as(inst, CAT_WORK_LIMIT, "the zero-dynamics orbit from x_start = %.9g did "
+                                "not return to xdot = 0 within the work limit of %ld right-hand-side "
+                                "evaluations (reached t = %.6g of at most %.3g s): the orbit is too slow "
+                                "or too fast to resolve (Omega = %.6g at x0 = %.9g; k_b = %g, k_t = %g)",
+                                d->xs, ORBIT_RHS, t, t_max, d->Omega, d->x0, d->p.k_b, d->p.k_t);
         } else {
-            return inst_fail(inst, "the zero-dynamics orbit from x_start = %.9g could not be integrated "
-                             "(CVODE flag %d at t = %.6g, x = %.9g): it leaves the domain N? %s",
-                             d->xs, flag, t, y[0], d->cv_msg);
+            return inst_fail_as(inst, CAT_SOLVER_FAILURE, "the zero-dynamics orbit from x_start = %.9g "
+                                "could not be integrated (CVODE flag %d at t = %.6g, x = %.9g): it "
+                                "leaves the domain N? %s", d->xs, flag, t, y[0], d->cv_msg);
         }
     }
     if (!(vmax > 0 && vmin < 0))
-        return inst_fail(inst, "the zero-dynamics orbit from x_start = %.9g has no velocity extremes", d->xs);
+        return inst_fail_as(inst, CAT_NO_ORBIT, "the zero-dynamics orbit from x_start = %.9g has no "
+                            "velocity extremes", d->xs);
     double closure = fabs(y[0] - d->xs);
     d->Delta1 = fabs(d->x_turn - d->xs);
     d->Delta2 = vmax - vmin;
     if (d->Delta1 < 1e-9)
-        return inst_fail(inst, "x_start = %.9g is the centre of the zero dynamics: no orbit", d->xs);
+        return inst_fail_as(inst, CAT_NO_ORBIT, "x_start = %.9g is the centre of the zero dynamics: "
+                            "no orbit", d->xs);
     if (closure > 1e-6 * d->Delta1)
-        return inst_fail(inst, "the zero-dynamics orbit does not close: it returns to xdot = 0 at "
-                         "x = %.12g, not x_start = %.12g", y[0], d->xs);
+        return inst_fail_as(inst, CAT_NO_ORBIT, "the zero-dynamics orbit from x_start = %.12g does not "
+                            "close: it returns to xdot = 0 at x = %.12g", d->xs, y[0]);
     /* the table: a second pass, output at t_k = k T / N */
     d->h = d->T / N_ORBIT;
-    flag = cv_start(d, PB_ORBIT, 0.0, y0, 2, 1e-12, atol, 0);
-    if (flag != CV_SUCCESS) return inst_fail(inst, "CVODE could not restart the orbit (flag %d)", flag);
+    flag = cv_start(d, PB_ORBIT, 0.0, y0, 2, 1e-12, atol, 0, ORBIT_RHS);
+    if (flag != CV_SUCCESS)
+        return inst_fail_as(inst, CAT_SOLVER_FAILURE, "CVODE could not restart the orbit (flag %d)", flag);
     CVodeSetStopTime(d->cvode, d->T);
     MechZD zd;
     for (int k = 0; k <= N_ORBIT; k++) {
         if (k > 0) {
             double tk = k == N_ORBIT ? d->T : k * d->h;
             flag = CVode(d->cvode, tk, d->y, &t, CV_NORMAL);
-            if (flag < 0) return inst_fail(inst, "orbit table: CVODE flag %d at t = %.6g %s", flag, t, d->cv_msg);
+            if (flag < 0)
+                return inst_fail_as(inst, cv_category(d), "orbit table from x_start = %.9g: CVODE flag "
+                                    "%d at t = %.6g of T_q = %.6g: %s", d->xs, flag, t, d->T,
+                                    cv_why(d, why, sizeof why, ORBIT_RHS));
         }
         d->ox[k] = y[0];
         d->ov[k] = y[1];
@@ -609,21 +667,27 @@ static int build_shiriaev(Instance *inst, OSData *d) {
     d->k_hi = k0;
     while (d->k_hi < N_XTAB && ok[d->k_hi + 1]) d->k_hi++;
     if (d->k_hi < 3 * N_XTAB / 4 || !ok[k0])
-        return inst_fail(inst, "the domain N does not contain the orbit's x range");
+        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the domain N does not contain the x range "
+                            "[%.9g, %.9g] of the orbit from x_start = %.9g (r_y = %.9g)",
+                            fmin(d->xs, d->x_turn), fmax(d->xs, d->x_turn), d->xs, d->ry);
+    char why[200];
     /* integrate in x from x_start both ways */
     const double y0[2] = {0.0, 0.0}, atol[2] = {1e-14, 1e-14};
     MechZD zd;
     for (int side = 0; side < 2; side++) {
         int step = side == 0 ? 1 : -1, kend = side == 0 ? d->k_hi : d->k_lo;
-        int flag = cv_start(d, PB_SHIRIAEV, d->xs, y0, 2, 1e-12, atol, 0);
-        if (flag != CV_SUCCESS) return inst_fail(inst, "CVODE could not start the I table (flag %d)", flag);
+        int flag = cv_start(d, PB_SHIRIAEV, d->xs, y0, 2, 1e-12, atol, 0, XTAB_RHS);
+        if (flag != CV_SUCCESS)
+            return inst_fail_as(inst, CAT_SOLVER_FAILURE, "CVODE could not start the I table (flag %d)", flag);
         CVodeSetStopTime(d->cvode, d->xg0 + kend * d->hx);
         const double *y = N_VGetArrayPointer(d->y);
         for (int k = k0; step * (kend - k) >= 0; k += step) {
             double xk = d->xg0 + k * d->hx, xr;
             if (k != k0) {
                 int f = CVode(d->cvode, xk, d->y, &xr, CV_NORMAL);
-                if (f < 0) return inst_fail(inst, "I table: CVODE flag %d at x = %.9g %s", f, xr, d->cv_msg);
+                if (f < 0)
+                    return inst_fail_as(inst, cv_category(d), "table of Shiriaev's I: CVODE flag %d at "
+                                        "x = %.9g: %s", f, xr, cv_why(d, why, sizeof why, XTAB_RHS));
             }
             mech_zd(&d->p, xk, d->ry, &zd);
             d->L[k] = y[0];
@@ -648,63 +712,124 @@ static int shiriaev_I(const OSData *d, double x, double xd, double *Iv) {
     return 0;
 }
 
-/* 4: backward passes of the Riccati equation until P(0) = P(T_q) */
+/* the weights, for the messages of a Riccati failure */
+static void weights(const OSData *d, char *buf, size_t size) {
+    snprintf(buf, size, "Qc_I = %g, Qc_e = %g, Qc_edot = %g, Rc = %g", d->Q[0], d->Q[1], d->Q[2], d->Rc);
+}
+
+/* 4: backward passes of the Riccati equation until P(0) = P(T_q), within PASS_RHS
+ * evaluations per pass and RICCATI_RHS for all of them */
 static int solve_riccati(Instance *inst, OSData *d, double tol, int max_passes) {
     double PT[6] = {0, 0, 0, 0, 0, 0}, atol[6];
     for (int j = 0; j < 6; j++) atol[j] = 1e-9;
     const double *y = N_VGetArrayPointer(d->y);
+    char w[160];
+    weights(d, w, sizeof w);
+    long total = RICCATI_RHS;
     d->residual = INF;
+    double before = INF; /* the residual of the pass before */
+    int stalled = 0;     /* passes in a row that did not halve the residual */
     for (d->passes = 1; d->passes <= max_passes; d->passes++) {
-        int flag = cv_start(d, PB_RICCATI, d->T, PT, 6, 1e-11, atol, 0);
-        if (flag != CV_SUCCESS) return inst_fail(inst, "CVODE could not start the Riccati pass (flag %d)", flag);
+        long limit = total < PASS_RHS ? total : PASS_RHS;
+        int flag = cv_start(d, PB_RICCATI, d->T, PT, 6, 1e-11, atol, 0, limit);
+        if (flag != CV_SUCCESS)
+            return inst_fail_as(inst, CAT_SOLVER_FAILURE, "CVODE could not start Riccati pass %d (flag %d)",
+                                d->passes, flag);
         CVodeSetStopTime(d->cvode, 0.0);
         for (int k = N_ORBIT; k >= 0; k--) {
             double t = d->T;
             if (k < N_ORBIT) {
                 double tk = k == 0 ? 0.0 : k * d->h;
                 flag = CVode(d->cvode, tk, d->y, &t, CV_NORMAL);
+                if (flag < 0 && d->budget_hit && limit < PASS_RHS)
+                    return inst_fail_as(inst, CAT_WORK_LIMIT, "the periodic Riccati equation did not "
+                                        "converge within the work limit of %ld right-hand-side "
+                                        "evaluations for all passes (pass %d stopped at t = %.6g of "
+                                        "T_q = %.6g; residual %.3g after the pass before): it converges "
+                                        "too slowly for these weights (%s)", RICCATI_RHS, d->passes,
+                                        t, d->T, d->residual, w);
+                if (flag < 0 && d->budget_hit)
+                    return inst_fail_as(inst, CAT_WORK_LIMIT, "Riccati pass %d did not reach t = 0 "
+                                        "within the work limit of %ld right-hand-side evaluations "
+                                        "(stopped at t = %.6g of T_q = %.6g): the equation is too stiff "
+                                        "for these weights (%s: is Rc too small or a Qc too large?)",
+                                        d->passes, PASS_RHS, t, d->T, w);
                 if (flag < 0)
-                    return inst_fail(inst, "Riccati pass %d: CVODE flag %d at t = %.6g %s", d->passes,
-                                     flag, t, d->cv_msg);
+                    return inst_fail_as(inst, CAT_SOLVER_FAILURE, "Riccati pass %d: CVODE flag %d at "
+                                        "t = %.6g of T_q = %.6g (%s): %s", d->passes, flag, t, d->T, w,
+                                        d->cv_msg[0] ? d->cv_msg : "no further detail");
             }
             for (int j = 0; j < 6; j++) d->P[k][j] = k == N_ORBIT ? PT[j] : y[j];
             if (riccati_rhs(d, k * d->h, d->P[k], d->dP[k]) != 0)
-                return inst_fail(inst, "Riccati pass %d: the orbit leaves the domain at t = %.6g", d->passes, t);
+                return inst_fail_as(inst, CAT_DOMAIN_LEFT, "Riccati pass %d: the orbit leaves the domain "
+                                    "N at t = %.6g", d->passes, t);
         }
+        total -= limit - d->rhs_left;
         double diff = 0.0, scale = 0.0;
         for (int j = 0; j < 6; j++) {
             if (!isfinite(d->P[0][j]))
-                return inst_fail(inst, "Riccati pass %d: P(0) is not finite", d->passes);
+                return inst_fail_as(inst, CAT_NON_FINITE, "Riccati pass %d: P(0) is not finite (%s)",
+                                    d->passes, w);
             diff = fmax(diff, fabs(d->P[0][j] - PT[j]));
             scale = fmax(scale, fabs(d->P[0][j]));
             PT[j] = d->P[0][j];
         }
+        before = d->residual;
         d->residual = scale > 0 ? diff / scale : INF;
         if (d->residual <= tol) break;
+        /* P(0) growing by the same amount every pass (residual 1/k): no periodic solution */
+        if (d->passes >= 4 && fabs(d->residual * d->passes - 1.0) < 0.02 &&
+            fabs(before * (d->passes - 1) - 1.0) < 0.02)
+            return inst_fail_as(inst, CAT_RICCATI, "the periodic Riccati equation has no periodic "
+                                "solution: P(0) grows by the same amount in every backward pass "
+                                "(residual %.3g after %d passes, %s), so the transverse linearization "
+                                "of this orbit cannot be stabilized with these weights", d->residual,
+                                d->passes, w);
+        /* stagnation: the passes no longer reduce the residual (rounding at these weights) */
+        stalled = d->residual < 1e-3 && d->residual > 0.5 * before ? stalled + 1 : 0;
+        if (stalled >= 3)
+            return inst_fail_as(inst, CAT_RICCATI, "the backward Riccati passes stagnate at "
+                                "max|P(0) - P(T_q)| / max|P(0)| = %.3g > riccati_tolerance = %.3g after "
+                                "%d passes (%s): P cannot be resolved to that tolerance; raise "
+                                "riccati_tolerance or bring the weights closer together", d->residual,
+                                tol, d->passes, w);
+        if (total <= 0 && d->passes < max_passes)
+            return inst_fail_as(inst, CAT_WORK_LIMIT, "the periodic Riccati equation did not converge "
+                                "within the work limit of %ld right-hand-side evaluations for all passes "
+                                "(%d passes, residual %.3g > riccati_tolerance = %.3g): it converges too "
+                                "slowly for these weights (%s)", RICCATI_RHS, d->passes, d->residual,
+                                tol, w);
     }
     if (d->passes > max_passes) {
         d->passes = max_passes;
-        return inst_fail(inst, "the periodic Riccati equation did not converge in max_passes = %d "
-                         "backward passes: max|P(0) - P(T_q)| / max|P(0)| = %.3g > riccati_tolerance = %.3g",
-                         max_passes, d->residual, tol);
+        return inst_fail_as(inst, CAT_RICCATI, "the periodic Riccati equation did not converge in "
+                            "max_passes = %d backward passes: max|P(0) - P(T_q)| / max|P(0)| = %.3g > "
+                            "riccati_tolerance = %.3g (%s)", max_passes, d->residual, tol, w);
     }
     d->Pmin = INF;
     for (int k = 0; k <= N_ORBIT; k++) d->Pmin = fmin(d->Pmin, sym3_min_eig(d->P[k]));
     if (!(d->Pmin > 0))
-        return inst_fail(inst, "the periodic Riccati solution is not positive definite: smallest "
-                         "eigenvalue %.6g (is (A, B) controllable? are Qc, Rc > 0?)", d->Pmin);
+        return inst_fail_as(inst, CAT_RICCATI, "the periodic Riccati solution is not positive definite: "
+                            "smallest eigenvalue %.6g (%s; is (A, B) controllable?)", d->Pmin, w);
     return MODEL_OK;
 }
 
 /* 5: the monodromy matrix of the closed-loop transverse system and its eigenvalues */
 static int floquet(Instance *inst, OSData *d) {
     double phi0[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1}, atol[9], t = 0.0;
+    char why[200];
     for (int j = 0; j < 9; j++) atol[j] = 1e-13;
-    int flag = cv_start(d, PB_FLOQUET, 0.0, phi0, 9, 1e-11, atol, 0);
+    int flag = cv_start(d, PB_FLOQUET, 0.0, phi0, 9, 1e-11, atol, 0, FLOQUET_RHS);
     if (flag == CV_SUCCESS) flag = CVodeSetStopTime(d->cvode, d->T);
     if (flag == CV_SUCCESS) flag = CVode(d->cvode, d->T, d->y, &t, CV_NORMAL);
-    if (flag < 0) return inst_fail(inst, "closed-loop monodromy: CVODE flag %d at t = %.6g %s", flag, t, d->cv_msg);
-    eig3(N_VGetArrayPointer(d->y), d->floq_re, d->floq_im);
+    if (flag < 0)
+        return inst_fail_as(inst, cv_category(d), "closed-loop monodromy: CVODE flag %d at t = %.6g of "
+                            "T_q = %.6g: %s", flag, t, d->T, cv_why(d, why, sizeof why, FLOQUET_RHS));
+    const double *phi = N_VGetArrayPointer(d->y);
+    for (int j = 0; j < 9; j++)
+        if (!isfinite(phi[j]))
+            return inst_fail_as(inst, CAT_NON_FINITE, "closed-loop monodromy matrix is not finite");
+    eig3(phi, d->floq_re, d->floq_im);
     return MODEL_OK;
 }
 
@@ -723,7 +848,8 @@ static int initialize(Instance *inst, double t0, double *y0) {
         if (!(d->Q[i] > 0))
             return inst_fail(inst, "%s = %g must be > 0 (Qc positive definite)", qname[i], d->Q[i]);
     if (!(d->Rc > 0)) return inst_fail(inst, "Rc = %g must be > 0", d->Rc);
-    if (cv_create(d) != 0) return inst_fail(inst, "could not create the CVODE solver (out of memory?)");
+    if (cv_create(d) != 0)
+        return inst_fail_as(inst, CAT_OUT_OF_MEMORY, "could not create the CVODE solver (out of memory?)");
 
     MechZD zd;
     MechStatus st = mech_zd(&d->p, d->xs, d->ry, &zd);
@@ -734,14 +860,15 @@ static int initialize(Instance *inst, double t0, double *y0) {
     d->alpha_start = fabs(zd.alpha);
     st = mech_center(&d->p, d->xs, d->ry, &d->x0, &d->Omega);
     if (st != MECH_OK)
-        return inst_fail(inst, "no equilibrium of the zero dynamics found from x_start = %.9g: %s", d->xs,
+        return inst_fail_as(inst, CAT_NO_ORBIT, "no equilibrium of the zero dynamics found from x_start = %.9g: %s", d->xs,
                          mech_status_text(st));
     if (!(d->Omega > 0))
-        return inst_fail(inst, "the zero dynamics has no centre: Omega = %.6g <= 0 at x0 = %.9g "
-                         "(k_b = %g, k_t = %g); there is no periodic orbit to stabilize",
-                         d->Omega, d->x0, d->p.k_b, d->p.k_t);
+        return inst_fail_as(inst, CAT_NO_ORBIT, "the zero dynamics has no centre: Omega = %.6g <= 0 at "
+                            "x0 = %.9g (k_b = %g, k_t = %g); there is no periodic orbit to stabilize",
+                            d->Omega, d->x0, d->p.k_b, d->p.k_t);
     if (fabs(d->xs - d->x0) <= 1e-9 * fmax(1e-3, fabs(d->x0)))
-        return inst_fail(inst, "x_start = %.9g is the centre x0 of the zero dynamics: there is no orbit", d->xs);
+        return inst_fail_as(inst, CAT_NO_ORBIT, "x_start = %.9g is the centre x0 of the zero dynamics: "
+                            "there is no orbit", d->xs);
     int rc = build_orbit(inst, d);
     if (rc == MODEL_OK) rc = build_shiriaev(inst, d);
     if (rc == MODEL_OK) rc = solve_riccati(inst, d, v[VR_RIC_TOL], (int)v[VR_MAX_PASSES]);
@@ -804,11 +931,12 @@ static int plant_terms(Instance *inst, const OSData *d, const double st[4], Mech
     MechPose pose;
     MechStatus ms = mech_pose(&d->p, st, &pose);
     if (ms == MECH_IK_DYAD1 || ms == MECH_IK_DYAD2)
-        return inst_fail(inst, "(x, y) = (%.9g, %.9g) is outside the workspace: %s", st[0], st[1],
-                         mech_status_text(ms));
+        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "(x, y) = (%.9g, %.9g) is outside the workspace: %s",
+                            st[0], st[1], mech_status_text(ms));
     mech_dynamics(&d->p, &pose, st + 2, dyn);
     if (dyn->g[1] == 0.0)
-        return inst_fail(inst, "g_y = 0 at (x, y) = (%.9g, %.9g): y cannot be controlled", st[0], st[1]);
+        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "g_y = 0 at (x, y) = (%.9g, %.9g): y cannot be "
+                            "controlled", st[0], st[1]);
     return MODEL_OK;
 }
 
@@ -819,7 +947,7 @@ static int law(Instance *inst, const OSData *d, const double st[4], Law *o) {
     o->e = st[1] - d->ry;
     o->ed = st[3];
     if (shiriaev_I(d, x, xd, &o->Iv) != 0)
-        return inst_fail(inst, "x = %.9g is outside the controller's range [%.9g, %.9g] (the orbit's "
+        return inst_fail_as(inst, CAT_CONTROLLER_RANGE, "x = %.9g is outside the controller's range [%.9g, %.9g] (the orbit's "
                          "x range widened by Delta_1 / 2, within the domain N)", x,
                          fmin(d->xg0 + d->k_lo * d->hx, d->xg0 + d->k_hi * d->hx),
                          fmax(d->xg0 + d->k_lo * d->hx, d->xg0 + d->k_hi * d->hx));
@@ -896,7 +1024,9 @@ static int outputs(Instance *inst, double t, const double *y) {
     double xo, vo;
     Transverse tr;
     orbit_at(d, now.s, &xo, &vo);
-    if (transverse(d, xo, vo, &tr) != 0) return inst_fail(inst, "orbit point outside the domain");
+    if (transverse(d, xo, vo, &tr) != 0)
+        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the orbit point (%.9g, %.9g) at phase %.6g is outside "
+                            "the domain N", xo, vo, now.s / d->T);
     out[VR_X_ORBIT] = xo;
     out[VR_XDOT_ORBIT] = vo;
     out[VR_G_E] = tr.g_e;
@@ -952,4 +1082,6 @@ const ModelSpec MODEL = {
     .roots = NULL,
     .root_failure = NULL,
     .release = release,
+    .categories = CATEGORIES,
+    .n_categories = (int)(sizeof CATEGORIES / sizeof CATEGORIES[0]),
 };
