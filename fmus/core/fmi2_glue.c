@@ -43,9 +43,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     (void)resource_location, (void)visible;
     if (!functions || !functions->logger) return NULL;
     if (type != fmi2CoSimulation) {
-        functions->logger(functions->componentEnvironment, name, fmi2Error, "unsupported",
-                          "fmi2Instantiate: fmuType = %d: %s supports Co-Simulation (fmi2CoSimulation "
-                          "= 1) only", (int)type, MODEL.name);
+        char msg[200];
+        snprintf(msg, sizeof msg, "fmi2Instantiate: fmuType = %d: %s supports Co-Simulation "
+                 "(fmi2CoSimulation = 1) only", (int)type, MODEL.name);
+        functions->logger(functions->componentEnvironment, name, fmi2Error, "unsupported", "%s", msg);
         return NULL;
     }
     Component *c = calloc(1, sizeof *c);

@@ -587,9 +587,11 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
     }
     for (size_t i = 0; i < n; i++) {
         if (MODEL.vars[vr[i]].causality == CAUS_OUTPUT && !inst->outputs_valid)
-            return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s", MODEL.vars[vr[i]].name,
+            return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s%s", MODEL.vars[vr[i]].name,
                         inst->mode == MODE_INSTANTIATED ? "before the initialization mode"
-                        : "(the initialization failed: see the error before, and call Reset)");
+                        : "(the initialization failed: see the error before; call ",
+                        inst->mode == MODE_INSTANTIATED ? "" : strcmp(fmi_prefix(inst), "fmi3") == 0
+                        ? "fmi3Reset)" : "fmi2Reset)");
         value[i] = (vr[i] == 0) ? inst->time : inst->values[vr[i]];
     }
     return ST_OK;
