@@ -185,6 +185,8 @@ class Case:
     ops: list[dict[str, Any]]
     cause: str | None = None  # the first failing call must name it
     compare: list[tuple[int, int, float]] = field(default_factory=list)  # (op, op, rtol)
+    # (op, op, output, rtol): the output is the same in both gets when both succeeded
+    conserved: list[tuple[int, int, int, float]] = field(default_factory=list)
     timeout: float = 20.0
 
     def json(self) -> str:
@@ -296,7 +298,12 @@ def value_cases(fmu: Fmu) -> list[Case]:
                 op("get", vr="outputs"),
                 *steps,
             ]
-            cases.append(Case(f"values/{var.name}/{x!r}", "values", ops, cause=var.name))
+            case = Case(f"values/{var.name}/{x!r}", "values", ops, cause=var.name)
+            if fmu.model == "Mechanism" and var.causality != "input":
+                # unforced, the plant conserves its energy whatever the (accepted) parameters
+                energy = fmu.outputs.index(fmu.vr("E"))
+                case.conserved.append((len(ops) - 6, len(ops) - 1, energy, 1e-5))
+            cases.append(case)
             if var.causality == "input" or var.variability == "tunable":  # set between steps
                 ops = [
                     op("instantiate", "ok"),
@@ -1283,6 +1290,13 @@ def check(fmu: Fmu, case: Case, outcome: Outcome) -> list[str]:
             first_failure_checked = True
             if not names(text, case.cause):
                 problems.append(f"{where}: the first error does not name {case.cause!r}: {text}")
+    for a, b, index, rtol in case.conserved:
+        ca, cb = outcome.calls[a], outcome.calls[b]
+        assert ca["op"] == cb["op"] == "get", "conserved compares two gets"
+        if ca["status"] == cb["status"] == 0:
+            va, vb = ca["values"][index], cb["values"][index]
+            if abs(va - vb) > rtol * abs(va):
+                problems.append(f"output {index} not conserved: {va!r} -> {vb!r} (rtol {rtol})")
     for a, b, rtol in case.compare:
         va, vb = outcome.calls[a].get("values", []), outcome.calls[b].get("values", [])
         scale = max([abs(x) for x in va] + [1e-300])

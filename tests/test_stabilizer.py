@@ -313,5 +313,5 @@ def test_controller_fmu_is_clean_under_valgrind():
     assert "no errors, no leaks" in run.stdout
     u, t_q, errors = run.stdout.split()[:3]
     assert float(t_q) == pytest.approx(SPEC_T_Q, abs=5e-8)
-    assert errors == "3"  # the three error paths, each an fmi2Error with a log line
+    assert errors == "5"  # the five error paths, each an fmi2Error with a log line
     assert abs(float(u) + 0.0430) < 1e-3  # u at the perturbed start (cf. the closed loop)

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs the raw C FMI loop fmus/tests/stabilizer_loop.c over the OrbitalStabilizer FMU under
-# valgrind: 3 designs with Reset and 20 evaluations each, three error paths, the half-step
+# valgrind: 3 designs with Reset and 20 evaluations each, five error paths, the half-step
 # prediction, FreeInstance. Fails on any memory error or leak (definite, indirect, possible).
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)

@@ -1,9 +1,11 @@
 /* The floor of the per-design cost: a raw C loop over the FMI 2 API of the ZeroDynamics
  * shared object (no Python). Each evaluation is Reset, SetupExperiment, Initialization with
  * new k_b, k_t, one DoStep over [0, T_r], GetReal(J1). Also the valgrind driver: it runs
- * failing designs, the Reset that follows, and frees everything.
+ * failing designs, misuse (NULL GUID, bad arguments, tiny steps, stopTime), the Reset that
+ * follows, and frees everything.
  *   fmu_loop UNZIPPED_FMU_DIR N_EVALUATIONS     prints "<seconds per evaluation> <last J1>" */
 #define _POSIX_C_SOURCE 200809L
+#include <math.h>
 #include <time.h>
 
 #include "fmi2_driver.h"
@@ -23,6 +25,7 @@ int main(int argc, char **argv) {
     }
     LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
     LOAD(ExitInitializationMode); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(DoStep);
+    LOAD(SetDebugLogging);
     if (!Instantiate || !FreeInstance || !DoStep) {
         fprintf(stderr, "missing FMI symbols\n");
         return 1;
@@ -57,6 +60,20 @@ int main(int argc, char **argv) {
     SetReal(c, &vr_db, 1, &light);
     ExitInitializationMode(c);
     DoStep(c, 0.0, 0.4579, fmi2True);
+    /* misuse, for valgrind: a NULL GUID, an unknown log category, a NaN communication point,
+     * NULL value references, tiny steps, a step past the stop time (5 more errors) */
+    if (Instantiate("loop", fmi2CoSimulation, NULL, "", &cb, fmi2False, fmi2False)) return 1;
+    fmi2String unknown[1] = {"noSuchCategory"};
+    SetDebugLogging(c, fmi2True, 1, unknown);
+    Reset(c);
+    SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2True, 0.1);
+    EnterInitializationMode(c);
+    ExitInitializationMode(c);
+    DoStep(c, NAN, 0.01, fmi2True);
+    GetReal(c, NULL, 1, &j1);
+    DoStep(c, 0.0, 1e-300, fmi2True);
+    DoStep(c, 1e-300, 0.05, fmi2True);
+    DoStep(c, 0.05, 0.1, fmi2True);
     Reset(c);
     SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
     EnterInitializationMode(c);
@@ -68,5 +85,5 @@ int main(int argc, char **argv) {
     dlclose(lib);
     double dt = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     printf("%.9g %.17g %d\n", n > 0 ? dt / (double)n : 0.0, j1, status);
-    return status == fmi2OK && errors == 2 ? 0 : 1;
+    return status == fmi2OK && errors == 7 ? 0 : 1;
 }

@@ -1,8 +1,8 @@
 /* Valgrind driver of the OrbitalStabilizer FMU: a raw C loop over its FMI 2 API (no Python).
  * N designs with Reset in between (each: the orbit, the Riccati passes, the multipliers),
- * each evaluated at 20 states with a DoStep in between; then the error paths (no centre,
- * Riccati not converging, a state outside the controller's range), a run with the half-step
- * prediction, and FreeInstance.
+ * each evaluated at 20 states with a DoStep in between; then the error paths (an output
+ * before initialisation, a Riccati equation without a periodic solution, no centre, Riccati not converging, a state outside the controller's range),
+ * a run with the half-step prediction, and FreeInstance.
  *   stabilizer_loop UNZIPPED_FMU_DIR N    prints "<last u> <T_q> <errors>" */
 #define _POSIX_C_SOURCE 200809L
 #include "fmi2_driver.h"
@@ -50,6 +50,16 @@ int main(int argc, char **argv) {
     }
     /* error paths */
     double zero[2] = {0.0, 0.0}, one = 2.0, far[4] = {0.1, 0.175, 0.0, 0.0}, good[2] = {0.128323, 0.0};
+    /* error 4: an output before initialisation; error 5: a Riccati equation without a
+     * periodic solution (a heavy link 4) */
+    const fmi2ValueReference vr_jc4 = vref(dir, "Jc_4_ref");
+    double heavy = 100.0;
+    Reset(c);
+    GetReal(c, &vr_u, 1, &u);
+    SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    EnterInitializationMode(c);
+    SetReal(c, &vr_jc4, 1, &heavy);
+    ExitInitializationMode(c);
     Reset(c);
     SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
     EnterInitializationMode(c);
@@ -81,5 +91,5 @@ int main(int argc, char **argv) {
     FreeInstance(c);
     dlclose(lib);
     printf("%.17g %.17g %d\n", u, tq, errors);
-    return status == fmi2OK && errors == 3 ? 0 : 1;
+    return status == fmi2OK && errors == 5 ? 0 : 1;
 }
