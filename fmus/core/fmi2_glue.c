@@ -162,57 +162,54 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 /* canGetAndSetFMUstate, providesDirectionalDerivative and canInterpolateInputs are false. */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) {
     (void)s;
-    return unsupported(c, "fmi2GetFMUstate", "fmi2GetFMUstate (canGetAndSetFMUstate=\"false\")");
+    return unsupported(c, "fmi2GetFMUstate", "canGetAndSetFMUstate=\"false\"");
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) {
     (void)s;
-    return unsupported(c, "fmi2SetFMUstate", "fmi2SetFMUstate (canGetAndSetFMUstate=\"false\")");
+    return unsupported(c, "fmi2SetFMUstate", "canGetAndSetFMUstate=\"false\"");
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) {
     (void)s;
-    return unsupported(c, "fmi2FreeFMUstate", "fmi2FreeFMUstate (canGetAndSetFMUstate=\"false\")");
+    return unsupported(c, "fmi2FreeFMUstate", "canGetAndSetFMUstate=\"false\"");
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *size) {
     (void)s, (void)size;
-    return unsupported(c, "fmi2SerializedFMUstateSize", "fmi2SerializedFMUstateSize");
+    return unsupported(c, "fmi2SerializedFMUstateSize", "canSerializeFMUstate=\"false\"");
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t size) {
     (void)s, (void)b, (void)size;
-    return unsupported(c, "fmi2SerializeFMUstate", "fmi2SerializeFMUstate");
+    return unsupported(c, "fmi2SerializeFMUstate", "canSerializeFMUstate=\"false\"");
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t size,
                                    fmi2FMUstate *s) {
     (void)b, (void)size, (void)s;
-    return unsupported(c, "fmi2DeSerializeFMUstate", "fmi2DeSerializeFMUstate");
+    return unsupported(c, "fmi2DeSerializeFMUstate", "canSerializeFMUstate=\"false\"");
 }
 
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
                                         const fmi2ValueReference z[], size_t nz,
                                         const fmi2Real dv[], fmi2Real dz[]) {
     (void)u, (void)nu, (void)z, (void)nz, (void)dv, (void)dz;
-    return unsupported(c, "fmi2GetDirectionalDerivative",
-                       "fmi2GetDirectionalDerivative (providesDirectionalDerivative=\"false\")");
+    return unsupported(c, "fmi2GetDirectionalDerivative", "providesDirectionalDerivative=\"false\"");
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                        const fmi2Integer order[], const fmi2Real v[]) {
     (void)vr, (void)order, (void)v;
     if (n == 0) return c ? fmi2OK : fmi2Error;
-    return unsupported(c, "fmi2SetRealInputDerivatives",
-                       "fmi2SetRealInputDerivatives (inputs are held constant over a step)");
+    return unsupported(c, "fmi2SetRealInputDerivatives", "inputs are held constant over a step");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer order[], fmi2Real v[]) {
     (void)vr, (void)order, (void)v;
     if (n == 0) return c ? fmi2OK : fmi2Error;
-    return unsupported(c, "fmi2GetRealOutputDerivatives",
-                       "fmi2GetRealOutputDerivatives (maxOutputDerivativeOrder is 0)");
+    return unsupported(c, "fmi2GetRealOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_prior_state) {
@@ -222,13 +219,13 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_pr
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c) {
-    return unsupported(c, "fmi2CancelStep", "fmi2CancelStep (doStep is synchronous)");
+    return unsupported(c, "fmi2CancelStep", "doStep is synchronous");
 }
 
 /* Status queries belong to asynchronous stepping, which these FMUs do not do. */
 fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind k, fmi2Status *v) {
     (void)k, (void)v;
-    return unsupported(c, "fmi2GetStatus", "fmi2GetStatus (doStep is synchronous)");
+    return unsupported(c, "fmi2GetStatus", "doStep is synchronous");
 }
 
 fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *v) {
@@ -238,20 +235,20 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind k, fmi2Real *
         *v = inst_time(inst);
         return fmi2OK;
     }
-    return (fmi2Status)inst_unsupported(inst, "fmi2GetRealStatus (only fmi2LastSuccessfulTime)");
+    return (fmi2Status)inst_unsupported(inst, "only for fmi2LastSuccessfulTime");
 }
 
 fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind k, fmi2Integer *v) {
     (void)k, (void)v;
-    return unsupported(c, "fmi2GetIntegerStatus", "fmi2GetIntegerStatus");
+    return unsupported(c, "fmi2GetIntegerStatus", "");
 }
 
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind k, fmi2Boolean *v) {
     (void)k, (void)v;
-    return unsupported(c, "fmi2GetBooleanStatus", "fmi2GetBooleanStatus");
+    return unsupported(c, "fmi2GetBooleanStatus", "");
 }
 
 fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind k, fmi2String *v) {
     (void)k, (void)v;
-    return unsupported(c, "fmi2GetStringStatus", "fmi2GetStringStatus");
+    return unsupported(c, "fmi2GetStringStatus", "");
 }

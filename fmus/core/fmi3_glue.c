@@ -36,10 +36,10 @@ static Instance *enter(fmi3Instance c, const char *function) {
     Instance *inst = enter(c, function); \
     if (!inst) return fmi3Error
 
-/* function: the fmi3 function; what: what is not supported, for the message */
-static fmi3Status unsupported(fmi3Instance c, const char *function, const char *what) {
+/* function: the fmi3 function; why: the reason, for the message (may be "") */
+static fmi3Status unsupported(fmi3Instance c, const char *function, const char *why) {
     ENTER(function);
-    return (fmi3Status)inst_unsupported(inst, what);
+    return (fmi3Status)inst_unsupported(inst, why);
 }
 
 /* ---------------------------------------------------------------- common functions */
@@ -132,7 +132,7 @@ fmi3Status fmi3ExitInitializationMode(fmi3Instance c) {
 }
 
 fmi3Status fmi3EnterEventMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterEventMode", "fmi3EnterEventMode (hasEventMode=\"false\")");
+    return unsupported(c, "fmi3EnterEventMode", "hasEventMode=\"false\"");
 }
 
 fmi3Status fmi3Terminate(fmi3Instance c) {
@@ -229,7 +229,7 @@ fmi3Status fmi3SetClock(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
 
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance c, fmi3ValueReference vr, size_t *n) {
     (void)vr, (void)n;
-    return unsupported(c, "fmi3GetNumberOfVariableDependencies", "fmi3GetNumberOfVariableDependencies");
+    return unsupported(c, "fmi3GetNumberOfVariableDependencies", "");
 }
 
 fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference dependent,
@@ -238,39 +238,39 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance c, fmi3ValueReference depend
                                        size_t n) {
     (void)dependent, (void)element_dependent, (void)independents, (void)element_independents,
         (void)kinds, (void)n;
-    return unsupported(c, "fmi3GetVariableDependencies", "fmi3GetVariableDependencies");
+    return unsupported(c, "fmi3GetVariableDependencies", "");
 }
 
 /* canGetAndSetFMUState, canSerializeFMUState and the derivatives are false */
 fmi3Status fmi3GetFMUState(fmi3Instance c, fmi3FMUState *s) {
     (void)s;
-    return unsupported(c, "fmi3GetFMUState", "fmi3GetFMUState");
+    return unsupported(c, "fmi3GetFMUState", "canGetAndSetFMUState=\"false\"");
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance c, fmi3FMUState s) {
     (void)s;
-    return unsupported(c, "fmi3SetFMUState", "fmi3SetFMUState");
+    return unsupported(c, "fmi3SetFMUState", "canGetAndSetFMUState=\"false\"");
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance c, fmi3FMUState *s) {
     (void)s;
-    return unsupported(c, "fmi3FreeFMUState", "fmi3FreeFMUState");
+    return unsupported(c, "fmi3FreeFMUState", "canGetAndSetFMUState=\"false\"");
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance c, fmi3FMUState s, size_t *size) {
     (void)s, (void)size;
-    return unsupported(c, "fmi3SerializedFMUStateSize", "fmi3SerializedFMUStateSize");
+    return unsupported(c, "fmi3SerializedFMUStateSize", "canSerializeFMUState=\"false\"");
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance c, fmi3FMUState s, fmi3Byte b[], size_t size) {
     (void)s, (void)b, (void)size;
-    return unsupported(c, "fmi3SerializeFMUState", "fmi3SerializeFMUState");
+    return unsupported(c, "fmi3SerializeFMUState", "canSerializeFMUState=\"false\"");
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance c, const fmi3Byte b[], size_t size,
                                    fmi3FMUState *s) {
     (void)b, (void)size, (void)s;
-    return unsupported(c, "fmi3DeserializeFMUState", "fmi3DeserializeFMUState");
+    return unsupported(c, "fmi3DeserializeFMUState", "canSerializeFMUState=\"false\"");
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference unknowns[],
@@ -279,7 +279,7 @@ fmi3Status fmi3GetDirectionalDerivative(fmi3Instance c, const fmi3ValueReference
                                         fmi3Float64 sensitivity[], size_t n_sensitivity) {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed,
         (void)sensitivity, (void)n_sensitivity;
-    return unsupported(c, "fmi3GetDirectionalDerivative", "fmi3GetDirectionalDerivative");
+    return unsupported(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives=\"false\"");
 }
 
 fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unknowns[],
@@ -288,68 +288,68 @@ fmi3Status fmi3GetAdjointDerivative(fmi3Instance c, const fmi3ValueReference unk
                                     fmi3Float64 sensitivity[], size_t n_sensitivity) {
     (void)unknowns, (void)n_unknowns, (void)knowns, (void)n_knowns, (void)seed, (void)n_seed,
         (void)sensitivity, (void)n_sensitivity;
-    return unsupported(c, "fmi3GetAdjointDerivative", "fmi3GetAdjointDerivative");
+    return unsupported(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives=\"false\"");
 }
 
 fmi3Status fmi3EnterConfigurationMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterConfigurationMode", "fmi3EnterConfigurationMode (the model has no structural parameters)");
+    return unsupported(c, "fmi3EnterConfigurationMode", "the model has no structural parameters");
 }
 
 fmi3Status fmi3ExitConfigurationMode(fmi3Instance c) {
-    return unsupported(c, "fmi3ExitConfigurationMode", "fmi3ExitConfigurationMode (the model has no structural parameters)");
+    return unsupported(c, "fmi3ExitConfigurationMode", "the model has no structural parameters");
 }
 
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                   fmi3Float64 intervals[], fmi3IntervalQualifier qualifiers[]) {
     (void)vr, (void)n, (void)intervals, (void)qualifiers;
-    return unsupported(c, "fmi3GetIntervalDecimal", "fmi3GetIntervalDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3GetIntervalDecimal", "the model has no clocks");
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                    fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                    fmi3IntervalQualifier qualifiers[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions, (void)qualifiers;
-    return unsupported(c, "fmi3GetIntervalFraction", "fmi3GetIntervalFraction (the model has no clocks)");
+    return unsupported(c, "fmi3GetIntervalFraction", "the model has no clocks");
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                fmi3Float64 shifts[]) {
     (void)vr, (void)n, (void)shifts;
-    return unsupported(c, "fmi3GetShiftDecimal", "fmi3GetShiftDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3GetShiftDecimal", "the model has no clocks");
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                 fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3GetShiftFraction", "fmi3GetShiftFraction (the model has no clocks)");
+    return unsupported(c, "fmi3GetShiftFraction", "the model has no clocks");
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                   const fmi3Float64 intervals[]) {
     (void)vr, (void)n, (void)intervals;
-    return unsupported(c, "fmi3SetIntervalDecimal", "fmi3SetIntervalDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3SetIntervalDecimal", "the model has no clocks");
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                    const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3SetIntervalFraction", "fmi3SetIntervalFraction (the model has no clocks)");
+    return unsupported(c, "fmi3SetIntervalFraction", "the model has no clocks");
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                const fmi3Float64 shifts[]) {
     (void)vr, (void)n, (void)shifts;
-    return unsupported(c, "fmi3SetShiftDecimal", "fmi3SetShiftDecimal (the model has no clocks)");
+    return unsupported(c, "fmi3SetShiftDecimal", "the model has no clocks");
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                 const fmi3UInt64 counters[], const fmi3UInt64 resolutions[]) {
     (void)vr, (void)n, (void)counters, (void)resolutions;
-    return unsupported(c, "fmi3SetShiftFraction", "fmi3SetShiftFraction (the model has no clocks)");
+    return unsupported(c, "fmi3SetShiftFraction", "the model has no clocks");
 }
 
 fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance c) {
-    return unsupported(c, "fmi3EvaluateDiscreteStates", "fmi3EvaluateDiscreteStates (the model has no discrete states)");
+    return unsupported(c, "fmi3EvaluateDiscreteStates", "the model has no discrete states");
 }
 
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need_update,
@@ -358,71 +358,71 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance c, fmi3Boolean *need_update,
                                     fmi3Float64 *next_time) {
     (void)need_update, (void)terminate, (void)nominals_changed, (void)values_changed,
         (void)next_defined, (void)next_time;
-    return unsupported(c, "fmi3UpdateDiscreteStates", "fmi3UpdateDiscreteStates (hasEventMode=\"false\")");
+    return unsupported(c, "fmi3UpdateDiscreteStates", "hasEventMode=\"false\"");
 }
 
 /* Model Exchange */
 fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterContinuousTimeMode", "fmi3EnterContinuousTimeMode (Model Exchange)");
+    return unsupported(c, "fmi3EnterContinuousTimeMode", "Model Exchange");
 }
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance c, fmi3Boolean no_set_state,
                                        fmi3Boolean *enter_event_mode, fmi3Boolean *terminate) {
     (void)no_set_state, (void)enter_event_mode, (void)terminate;
-    return unsupported(c, "fmi3CompletedIntegratorStep", "fmi3CompletedIntegratorStep (Model Exchange)");
+    return unsupported(c, "fmi3CompletedIntegratorStep", "Model Exchange");
 }
 
 fmi3Status fmi3SetTime(fmi3Instance c, fmi3Float64 t) {
     (void)t;
-    return unsupported(c, "fmi3SetTime", "fmi3SetTime (Model Exchange)");
+    return unsupported(c, "fmi3SetTime", "Model Exchange");
 }
 
 fmi3Status fmi3SetContinuousStates(fmi3Instance c, const fmi3Float64 x[], size_t n) {
     (void)x, (void)n;
-    return unsupported(c, "fmi3SetContinuousStates", "fmi3SetContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3SetContinuousStates", "Model Exchange");
 }
 
 fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance c, fmi3Float64 dx[], size_t n) {
     (void)dx, (void)n;
-    return unsupported(c, "fmi3GetContinuousStateDerivatives", "fmi3GetContinuousStateDerivatives (Model Exchange)");
+    return unsupported(c, "fmi3GetContinuousStateDerivatives", "Model Exchange");
 }
 
 fmi3Status fmi3GetEventIndicators(fmi3Instance c, fmi3Float64 z[], size_t n) {
     (void)z, (void)n;
-    return unsupported(c, "fmi3GetEventIndicators", "fmi3GetEventIndicators (Model Exchange)");
+    return unsupported(c, "fmi3GetEventIndicators", "Model Exchange");
 }
 
 fmi3Status fmi3GetContinuousStates(fmi3Instance c, fmi3Float64 x[], size_t n) {
     (void)x, (void)n;
-    return unsupported(c, "fmi3GetContinuousStates", "fmi3GetContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetContinuousStates", "Model Exchange");
 }
 
 fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance c, fmi3Float64 nominals[], size_t n) {
     (void)nominals, (void)n;
-    return unsupported(c, "fmi3GetNominalsOfContinuousStates", "fmi3GetNominalsOfContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetNominalsOfContinuousStates", "Model Exchange");
 }
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance c, size_t *n) {
     (void)n;
-    return unsupported(c, "fmi3GetNumberOfEventIndicators", "fmi3GetNumberOfEventIndicators (Model Exchange)");
+    return unsupported(c, "fmi3GetNumberOfEventIndicators", "Model Exchange");
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance c, size_t *n) {
     (void)n;
-    return unsupported(c, "fmi3GetNumberOfContinuousStates", "fmi3GetNumberOfContinuousStates (Model Exchange)");
+    return unsupported(c, "fmi3GetNumberOfContinuousStates", "Model Exchange");
 }
 
 /* ---------------------------------------------------------------- Co-Simulation */
 
 fmi3Status fmi3EnterStepMode(fmi3Instance c) {
-    return unsupported(c, "fmi3EnterStepMode", "fmi3EnterStepMode (hasEventMode=\"false\": the FMU enters Step Mode "
-                          "at fmi3ExitInitializationMode)");
+    return unsupported(c, "fmi3EnterStepMode", "hasEventMode=\"false\": the FMU enters Step Mode "
+                                               "at fmi3ExitInitializationMode");
 }
 
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
                                     const fmi3Int32 orders[], fmi3Float64 v[], size_t n_values) {
     (void)vr, (void)n, (void)orders, (void)v, (void)n_values;
-    return unsupported(c, "fmi3GetOutputDerivatives", "fmi3GetOutputDerivatives (maxOutputDerivativeOrder is 0)");
+    return unsupported(c, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0");
 }
 
 fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean no_set_state,
@@ -442,5 +442,5 @@ fmi3Status fmi3DoStep(fmi3Instance c, fmi3Float64 t, fmi3Float64 h, fmi3Boolean 
 /* Scheduled Execution */
 fmi3Status fmi3ActivateModelPartition(fmi3Instance c, fmi3ValueReference clock, fmi3Float64 t) {
     (void)clock, (void)t;
-    return unsupported(c, "fmi3ActivateModelPartition", "fmi3ActivateModelPartition (Scheduled Execution)");
+    return unsupported(c, "fmi3ActivateModelPartition", "Scheduled Execution");
 }

@@ -120,7 +120,8 @@ static Status vfail(Instance *inst, int category, const char *fmt, va_list ap) {
     return ST_ERROR;
 }
 
-static Status fail(Instance *inst, int category, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+static Status fail(Instance *inst, int category, const char *fmt, ...)
+    __attribute__((format(printf, 3, 4)));
 
 static Status fail(Instance *inst, int category, const char *fmt, ...) {
     va_list ap;
@@ -267,7 +268,8 @@ static int cvode_rhs(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     if (rc != MODEL_OK) return rc;
     for (int i = 0; i < MODEL.n_states; i++) {
         if (!isfinite(dy[i])) {
-            inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at t = %.9g", i, t);
+            inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at t = %.9g",
+                         i, t);
             return MODEL_RECOVERABLE;
         }
     }
@@ -444,8 +446,9 @@ static Status wrong_mode(Instance *inst) {
     char next[160];
     switch (inst->mode) {
     case MODE_INSTANTIATED:
-        snprintf(next, sizeof next, "%s", v[3] == '3' ? "fmi3EnterInitializationMode first"
-                                                      : "fmi2SetupExperiment and fmi2EnterInitializationMode first");
+        snprintf(next, sizeof next, "%s", strcmp(v, "fmi3") == 0
+                 ? "fmi3EnterInitializationMode first"
+                 : "fmi2SetupExperiment and fmi2EnterInitializationMode first");
         break;
     case MODE_INITIALIZATION: snprintf(next, sizeof next, "%sExitInitializationMode first", v); break;
     case MODE_STEP: snprintf(next, sizeof next, "%sTerminate or %sReset first", v, v); break;
@@ -457,8 +460,10 @@ static Status wrong_mode(Instance *inst) {
     return ST_ERROR;
 }
 
-Status inst_unsupported(Instance *inst, const char *function) {
-    logf_(inst, ST_ERROR, category_name(CAT_UNSUPPORTED), "%s is not supported by %s", function, MODEL.name);
+Status inst_unsupported(Instance *inst, const char *why) {
+    logf_(inst, ST_ERROR, category_name(CAT_UNSUPPORTED), "%s is not supported by %s%s%s%s",
+          inst->function ? inst->function : "this function", MODEL.name, why[0] ? " (" : "", why,
+          why[0] ? ")" : "");
     return ST_ERROR;
 }
 
@@ -468,12 +473,16 @@ Status inst_setup(Instance *inst, int tolerance_defined, double tolerance, doubl
     if (tolerance_defined && !isfinite(tolerance))
         return fail(inst, CAT_BAD_ARGUMENT, "tolerance = %g is not a finite number", tolerance);
     if (tolerance_defined && !(tolerance >= 1e-14 && tolerance <= 1e-2))
-        return fail(inst, CAT_BAD_ARGUMENT, "tolerance = %g is outside the allowed range [1e-14, 1e-2]", tolerance);
-    if (!isfinite(t_start)) return fail(inst, CAT_BAD_ARGUMENT, "startTime = %g is not a finite number", t_start);
+        return fail(inst, CAT_BAD_ARGUMENT, "tolerance = %g is outside the allowed range "
+                    "[1e-14, 1e-2]", tolerance);
+    if (!isfinite(t_start))
+        return fail(inst, CAT_BAD_ARGUMENT, "startTime = %g is not a finite number", t_start);
     if (stop_defined && !isfinite(t_stop))
-        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %g is not a finite number (stopTimeDefined is true)", t_stop);
+        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %g is not a finite number (stopTimeDefined "
+                    "is true)", t_stop);
     if (stop_defined && t_stop < t_start)
-        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %.17g is before startTime = %.17g", t_stop, t_start);
+        return fail(inst, CAT_BAD_ARGUMENT, "stopTime = %.17g is before startTime = %.17g", t_stop,
+                    t_start);
     if (tolerance_defined) {
         inst->tolerance = tolerance;
         inst->tolerance_defined = 1;
@@ -524,7 +533,8 @@ Status inst_exit_initialization(Instance *inst) {
         int flag = cvode_start(inst, inst->time);
         if (flag != CV_SUCCESS) {
             inst->mode = MODE_ERROR;
-            return fail(inst, CAT_SOLVER_FAILURE, "CVODE could not start (flag %d): %s", flag, inst->message);
+            return fail(inst, CAT_SOLVER_FAILURE, "CVODE could not start (flag %d): %s", flag,
+                        inst->message);
         }
     }
     inst->needs_reinit = 0;
@@ -562,8 +572,10 @@ static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
 }
 
 static Status check_arrays(Instance *inst, const void *vr, size_t n, const void *value) {
-    if (n > 0 && !vr) return fail(inst, CAT_BAD_ARGUMENT, "valueReferences is NULL with nValueReferences = %zu", n);
-    if (n > 0 && !value) return fail(inst, CAT_BAD_ARGUMENT, "values is NULL with nValueReferences = %zu", n);
+    if (n > 0 && !vr)
+        return fail(inst, CAT_BAD_ARGUMENT, "valueReferences is NULL with nValueReferences = %zu", n);
+    if (n > 0 && !value)
+        return fail(inst, CAT_BAD_ARGUMENT, "values is NULL with nValueReferences = %zu", n);
     return ST_OK;
 }
 
@@ -638,7 +650,8 @@ static int euler_step(Instance *inst, double t, double dt) {
     if (MODEL.rhs(inst, t, y, dy) != MODEL_OK) return MODEL_ERROR;
     for (int i = 0; i < MODEL.n_states; i++) {
         if (!isfinite(dy[i]))
-            return inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at t = %.9g", i, t);
+            return inst_fail_as(inst, CAT_NON_FINITE, "the derivative of state %d is not finite at "
+                                "t = %.9g", i, t);
     }
     for (int i = 0; i < MODEL.n_states; i++) y[i] += dt * dy[i];
     inst->needs_reinit = 1; /* CVODE restarts from the new state at the next step */

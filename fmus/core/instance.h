@@ -51,8 +51,9 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
 Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double *value);
 Status inst_do_step(Instance *inst, double t, double h);
 
-/* A call the model does not support: logs and returns ST_ERROR. */
-Status inst_unsupported(Instance *inst, const char *function);
+/* The function being executed (inst_call) is not supported: logs "<function> is not
+ * supported by <model> (<why>)" and returns ST_ERROR; why may be "". */
+Status inst_unsupported(Instance *inst, const char *why);
 double inst_time(const Instance *inst);
 Mode inst_mode(const Instance *inst);
 
