@@ -53,6 +53,19 @@ static int initialize(Instance *inst, double t0, double *y0) {
     if (!pose_ok(inst, p, y0, &pose, 1))
         return inst_fail(inst, "start state (x_start, y_start) = (%.9g, %.9g) is outside the "
                          "reachable workspace: %s", y0[0], y0[1], mech_status_text(mech_pose(p, y0, &pose)));
+    /* the minimal form needs a positive definite mass matrix: with every mass and inertia 0
+     * (or a combination that gives no inertia in some direction) the motion is undefined */
+    MechDynamics dyn;
+    mech_dynamics(p, &pose, y0 + 2, &dyn);
+    double det = dyn.M[0][0] * dyn.M[1][1] - dyn.M[0][1] * dyn.M[1][0];
+    double scale = fabs(dyn.M[0][0]) + fabs(dyn.M[1][1]);
+    if (!(dyn.M[0][0] > 0.0 && det > 1e-12 * scale * scale) || !isfinite(dyn.f[0] + dyn.f[1] + dyn.g[0] + dyn.g[1]))
+        return inst_fail(inst, "the mass matrix M_chi = [%.6g %.6g; %.6g %.6g] at the start state is "
+                         "singular: the links' masses and inertias (m_1 = %g, m_2 = %g, m_3_ref = %g, "
+                         "m_4_ref = %g, Jc_1 = %g, Jc_2 = %g, Jc_3_ref = %g, Jc_4_ref = %g) give no "
+                         "inertia in some direction", dyn.M[0][0], dyn.M[0][1], dyn.M[1][0],
+                         dyn.M[1][1], v[VR_M1], v[VR_M2], v[VR_M3_REF], v[VR_M4_REF], v[VR_JC1],
+                         v[VR_JC2], v[VR_JC3_REF], v[VR_JC4_REF]);
     return MODEL_OK;
 }
 
