@@ -728,7 +728,7 @@ static int solve_riccati(Instance *inst, OSData *d, double tol, int max_passes) 
     long total = RICCATI_RHS;
     d->residual = INF;
     double before = INF; /* the residual of the pass before */
-    int stalled = 0;     /* passes in a row that did not halve the residual */
+    int stalled = 0;     /* passes in a row that left the residual as it was */
     for (d->passes = 1; d->passes <= max_passes; d->passes++) {
         long limit = total < PASS_RHS ? total : PASS_RHS;
         int flag = cv_start(d, PB_RICCATI, d->T, PT, 6, 1e-11, atol, 0, limit);
@@ -760,9 +760,6 @@ static int solve_riccati(Instance *inst, OSData *d, double tol, int max_passes) 
                                         d->cv_msg[0] ? d->cv_msg : "no further detail");
             }
             for (int j = 0; j < 6; j++) d->P[k][j] = k == N_ORBIT ? PT[j] : y[j];
-            if (riccati_rhs(d, k * d->h, d->P[k], d->dP[k]) != 0)
-                return inst_fail_as(inst, CAT_DOMAIN_LEFT, "Riccati pass %d: the orbit leaves the domain "
-                                    "N at t = %.6g", d->passes, t);
         }
         total -= limit - d->rhs_left;
         double diff = 0.0, scale = 0.0;
@@ -786,7 +783,7 @@ static int solve_riccati(Instance *inst, OSData *d, double tol, int max_passes) 
                                 "of this orbit cannot be stabilized with these weights", d->residual,
                                 d->passes, w);
         /* stagnation: the passes no longer reduce the residual (rounding at these weights) */
-        stalled = d->residual < 1e-3 && d->residual > 0.5 * before ? stalled + 1 : 0;
+        stalled = d->residual < 1e-3 && d->residual > 0.999 * before ? stalled + 1 : 0;
         if (stalled >= 3)
             return inst_fail_as(inst, CAT_RICCATI, "the backward Riccati passes stagnate at "
                                 "max|P(0) - P(T_q)| / max|P(0)| = %.3g > riccati_tolerance = %.3g after "
@@ -800,6 +797,11 @@ static int solve_riccati(Instance *inst, OSData *d, double tol, int max_passes) 
                                 "slowly for these weights (%s)", RICCATI_RHS, d->passes, d->residual,
                                 tol, w);
     }
+    if (d->passes <= max_passes) /* converged: dP/dt at the nodes, for the interpolation of P */
+        for (int k = 0; k <= N_ORBIT; k++)
+            if (riccati_rhs(d, k * d->h, d->P[k], d->dP[k]) != 0)
+                return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the periodic Riccati solution: the orbit "
+                                    "leaves the domain N at t = %.6g", k * d->h);
     if (d->passes > max_passes) {
         d->passes = max_passes;
         return inst_fail_as(inst, CAT_RICCATI, "the periodic Riccati equation did not converge in "
