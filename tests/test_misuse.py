@@ -20,6 +20,8 @@ NULL arrays, a NULL instance). Classes of cases:
   parallel   8 instances at once, interleaved, and 4 threads: the same results as alone
   cycles     thousands of Reset cycles with failing designs in between
   logging    fmiXSetDebugLogging with known, unknown and NULL categories
+  random     seeded random combinations of 2 to 8 accepted values: the first error names at
+             least one of them
 
 Each batch of cases runs in its own process; a watchdog kills a case that does not finish
 and the batch goes on in a fresh process. Asserted for every FMI call: the process does not
@@ -34,6 +36,7 @@ from __future__ import annotations
 import json
 import math
 import queue
+import random
 import re
 import subprocess
 import sys
@@ -69,6 +72,7 @@ CLASSES = (
     "parallel",
     "cycles",
     "logging",
+    "random",
 )
 # the FMI function names whose FMI 2 and FMI 3 forms differ only by the prefix
 FMI_WORDS = (
@@ -184,6 +188,7 @@ class Case:
     cls: str
     ops: list[dict[str, Any]]
     cause: str | None = None  # the first failing call must name it
+    causes: list[str] = field(default_factory=list)  # ... or at least one of these
     compare: list[tuple[int, int, float]] = field(default_factory=list)  # (op, op, rtol)
     # (op, op, output, rtol): the output is the same in both gets when both succeeded
     conserved: list[tuple[int, int, int, float]] = field(default_factory=list)
@@ -1082,6 +1087,43 @@ def logging_cases(fmu: Fmu) -> list[Case]:
     return c
 
 
+def random_value(rng: random.Random, var: Var) -> float:
+    """An accepted value: anywhere in the range, near the start, or log-uniform to an end."""
+    kind = rng.randrange(4)
+    if kind == 0:
+        x = rng.uniform(var.min, var.max)
+    elif kind == 1:
+        x = var.start + rng.uniform(-0.1, 0.1) * (abs(var.start) or 1e-3)
+    elif kind == 2:
+        x = rng.choice([var.min, var.max])
+    else:  # log-uniform between the start and an end
+        end = rng.choice([var.min, var.max])
+        span = end - var.start
+        x = var.start + span * 10 ** rng.uniform(-6, 0) if span else var.start
+    return min(var.max, max(var.min, x))
+
+
+def random_cases(fmu: Fmu, n: int = 30) -> list[Case]:
+    rng = random.Random(f"{fmu.model}-{fmu.version}")
+    settable = fmu.settable()
+    cases = []
+    for k in range(n):
+        chosen = rng.sample(settable, rng.randint(2, 8))
+        values = {v.name: random_value(rng, v) for v in chosen}
+        ops = [
+            op("instantiate", "ok"),
+            *init(fmu),
+            op("set", "ok", vr=[fmu.vr(x) for x in values], values=list(values.values())),
+            op("exit"),
+            op("get", vr="outputs"),
+            *[op("step", h=fmu.step) for _ in range(3)],
+            op("step", h=fmu.stop - 3 * fmu.step),
+            op("get", vr="outputs"),
+        ]
+        cases.append(Case(f"random/{k}: {values}", "random", ops, causes=list(values)))
+    return cases
+
+
 BUILDERS = {
     "values": value_cases,
     "sequence": sequence_cases,
@@ -1093,6 +1135,7 @@ BUILDERS = {
     "parallel": parallel_cases,
     "cycles": cycle_cases,
     "logging": logging_cases,
+    "random": random_cases,
 }
 
 
@@ -1290,6 +1333,10 @@ def check(fmu: Fmu, case: Case, outcome: Outcome) -> list[str]:
             first_failure_checked = True
             if not names(text, case.cause):
                 problems.append(f"{where}: the first error does not name {case.cause!r}: {text}")
+        if case.causes and not first_failure_checked:
+            first_failure_checked = True
+            if not any(names(text, c) for c in case.causes):
+                problems.append(f"{where}: the first error names none of {case.causes}: {text}")
     for a, b, index, rtol in case.conserved:
         ca, cb = outcome.calls[a], outcome.calls[b]
         assert ca["op"] == cb["op"] == "get", "conserved compares two gets"

@@ -850,6 +850,8 @@ static int initialize(Instance *inst, double t0, double *y0) {
         if (!(d->Q[i] > 0))
             return inst_fail(inst, "%s = %g must be > 0 (Qc positive definite)", qname[i], d->Q[i]);
     if (!(d->Rc > 0)) return inst_fail(inst, "Rc = %g must be > 0", d->Rc);
+    if (v[VR_MAX_PASSES] != floor(v[VR_MAX_PASSES]))
+        return inst_fail(inst, "max_passes = %.10g must be a whole number of passes", v[VR_MAX_PASSES]);
     if (cv_create(d) != 0)
         return inst_fail_as(inst, CAT_OUT_OF_MEMORY, "could not create the CVODE solver (out of memory?)");
 
