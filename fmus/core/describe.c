@@ -213,6 +213,14 @@ static void html(void) {
         puts("</td></tr>");
     }
     puts("</table>");
+    /* every error is logged under one of these (the model description's <LogCategories>) */
+    puts("<h2>Log categories of errors</h2>\n<table>\n<tr><th>category</th><th>cause</th></tr>");
+    for (int id = 0; inst_category(id); id++) {
+        printf("<tr><td class=\"category\"><code>%s</code></td><td>", inst_category(id)->name);
+        xml_text(inst_category(id)->description);
+        puts("</td></tr>");
+    }
+    puts("</table>");
 }
 
 int main(int argc, char **argv) {
