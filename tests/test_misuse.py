@@ -1398,6 +1398,7 @@ def summary(s: Suite) -> dict[str, Any]:
             "hangs": sum(out[c.id].hang for c in cases),
             "problems": sum(len(check(s.fmus[key], c, out[c.id])) for c in cases),
             "max_call_s": round(worst.get("dt", 0.0), 4),
+            "max_call_cpu_s": round(max(call.get("cpu", 0.0) for call in calls), 4),
             "slowest": worst.get("op"),
         }
     return {"seconds": round(s.seconds, 1), "fmus": rows}
