@@ -46,7 +46,12 @@ def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys, monkeypatch):
     assert len(modelica) == 7 and all(0 < r["max_deviation"] < 1e-6 for r in modelica)
     # Ecos, the SSP file and the Jacobi Master run the same System: bitwise equal
     same = [r for r in rows if r["tool"].startswith(("Ecos vs fmpy", "SSP file", "FMI 2"))]
-    assert len(same) == 9 and all(r["max_deviation"] == 0.0 for r in same), same
+    assert len(same) == 9
+    for r in same:
+        # Ecos defines no stopTime: ZeroDynamics then ends each internal step at every
+        # communication point, fmpy's run steps on to the stop time (measured 7e-11)
+        zd = r["tool"] == "Ecos vs fmpy" and r["model"].startswith("ZeroDynamics")
+        assert r["max_deviation"] <= (1e-9 if zd else 0.0), r
     # the Jacobi vs Gauss-Seidel row shows the coupling delay, O(h): 0.054 at h = 1 ms
     info = [r for r in rows if r["passed"] is None]
     assert len(info) == 1 and info[0]["max_deviation"] == pytest.approx(0.0540055, rel=1e-5)

@@ -5,7 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "model.h"
+#include "instance.h"
 
 typedef struct {
     const char *name;
@@ -116,9 +116,14 @@ static void experiment(void) {
            MODEL.default_stop, MODEL.default_tolerance, MODEL.default_step);
 }
 
+/* every category an error can be logged with (instance.c: the core's, then the model's) */
 static void log_categories(void) {
     puts("  <LogCategories>");
-    puts("    <Category name=\"logStatusError\" description=\"errors: rejected values, failed steps\"/>");
+    for (int id = 0; inst_category(id); id++) {
+        printf("    <Category name=\"%s\" description=\"", inst_category(id)->name);
+        xml_text(inst_category(id)->description);
+        puts("\"/>");
+    }
     puts("    <Category name=\"logAll\" description=\"all messages\"/>");
     puts("  </LogCategories>");
 }
@@ -205,6 +210,14 @@ static void html(void) {
         }
         printf("</td><td>%s</td><td>", v->unit);
         xml_text(v->description);
+        puts("</td></tr>");
+    }
+    puts("</table>");
+    /* every error is logged under one of these (the model description's <LogCategories>) */
+    puts("<h2>Log categories of errors</h2>\n<table>\n<tr><th>category</th><th>cause</th></tr>");
+    for (int id = 0; inst_category(id); id++) {
+        printf("<tr><td class=\"category\"><code>%s</code></td><td>", inst_category(id)->name);
+        xml_text(inst_category(id)->description);
         puts("</td></tr>");
     }
     puts("</table>");

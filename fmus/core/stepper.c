@@ -32,6 +32,7 @@ struct Stepper {
     double t_done;      /* end of the last internal step (reported to on_step) */
     double t_begun;     /* its beginning: the dense output covers [t_begun, t_done] */
     long rhs_evals, rhs_budget;
+    int work_limit;     /* the last failure was a work limit */
     long steps;         /* internal steps towards target: the work limits hold per target, also
                          * across the returns at roots on the way */
     double target;
@@ -69,9 +70,10 @@ static void on_error(int code, const char *module, const char *func, char *msg, 
 static int rhs_adapter(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     Stepper *s = user;
     if (++s->rhs_evals > s->rhs_budget) {
-        set_message(s, "work limit: more than %ld right-hand-side evaluations in one step of "
-                    "the importer (the problem is too stiff or too long for this horizon)",
-                    s->rhs_budget);
+        set_message(s, "the work limit of %ld right-hand-side evaluations per communication step "
+                    "was reached at t = %.9g: the motion is too fast or stiff for this step (take "
+                    "shorter communication steps)", s->cfg.max_rhs, t);
+        s->work_limit = 1;
         return -1;
     }
     double *dy = N_VGetArrayPointer(ydot);
@@ -301,6 +303,7 @@ static int report_step(Stepper *s, double t_returned) {
 StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
                               int *which) {
     s->message[0] = '\0';
+    s->work_limit = 0;
     *t_reached = s->t;
     if (t_end == s->t) return STEPPER_REACHED; /* a step below the resolution of t */
     /* one internal step at a time when a callback watches the steps or the target may be
@@ -349,17 +352,25 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
             return STEPPER_REACHED;
         }
         if (++s->steps > s->cfg.max_steps) {
-            set_message(s, "work limit: more than %ld internal steps in one step of the importer",
-                        s->cfg.max_steps);
+            set_message(s, "more than %ld internal steps were needed to reach t = %.9g: the motion "
+                        "is too fast for this communication step", s->cfg.max_steps, t_end);
+            s->work_limit = 1;
             *t_reached = t;
             return STEPPER_FAILED;
         }
         flag = 0;
     }
     *t_reached = t;
+    if (flag == CV_TOO_MUCH_WORK || flag == ARK_TOO_MUCH_WORK) {
+        s->work_limit = 1;
+        set_message(s, "more than %ld internal steps were needed to reach t = %.9g: the motion is "
+                    "too fast for this communication step", s->cfg.max_steps, t_end);
+    }
     if (s->message[0] == '\0') set_message(s, "integrator flag %d", flag);
     return STEPPER_FAILED;
 }
+
+int stepper_work_limit(const Stepper *s) { return s->work_limit; }
 
 void stepper_counts(const Stepper *s, long *rhs_evals, long *steps) {
     *rhs_evals = s->rhs_evals;

@@ -73,8 +73,9 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
                               int *which);
 /* The k-th derivative of the dense output at t within the last internal step. */
 int stepper_dky(Stepper *s, double t, int k, double *out);
-/* Why the last call failed ("" if it did not). */
+/* Why the last call failed ("" if it did not), and whether a work limit was the cause. */
 const char *stepper_message(const Stepper *s);
+int stepper_work_limit(const Stepper *s);
 /* Right-hand-side evaluations and internal steps of the last advance (for the benchmark). */
 void stepper_counts(const Stepper *s, long *rhs_evals, long *steps);
 
