@@ -13,7 +13,6 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-import fmpy
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
@@ -24,7 +23,7 @@ from pipeline.closed_loop import ClosedLoop
 from pipeline.fmu import FMU
 
 RTOL = 1e-10
-HEADERS = Path(fmpy.__file__).parent / "c-code"
+HEADERS = Path(__file__).resolve().parents[1] / "fmus" / "include"  # the vendored FMI headers
 
 
 def assert_same(a: np.ndarray, b: np.ndarray, what: str) -> None:

@@ -5,7 +5,7 @@
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 fmu=${1:-$root/build/fmus/fmi2/OrbitalStabilizer.fmu}
-headers=$("$root/.venv/bin/python" -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))")
+headers=$root/fmus/include
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 gcc -std=c11 -O1 -g -Wall -Wextra -Werror -I"$headers" "$root/fmus/tests/stabilizer_loop.c" -ldl \
