@@ -1,8 +1,9 @@
 # Synergistic structure-control design: one target per study.
 #   make demo     set up (idempotent), build the FMUs, run the main job on its default config
 #   make test     set up, build, run the whole test suite
-# SUNDIALS_DIR=/path/to/sundials uses your own SUNDIALS (>= 6, static libraries) instead of
-# building CVODE into build/sundials.
+# SUNDIALS_DIR=/path/to/sundials uses your own SUNDIALS (>= 6, static CVODE and ARKODE) instead
+# of building them into build/sundials.
+# WINDOWS=0 builds the FMUs for Linux only (no mingw-w64, no Wine; the Windows tests skip).
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -10,7 +11,13 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 SUNDIALS_DIR ?= $(abspath $(BUILD)/sundials)
+SUNDIALS_WIN64_DIR ?= $(abspath $(BUILD)/sundials-win64)
+WINDOWS ?= 1
+WIN64 := $(filter 1 yes true,$(WINDOWS))
 APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind
+# the Windows cross compiler and Wine (64-bit only: wine64 alone runs 64-bit programs in a
+# 64-bit prefix), without their recommendations (the 32-bit Wine and ~80 desktop libraries)
+APT_WINDOWS_PACKAGES := $(if $(WIN64),gcc-mingw-w64-x86-64 wine64)
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
@@ -19,13 +26,21 @@ RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
 setup: system-packages python-env sundials
 
-# Debian packages: compilers, CMake/Ninja for CVODE, valgrind for the leak check, libtbb12
-# for the second co-simulation engine. Skipped when already present.
+# Debian packages: compilers, CMake/Ninja for SUNDIALS, valgrind for the leak check, libtbb12
+# for the second co-simulation engine, mingw-w64 and Wine for the Windows binaries and their
+# test. Skipped when already present.
 system-packages:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	lean=$$(for p in $(APT_WINDOWS_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing$$lean" ]; then \
+	  echo "installing Debian packages:" $$missing $$lean; \
+	  apt-get update -qq; \
+	fi; \
 	if [ -n "$$missing" ]; then \
-	  echo "installing Debian packages: $$missing"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	fi; \
+	if [ -n "$$lean" ]; then \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$lean >/dev/null; \
 	fi
 
 $(VENV)/.installed: pyproject.toml
@@ -36,18 +51,22 @@ $(VENV)/.installed: pyproject.toml
 
 python-env: $(VENV)/.installed
 
+# build/sundials (Linux) and build/sundials-win64 (Windows), unless you bring your own
 sundials: system-packages
-	@if [ "$(SUNDIALS_DIR)" = "$(abspath $(BUILD)/sundials)" ]; then bash tools/build_sundials.sh $(SUNDIALS_DIR); fi
+	@if [ "$(SUNDIALS_DIR)" = "$(abspath $(BUILD)/sundials)" ]; then bash tools/build_sundials.sh $(SUNDIALS_DIR) linux; fi
+	@if [ -n "$(WIN64)" ] && [ "$(SUNDIALS_WIN64_DIR)" = "$(abspath $(BUILD)/sundials-win64)" ]; then \
+	  bash tools/build_sundials.sh $(SUNDIALS_WIN64_DIR) win64; fi
 
 fmus: setup
-	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) OUT=$(abspath $(BUILD)/fmus)
+	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) \
+	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) WINDOWS=$(if $(WIN64),1,0) OUT=$(abspath $(BUILD)/fmus)
 
 demo: fmus
 	$(PY) -m pipeline demo --config configs/demo.toml
 
 test: fmus
 	$(PY) -m ruff check pipeline tests tools
-	$(PY) -m pytest tests
+	SYNERGY_WINDOWS=$(if $(WIN64),1,0) $(PY) -m pytest tests
 
 bench: fmus
 	$(PY) tools/bench.py

@@ -1,0 +1,4 @@
+# What the Mechanism FMU links besides its own model.c and the FMI 2 / FMI 3 glue (paths from fmus/):
+# the shared instance and CVODE stepper, the five-bar kernel (real and complex-step) and the
+# mechanism parameters.
+SOURCES := core/instance.c mechanism/mechanism.c mechanism/mechanism_cs.c models/mechanism_params.c
