@@ -17,13 +17,12 @@ import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
-from fmu_files import BINARY_DIR, MODELS, VERSIONS, built, member
+from fmu_files import BINARY_DIR, MODELS, VERSIONS, built, co_simulation_functions, member
 
 from pipeline.closed_loop import ClosedLoop
 from pipeline.fmu import FMU
 
 RTOL = 1e-10
-HEADERS = Path(__file__).resolve().parents[1] / "fmus" / "include"  # the vendored FMI headers
 
 
 def assert_same(a: np.ndarray, b: np.ndarray, what: str) -> None:
@@ -56,20 +55,6 @@ def test_fmpy_validate_finds_no_problems(name, version):
     assert validate_fmu(str(built(name, version))) == []
 
 
-FMI2_MODEL_EXCHANGE_ONLY = {
-    "fmi2EnterEventMode",
-    "fmi2NewDiscreteStates",
-    "fmi2EnterContinuousTimeMode",
-    "fmi2CompletedIntegratorStep",
-    "fmi2SetTime",
-    "fmi2SetContinuousStates",
-    "fmi2GetDerivatives",
-    "fmi2GetEventIndicators",
-    "fmi2GetContinuousStates",
-    "fmi2GetNominalsOfContinuousStates",
-}
-
-
 def exported(name: str, version: int) -> tuple[set[str], str]:
     with tempfile.TemporaryDirectory() as tmp:
         so = Path(tmp) / f"{name}.so"
@@ -84,13 +69,7 @@ def exported(name: str, version: int) -> tuple[set[str], str]:
 @pytest.mark.parametrize("version", VERSIONS)
 @pytest.mark.parametrize("name", MODELS)
 def test_exports_exactly_the_fmi_functions_and_links_only_libc_libm(name, version):
-    header = (HEADERS / f"fmi{version}Functions.h").read_text()
-    declared = set(
-        re.findall(rf"FMI{version}_Export\s+fmi{version}\w+TYPE\s+(fmi{version}\w+);", header)
-    )
-    assert len(declared) > 40  # the header parsed: FMI 2 declares 44 functions, FMI 3 75
-    if version == 2:  # FMI 2: a Co-Simulation FMU exports the common and the CS functions
-        declared -= FMI2_MODEL_EXCHANGE_ONLY
+    declared = co_simulation_functions(version)
     symbols, ldd = exported(name, version)
     assert symbols == declared, symbols ^ declared
     libraries = {line.split()[0] for line in ldd.splitlines() if line.strip()}

@@ -1,0 +1,308 @@
+"""One archive per FMU for Linux and 64-bit Windows, and the Windows binaries run, not only built.
+
+`make fmus` puts a Linux shared object and a Windows DLL (Debian's mingw-w64, the same C
+flags and SUNDIALS configuration) into every archive. Here:
+
+* the archive holds exactly binaries/linux64 + win64 (FMI 2) or x86_64-linux + x86_64-windows
+  (FMI 3), and fmpy sees both platforms (`fmpy validate` runs on every archive in test_fmi3.py);
+* each DLL imports only Windows system DLLs (no libgcc or winpthread beside it) and exports
+  exactly the fmi2* / fmi3* functions (the mingw objdump);
+* fmus/tests/fmi_run.c, cross-compiled for Windows, runs each FMU's Windows binary under Wine
+  (one 64-bit prefix per test session, in a temporary folder): the default experiment, a bad
+  parameter, the default experiment again after Reset. The same driver compiled for Linux runs
+  the Linux binary, and reproduces fmpy's reference result of the archive bitwise.
+
+Windows against Linux, max |difference| / peak |value| of each output: 1e-12 (every output of
+Mechanism, OrbitalStabilizer's control law and Riccati solution, the closed-form outputs),
+except the outputs that CVODE integrates with adaptive steps in ZeroDynamics and the Floquet
+multipliers of OrbitalStabilizer (from its monodromy integration): 1e-7. mingw-w64's libm
+rounds atan2 and pow differently from glibc's in the last bit for ~0.1 % of arguments, and
+CVODE's step-size and order choices at rtol 1e-10 turn one such bit into ~1e-8: flipping the
+last bit of 0.1 % of atan2 or pow results on Linux alone moves ZeroDynamics' energy by 1.3e-8.
+Measured (FMI 2 = FMI 3): Mechanism 9.4e-15, ZeroDynamics 1.4e-8 (energy; J1 3.2e-9),
+OrbitalStabilizer 1.1e-13 (P) and 6.8e-10 (the Floquet multipliers).
+
+Skipped with their reason: the Wine runs where Wine is not installed; every Windows check when
+the FMUs were built for Linux only (`make test WINDOWS=0` sets SYNERGY_WINDOWS=0).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import shutil
+import subprocess
+import zipfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmu_files import (
+    BINARY_DIR,
+    HEADERS,
+    MODELS,
+    VERSIONS,
+    WINDOWS_BINARY_DIR,
+    built,
+    co_simulation_functions,
+)
+
+from pipeline.paths import FMU_DIR
+
+WINDOWS_BUILT = os.environ.get("SYNERGY_WINDOWS", "1") not in ("0", "no", "false")
+windows_only = pytest.mark.skipif(
+    not WINDOWS_BUILT, reason="the FMUs were built for Linux only (WINDOWS=0): no Windows binaries"
+)
+DRIVER = FMU_DIR / "bin" / "fmi_run"
+WINDOWS_DRIVER = FMU_DIR / "bin" / "fmi_run.exe"
+OBJDUMP = "x86_64-w64-mingw32-objdump"
+BAD = ("k_b", -0.1, "k_b = -0.1 is outside the allowed range [0, 1000] N.m/rad")
+# what a Windows DLL may import: the system DLLs present on every Windows
+SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "user32.dll", "advapi32.dll"}
+
+PLATFORM_RTOL = 1e-12
+# integrated with adaptive steps whose choice depends on the last bit of libm's atan2 and pow
+LIBM_SENSITIVE_RTOL = 1e-7
+LIBM_SENSITIVE = {
+    "ZeroDynamics": {"x", "xdot", "tau", "accuracy", "energy", "J1", "J2"},
+    "OrbitalStabilizer": {
+        "floquet_1_re",
+        "floquet_1_im",
+        "floquet_2_re",
+        "floquet_2_im",
+        "floquet_3_re",
+        "floquet_3_im",
+        "floquet_max_abs",
+    },
+}
+# a residual is measured against what it is the residual of: |P(T) - P(0)| against P
+SCALE_OF = {"riccati_residual": "P0_22"}
+
+
+def run(command: list[str], env: dict[str, str] | None = None) -> dict:
+    """Run the driver (Linux, or Windows under Wine) and parse its JSON."""
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300, env=env)
+    assert done.returncode == 0, f"{command} failed ({done.returncode}): {done.stderr[-2000:]}"
+    return json.loads(done.stdout)
+
+
+@dataclass
+class Wine:
+    exe: str
+    env: dict[str, str]
+
+    def run(self, program: Path, *args: str) -> dict:
+        return run([self.exe, str(program), *args], self.env)
+
+
+def find_wine() -> str | None:
+    for name in ("wine64", "wine"):
+        if path := shutil.which(name):
+            return path
+    debian = Path("/usr/lib/wine/wine64")  # Debian's wine64 without the `wine` wrapper package
+    return str(debian) if debian.is_file() else None
+
+
+@pytest.fixture(scope="session")
+def wine(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Wine]:
+    """Wine with a fresh 64-bit prefix for this session (created once: ~7 s), stopped after."""
+    if not WINDOWS_BUILT:
+        pytest.skip("the FMUs were built for Linux only (WINDOWS=0): no Windows binaries")
+    exe = find_wine()
+    if exe is None:
+        pytest.skip(
+            "Wine is not installed, so the Windows binaries are built and inspected but not run "
+            "(Debian: apt-get install --no-install-recommends wine64, as make setup does)"
+        )
+    prefix = tmp_path_factory.mktemp("wineprefix")
+    env = dict(
+        os.environ,
+        WINEPREFIX=str(prefix),
+        WINEARCH="win64",
+        WINEDEBUG="-all",
+        WINEDLLOVERRIDES="mscoree,mshtml=",  # no Mono or Gecko installer prompts
+    )
+    # one persistent wineserver for the session, detached from our pipes (a server started by
+    # a captured run would hold its pipes open, and the run would wait for the server to quit)
+    server = shutil.which("wineserver") or str(Path(exe).with_name("wineserver"))
+    quiet = dict(stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run([server, "-p"], env=env, timeout=60, check=True, **quiet)
+    try:
+        boot = subprocess.run([exe, "wineboot", "--init"], env=env, timeout=300, **quiet)
+        assert boot.returncode == 0, f"wineboot --init failed ({boot.returncode})"
+        yield Wine(exe, env)
+    finally:
+        # stop this prefix's wineserver (keyed by WINEPREFIX: no other Wine is touched)
+        subprocess.run([server, "-k"], env=env, timeout=60, **quiet)
+
+
+@pytest.fixture(scope="session")
+def unzipped(tmp_path_factory: pytest.TempPathFactory) -> dict[tuple[str, int], Path]:
+    out = {}
+    for name in MODELS:
+        for version in VERSIONS:
+            folder = tmp_path_factory.mktemp(f"{name}{version}")
+            zipfile.ZipFile(built(name, version)).extractall(folder)
+            out[name, version] = folder
+    return out
+
+
+@pytest.fixture(scope="session")
+def linux_runs(unzipped) -> dict[tuple[str, int], dict]:
+    assert DRIVER.is_file(), f"{DRIVER} is missing: build with `make fmus`"
+    bad = f"{BAD[0]}={BAD[1]}"
+    return {key: run([str(DRIVER), str(folder), bad]) for key, folder in unzipped.items()}
+
+
+@pytest.fixture(scope="session")
+def windows_runs(wine, unzipped) -> dict[tuple[str, int], dict]:
+    assert WINDOWS_DRIVER.is_file(), f"{WINDOWS_DRIVER} is missing: build with `make fmus`"
+    # Wine maps the Unix root to drive Z:
+    return {
+        key: wine.run(WINDOWS_DRIVER, "Z:" + str(folder).replace("/", "\\"), f"{BAD[0]}={BAD[1]}")
+        for key, folder in unzipped.items()
+    }
+
+
+CASES = [(name, version) for name in MODELS for version in VERSIONS]
+IDS = [f"{name}-fmi{version}" for name, version in CASES]
+
+
+# ------------------------------------------------------------------ the archives
+
+
+@windows_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_archive_holds_the_linux_and_the_windows_binary(name, version):
+    path = built(name, version)
+    binaries = sorted(n for n in zipfile.ZipFile(path).namelist() if n.startswith("binaries/"))
+    linux, windows = BINARY_DIR[version], WINDOWS_BINARY_DIR[version]
+    assert [n for n in binaries if not n.endswith("/")] == [
+        f"binaries/{linux}/{name}.so",
+        f"binaries/{windows}/{name}.dll",
+    ], binaries
+    assert sorted(fmpy.supported_platforms(str(path))) == ["linux64", "win64"]
+
+
+def dll_table(name: str, version: int, tmp_path: Path) -> str:
+    dll = tmp_path / f"{name}.dll"
+    dll.write_bytes(
+        zipfile.ZipFile(built(name, version)).read(
+            f"binaries/{WINDOWS_BINARY_DIR[version]}/{name}.dll"
+        )
+    )
+    assert shutil.which(OBJDUMP), f"{OBJDUMP} is missing: install gcc-mingw-w64-x86-64"
+    return subprocess.run(
+        [OBJDUMP, "-p", str(dll)], capture_output=True, text=True, check=True
+    ).stdout
+
+
+@windows_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_windows_dll_is_self_contained_and_exports_only_fmi_functions(name, version, tmp_path):
+    table = dll_table(name, version, tmp_path)
+    assert "file format pei-x86-64" in table
+    imports = {
+        line.split(":", 1)[1].strip().lower() for line in table.splitlines() if "DLL Name:" in line
+    }
+    assert imports and imports <= SYSTEM_DLLS, imports - SYSTEM_DLLS  # no libgcc_s, no winpthread
+    names = table.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
+    exported = {line.split("]")[-1].strip() for line in names.splitlines() if "]" in line}
+    assert exported == co_simulation_functions(version), exported ^ co_simulation_functions(version)
+
+
+# ------------------------------------------------------------------ the runs
+
+
+def reference_csv(folder: Path, name: str) -> tuple[list[str], np.ndarray]:
+    with open(folder / "documentation" / f"{name}_ref.csv", newline="") as f:
+        rows = list(csv.reader(f))
+    return rows[0], np.array(rows[1:], dtype=float)
+
+
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_linux_driver_reproduces_fmpys_reference_result(name, version, unzipped, linux_runs):
+    """fmi_run.c drives an FMU exactly as fmpy's simulate_fmu: the archive's reference CSV
+    (fmpy, at build time) bitwise, every output, every communication point."""
+    result = linux_runs[name, version]
+    assert result["fmi"] == version and result["model"] == name and result["status"] == 0
+    assert result["binary"] == f"binaries/{BINARY_DIR[version]}/{name}.so"
+    names, reference = reference_csv(unzipped[name, version], name)
+    rows = np.array(result["rows"], dtype=float)
+    assert result["names"] == names and rows.shape == reference.shape and len(rows) > 100
+    assert np.array_equal(rows, reference), np.max(np.abs(rows - reference))
+
+
+def deviations(linux: dict, windows: dict) -> dict[str, float]:
+    """max |windows - linux| / peak |linux| of every output (0 where both are 0)."""
+    a, b = np.array(linux["rows"], dtype=float), np.array(windows["rows"], dtype=float)
+    peak = np.max(np.abs(a), axis=0)
+    index = {n: i for i, n in enumerate(linux["names"])}
+    out = {}
+    for n, i in index.items():
+        scale = peak[index[SCALE_OF[n]]] if n in SCALE_OF and SCALE_OF[n] in index else peak[i]
+        diff = float(np.max(np.abs(a[:, i] - b[:, i])))
+        out[n] = diff / scale if diff > 0 else 0.0
+    return out
+
+
+@windows_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_windows_binary_under_wine_matches_the_linux_binary(
+    name, version, linux_runs, windows_runs
+):
+    linux, windows = linux_runs[name, version], windows_runs[name, version]
+    assert windows["binary"] == f"binaries/{WINDOWS_BINARY_DIR[version]}/{name}.dll"
+    assert windows["status"] == linux["status"] == 0
+    assert windows["names"] == linux["names"] and len(windows["rows"]) == len(linux["rows"])
+    times = [row[0] for row in linux["rows"]]
+    assert [row[0] for row in windows["rows"]] == times  # the same communication points
+    sensitive = LIBM_SENSITIVE.get(name, set())
+    assert sensitive <= set(linux["names"])
+    dev = deviations(linux, windows)
+    too_far = {
+        n: d
+        for n, d in dev.items()
+        if d > (LIBM_SENSITIVE_RTOL if n in sensitive else PLATFORM_RTOL)
+    }
+    worst = max(dev, key=dev.__getitem__)
+    assert not too_far, f"beyond tolerance: {too_far} (worst {worst}: {dev[worst]:.2e})"
+
+
+@windows_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_bad_parameter_is_the_same_fmi_error_on_windows(name, version, linux_runs, windows_runs):
+    """k_b = -0.1 in Initialization Mode: fmiError and the same message on both platforms,
+    and the FMU runs again after Reset, bitwise as before."""
+    linux, windows = linux_runs[name, version], windows_runs[name, version]
+    for result in (linux, windows):
+        assert result["bad"]["name"] == BAD[0] and result["bad"]["value"] == BAD[1]
+        assert result["bad"]["status"] == 3  # fmi2Error, fmi3Error
+        assert result["bad"]["messages"] == [BAD[2]]
+        assert result["rerun_status"] == 0 and result["rerun_identical"] is True
+
+
+# ------------------------------------------------------------------ the FMI headers
+
+
+def test_vendored_fmi_headers_are_the_official_ones():
+    """fmus/include holds the standard's headers as fmpy 0.3.32 ships them, with the licence."""
+    fmpy_headers = Path(fmpy.__file__).parent / "c-code"
+    vendored = sorted(p.name for p in HEADERS.glob("*.h"))
+    assert vendored == [
+        "fmi2FunctionTypes.h",
+        "fmi2Functions.h",
+        "fmi2TypesPlatform.h",
+        "fmi3FunctionTypes.h",
+        "fmi3Functions.h",
+        "fmi3PlatformTypes.h",
+    ]
+    assert fmpy.__version__ == "0.3.32"
+    for header in vendored:
+        assert (HEADERS / header).read_bytes() == (fmpy_headers / header).read_bytes(), header
+    licence = (HEADERS / "LICENSE.txt").read_text()
+    assert 'Modelica Association Project "FMI"' in licence and "BSD 2-Clause" in licence
