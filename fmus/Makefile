@@ -35,13 +35,12 @@ CPPFLAGS += -I$(FMI_HEADERS) -I$(SUNDIALS_DIR)/include
 LDLIBS := $(SUNDIALS_LIBS) -lm
 
 # Windows: the same C flags; -static links libgcc (and any other runtime library) into the
-# DLL, -s drops the debug sections of mingw's static runtime, --no-insert-timestamp makes
-# the DLL reproducible.
+# DLL, -s drops the debug sections of mingw's static runtime; no timestamp and a fixed
+# preferred image base (not one hashed from the output path) make the DLL reproducible.
 WIN64_CC ?= x86_64-w64-mingw32-gcc
-WIN64_OBJDUMP ?= x86_64-w64-mingw32-objdump
 WIN64_SUNDIALS_LIBS := $(call sundials_libs,$(SUNDIALS_WIN64_DIR))
 WIN64_CPPFLAGS := -I$(FMI_HEADERS) -I$(SUNDIALS_WIN64_DIR)/include
-WIN64_LDFLAGS := -shared -static -s -Wl,--exclude-libs,ALL -Wl,--no-insert-timestamp
+WIN64_LDFLAGS := -shared -static -s -Wl,--exclude-libs,ALL -Wl,--no-insert-timestamp -Wl,--disable-auto-image-base
 WIN64_LDLIBS := $(WIN64_SUNDIALS_LIBS) -lm
 
 HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h $(FMI_HEADERS)/*.h)
