@@ -3,7 +3,8 @@
 #   make test     set up, build, run the whole test suite
 # SUNDIALS_DIR=/path/to/sundials uses your own SUNDIALS (>= 6, static CVODE and ARKODE) instead
 # of building them into build/sundials.
-# WINDOWS=0 builds the FMUs for Linux only (no mingw-w64, no Wine; the Windows tests skip).
+# WINDOWS=0 leaves the Windows binaries out of the FMUs (no mingw-w64, no Wine; the Windows
+# tests skip), MACOS=0 the macOS ones (no zig); WINDOWS=0 MACOS=0 builds Linux only.
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -12,8 +13,11 @@ PY := $(VENV)/bin/python
 BUILD := build
 SUNDIALS_DIR ?= $(abspath $(BUILD)/sundials)
 SUNDIALS_WIN64_DIR ?= $(abspath $(BUILD)/sundials-win64)
+SUNDIALS_MACOS_PREFIX ?= $(abspath $(BUILD)/sundials-macos)
 WINDOWS ?= 1
+MACOS ?= 1
 WIN64 := $(filter 1 yes true,$(WINDOWS))
+MAC := $(filter 1 yes true,$(MACOS))
 APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind
 # the Windows cross compiler and Wine (64-bit only: wine64 alone runs 64-bit programs in a
 # 64-bit prefix), without their recommendations (the 32-bit Wine and ~80 desktop libraries)
@@ -49,24 +53,36 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e '.[dev,dask]'
 	touch $@
 
-python-env: $(VENV)/.installed
+# zig's C compiler for the macOS binaries (the ziglang wheel: zig itself, from PyPI)
+$(VENV)/.installed-macos: $(VENV)/.installed
+	$(PY) -m pip install -q -e '.[macos]'
+	touch $@
 
-# build/sundials (Linux) and build/sundials-win64 (Windows), unless you bring your own
-sundials: system-packages
+python-env: $(VENV)/.installed $(if $(MAC),$(VENV)/.installed-macos)
+
+# build/sundials (Linux), build/sundials-win64 (Windows), build/sundials-macos-{x86_64,aarch64}
+# (macOS), unless you bring your own
+sundials: system-packages python-env
 	@if [ "$(SUNDIALS_DIR)" = "$(abspath $(BUILD)/sundials)" ]; then bash tools/build_sundials.sh $(SUNDIALS_DIR) linux; fi
 	@if [ -n "$(WIN64)" ] && [ "$(SUNDIALS_WIN64_DIR)" = "$(abspath $(BUILD)/sundials-win64)" ]; then \
 	  bash tools/build_sundials.sh $(SUNDIALS_WIN64_DIR) win64; fi
+	@if [ -n "$(MAC)" ] && [ "$(SUNDIALS_MACOS_PREFIX)" = "$(abspath $(BUILD)/sundials-macos)" ]; then \
+	  export ZIG=$$($(PY) -c "import os, ziglang; print(os.path.join(os.path.dirname(ziglang.__file__), 'zig'))") \
+	    ZIG_GLOBAL_CACHE_DIR=$(abspath $(BUILD))/zig-cache ZIG_LOCAL_CACHE_DIR=$(abspath $(BUILD))/zig-cache; \
+	  for arch in x86_64 aarch64; do \
+	    bash tools/build_sundials.sh $(SUNDIALS_MACOS_PREFIX)-$$arch macos-$$arch || exit 1; done; fi
 
 fmus: setup
 	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) \
-	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) WINDOWS=$(if $(WIN64),1,0) OUT=$(abspath $(BUILD)/fmus)
+	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) SUNDIALS_MACOS_PREFIX=$(SUNDIALS_MACOS_PREFIX) \
+	  WINDOWS=$(if $(WIN64),1,0) MACOS=$(if $(MAC),1,0) OUT=$(abspath $(BUILD)/fmus)
 
 demo: fmus
 	$(PY) -m pipeline demo --config configs/demo.toml
 
 test: fmus
 	$(PY) -m ruff check pipeline tests tools
-	SYNERGY_WINDOWS=$(if $(WIN64),1,0) $(PY) -m pytest tests
+	SYNERGY_WINDOWS=$(if $(WIN64),1,0) SYNERGY_MACOS=$(if $(MAC),1,0) $(PY) -m pytest tests
 
 bench: fmus
 	$(PY) tools/bench.py

@@ -1,25 +1,32 @@
 # Builds every FMU in models/ as FMI 2.0 and FMI 3.0 Co-Simulation (.fmu in $(OUT)/fmi2, $(OUT)/fmi3),
-# each archive with a Linux and a 64-bit Windows binary:
-#   make -C fmus                      with SUNDIALS from ../build/sundials and ../build/sundials-win64
-#                                     (tools/build_sundials.sh PREFIX linux|win64)
-#   make -C fmus WINDOWS=0            Linux only (no mingw-w64 needed)
+# each archive with the binaries of every platform:
+#   Linux x86_64      gcc                       binaries/linux64,  binaries/x86_64-linux
+#   Windows x86_64    Debian's mingw-w64 gcc    binaries/win64,    binaries/x86_64-windows
+#   macOS (11+)       zig cc (PyPI's ziglang)   binaries/darwin64 (x86_64 + arm64 in one file),
+#                                               binaries/x86_64-darwin, binaries/aarch64-darwin
+#   make -C fmus                      with SUNDIALS from ../build/sundials* (tools/build_sundials.sh)
+#   make -C fmus WINDOWS=0 MACOS=0    Linux only (no mingw-w64, no zig needed)
 #   make -C fmus SUNDIALS_DIR=/opt/sundials   with your own SUNDIALS >= 6 (static CVODE and ARKODE)
-# The shared objects and DLLs link SUNDIALS statically and export only the fmi2* (fmi3*)
-# functions; the DLLs (Debian's mingw-w64, the same C flags) also link libgcc statically and
-# import only Windows system DLLs (KERNEL32, msvcrt).
+# Every binary links SUNDIALS statically and exports only the fmi2* (fmi3*) functions; the
+# DLLs also link libgcc statically and import only Windows system DLLs (KERNEL32, msvcrt), the
+# dylibs link only libSystem. The C flags are the same for every platform.
 # Each model lists what it links in models/<Name>/sources.mk (SOURCES := ..., paths from here),
 # besides its own model.c and the FMI glue.
-# Each FMU carries documentation/index.html and documentation/<Name>_ref.csv, the default
-# experiment's outputs simulated with fmpy at build time (tools/make_reference.py).
+# Each FMU carries documentation/index.html (with the platforms and how each is tested) and
+# documentation/<Name>_ref.csv, the default experiment's outputs simulated with fmpy at build
+# time (tools/make_reference.py).
 
 PYTHON ?= ../.venv/bin/python
 BUILD ?= ../build
 SUNDIALS_DIR ?= $(BUILD)/sundials
 SUNDIALS_WIN64_DIR ?= $(BUILD)/sundials-win64
+SUNDIALS_MACOS_PREFIX ?= $(BUILD)/sundials-macos
 OUT ?= $(BUILD)/fmus
 WINDOWS ?= 1
+MACOS ?= 1
 MODELS := $(patsubst models/%/model.c,%,$(wildcard models/*/model.c))
 WIN64 := $(filter 1 yes true,$(WINDOWS))
+MAC := $(filter 1 yes true,$(MACOS))
 
 # the FMI 2.0 / 3.0 headers of the standard, vendored (include/README.md)
 FMI_HEADERS := include
@@ -27,6 +34,9 @@ SUNDIALS_COMPONENTS := cvode arkode nvecserial sunmatrixdense sunlinsoldense sun
 sundials_libs = $(foreach l,$(SUNDIALS_COMPONENTS),\
   $(firstword $(wildcard $(1)/lib/libsundials_$(l).a $(1)/lib64/libsundials_$(l).a)))
 SUNDIALS_LIBS := $(call sundials_libs,$(SUNDIALS_DIR))
+# $(call check_sundials,libraries,what,hint): a recipe line that fails unless both integrators are there
+check_sundials = @test -n "$(filter %cvode.a,$(1))" -a -n "$(filter %arkode.a,$(1))" || \
+  { echo "no static CVODE and ARKODE in $(2) ($(3))"; exit 1; }
 
 CC ?= gcc
 CFLAGS ?= -O2
@@ -43,9 +53,23 @@ WIN64_CPPFLAGS := -I$(FMI_HEADERS) -I$(SUNDIALS_WIN64_DIR)/include
 WIN64_LDFLAGS := -shared -static -s -Wl,--exclude-libs,ALL -Wl,--no-insert-timestamp -Wl,--disable-auto-image-base
 WIN64_LDLIBS := $(WIN64_SUNDIALS_LIBS) -lm
 
+# macOS: zig's clang for x86_64 and arm64, macOS 11 and later, the same C flags; -s drops the
+# debug map (object paths), the install name is the FMU's file name. zig ad-hoc signs the
+# arm64 dylibs, as macOS requires. Built and inspected here, never run.
+MAC_ARCHS := x86_64 aarch64
+MACOS_MIN := 11.0
+ifeq ($(origin ZIG),undefined)
+ZIG := $(if $(MAC),$(shell $(PYTHON) -c "import os, ziglang; print(os.path.join(os.path.dirname(ziglang.__file__), 'zig'))" 2>/dev/null))
+endif
+export ZIG_GLOBAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
+export ZIG_LOCAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
+mac_cc = $(ZIG) cc -target $(1)-macos.$(MACOS_MIN)
+mac_libs = $(call sundials_libs,$(SUNDIALS_MACOS_PREFIX)-$(1))
+
 HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h $(FMI_HEADERS)/*.h)
 OBJ := $(OUT)/obj
 WOBJ := $(OUT)/obj-win64
+MOBJ := $(OUT)/obj-macos
 
 # models/<Name>/sources.mk sets SOURCES; SOURCES.<Name> keeps it
 define read_sources
@@ -57,23 +81,29 @@ endef
 $(foreach m,$(MODELS),$(eval $(call read_sources,$(m))))
 objects = $(patsubst %.c,$(1)/%.o,$(2))
 
-# the platforms in the archives; a change of WINDOWS repackages every FMU
-PLATFORMS := linux $(if $(WIN64),win64)
+# the platforms in the archives; a change of WINDOWS or MACOS repackages every FMU
+PLATFORMS := linux $(if $(WIN64),win64) $(if $(MAC),macos)
 PLATFORMS_STAMP := $(OBJ)/platforms
 $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) || echo "$(PLATFORMS)" > $(PLATFORMS_STAMP)))
 
-.PHONY: all clean check-sundials check-win64
+.PHONY: all clean check-sundials check-win64 check-macos
 .SECONDARY:
-all: check-sundials $(if $(WIN64),check-win64) \
+.DELETE_ON_ERROR:
+all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
   $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
   $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
 
 check-sundials:
-	@test -n "$(filter %cvode.a,$(SUNDIALS_LIBS))" -a -n "$(filter %arkode.a,$(SUNDIALS_LIBS))" || { echo "no static CVODE and ARKODE in SUNDIALS_DIR=$(SUNDIALS_DIR) (run tools/build_sundials.sh or set SUNDIALS_DIR)"; exit 1; }
+	$(call check_sundials,$(SUNDIALS_LIBS),SUNDIALS_DIR=$(SUNDIALS_DIR),run tools/build_sundials.sh or set SUNDIALS_DIR)
 
 check-win64:
-	@command -v $(WIN64_CC) >/dev/null || { echo "$(WIN64_CC) not found: the FMUs carry a Windows binary by default. Install gcc-mingw-w64-x86-64 (make setup does), or build Linux only with WINDOWS=0"; exit 1; }
-	@test -n "$(filter %cvode.a,$(WIN64_SUNDIALS_LIBS))" -a -n "$(filter %arkode.a,$(WIN64_SUNDIALS_LIBS))" || { echo "no static Windows CVODE and ARKODE in SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) (run tools/build_sundials.sh PREFIX win64, or build Linux only with WINDOWS=0)"; exit 1; }
+	@command -v $(WIN64_CC) >/dev/null || { echo "$(WIN64_CC) not found: the FMUs carry a Windows binary by default. Install gcc-mingw-w64-x86-64 (make setup does), or build without Windows with WINDOWS=0"; exit 1; }
+	$(call check_sundials,$(WIN64_SUNDIALS_LIBS),SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR),run tools/build_sundials.sh PREFIX win64 or build with WINDOWS=0)
+
+check-macos:
+	@test -x "$(ZIG)" || { echo "no zig (ZIG=$(ZIG)): the FMUs carry macOS binaries by default. pip install ziglang (make setup does), or build without macOS with MACOS=0"; exit 1; }
+	$(call check_sundials,$(call mac_libs,x86_64),$(SUNDIALS_MACOS_PREFIX)-x86_64,run tools/build_sundials.sh PREFIX macos-x86_64 or build with MACOS=0)
+	$(call check_sundials,$(call mac_libs,aarch64),$(SUNDIALS_MACOS_PREFIX)-aarch64,run tools/build_sundials.sh PREFIX macos-aarch64 or build with MACOS=0)
 
 $(OBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
@@ -83,7 +113,15 @@ $(WOBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
 	$(WIN64_CC) $(WIN64_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
-# $(call model_rules,Name): the model description writer, the shared objects and the DLLs
+# $(call mac_rules,arch)
+define mac_rules
+$(MOBJ)-$(1)/%.o: %.c $(HEADERS)
+	@mkdir -p $$(dir $$@)
+	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
+endef
+$(foreach a,$(MAC_ARCHS),$(eval $(call mac_rules,$(a))))
+
+# $(call model_rules,Name): the model description writer, and every binary of the model
 define model_rules
 # model description and documentation table come from the model's own variable table
 $(OBJ)/$(1)/describe: $(call objects,$(OBJ),models/$(1)/model.c core/describe.c $(SOURCES.$(1))) $(SUNDIALS_LIBS)
@@ -97,30 +135,52 @@ $(OBJ)/$(1)/fmi%.so: $(call objects,$(OBJ),models/$(1)/model.c core/fmi%_glue.c 
 $(WOBJ)/$(1)/fmi%.dll: $(call objects,$(WOBJ),models/$(1)/model.c core/fmi%_glue.c $(SOURCES.$(1))) $(WIN64_SUNDIALS_LIBS)
 	@mkdir -p $$(dir $$@)
 	$$(WIN64_CC) $$(WIN64_LDFLAGS) $$(filter %.o,$$^) $$(WIN64_LDLIBS) -o $$@
+
+$(foreach a,$(MAC_ARCHS),
+$(MOBJ)-$(a)/$(1)/fmi%.dylib: $(call objects,$(MOBJ)-$(a),models/$(1)/model.c core/fmi%_glue.c $(SOURCES.$(1))) $(call mac_libs,$(a))
+	@mkdir -p $$(dir $$@)
+	$$(call mac_cc,$(a)) -shared -s -Wl,-install_name,@rpath/$(1).dylib $$(filter %.o,$$^) $$(call mac_libs,$(a)) -lm -o $$@
+)
+
+# FMI 2 has one macOS folder, darwin64: both architectures in one universal file
+$(MOBJ)/$(1)/fmi2.dylib: $(foreach a,$(MAC_ARCHS),$(MOBJ)-$(a)/$(1)/fmi2.dylib) ../tools/lipo.py
+	@mkdir -p $$(dir $$@)
+	$$(PYTHON) ../tools/lipo.py $$@ $$(filter %.dylib,$$^)
+
+$(OUT)/fmi2/$(1).fmu: $(foreach b,$(call binaries2,$(1)),$(firstword $(subst =, ,$(b)))) $(PACKAGE_DEPS.$(1))
+	$$(call package,2,$(1))
+
+$(OUT)/fmi3/$(1).fmu: $(foreach b,$(call binaries3,$(1)),$(firstword $(subst =, ,$(b)))) $(PACKAGE_DEPS.$(1))
+	$$(call package,3,$(1))
 endef
-$(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
+
+# what goes into binaries/ of the archive: built file=folder/file name
+binaries2 = $(OBJ)/$(1)/fmi2.so=linux64/$(1).so \
+  $(if $(WIN64),$(WOBJ)/$(1)/fmi2.dll=win64/$(1).dll) \
+  $(if $(MAC),$(MOBJ)/$(1)/fmi2.dylib=darwin64/$(1).dylib)
+binaries3 = $(OBJ)/$(1)/fmi3.so=x86_64-linux/$(1).so \
+  $(if $(WIN64),$(WOBJ)/$(1)/fmi3.dll=x86_64-windows/$(1).dll) \
+  $(if $(MAC),$(foreach a,$(MAC_ARCHS),$(MOBJ)-$(a)/$(1)/fmi3.dylib=$(a)-darwin/$(1).dylib))
+$(foreach m,$(MODELS),$(eval PACKAGE_DEPS.$(m) := $(OBJ)/$(m)/describe models/$(m)/documentation.html \
+  ../tools/make_reference.py ../tools/make_documentation.py $(PLATFORMS_STAMP)))
+
+# $(call stage_binary,binaries folder,built file folder/name): one shell command
+stage_binary = mkdir -p $(dir $(1)/$(word 2,$(2))) && cp $(word 1,$(2)) $(1)/$(word 2,$(2));
 
 # stage<v>/ is the FMU's tree; it is zipped once without the reference result, simulated,
 # and zipped again with documentation/<Name>_ref.csv
-# $(call package,version,Linux binary folder,Windows binary folder,model)
+# $(call package,version,model)
 define package
-	@rm -rf $(OBJ)/$(4)/stage$(1) && mkdir -p $(OBJ)/$(4)/stage$(1)/binaries/$(2) $(OBJ)/$(4)/stage$(1)/documentation $(dir $@)
-	cp $(OBJ)/$(4)/fmi$(1).so $(OBJ)/$(4)/stage$(1)/binaries/$(2)/$(4).so
-	$(if $(WIN64),mkdir -p $(OBJ)/$(4)/stage$(1)/binaries/$(3) && cp $(WOBJ)/$(4)/fmi$(1).dll $(OBJ)/$(4)/stage$(1)/binaries/$(3)/$(4).dll)
-	$(OBJ)/$(4)/describe $(1) > $(OBJ)/$(4)/stage$(1)/modelDescription.xml
-	$(PYTHON) ../tools/make_documentation.py models/$(4)/documentation.html $(OBJ)/$(4)/describe $(OBJ)/$(4)/stage$(1)/documentation/index.html
-	cd $(OBJ)/$(4)/stage$(1) && rm -f ../noref$(1).fmu && $(abspath $(PYTHON)) -m zipfile -c ../noref$(1).fmu modelDescription.xml binaries documentation
-	$(PYTHON) ../tools/make_reference.py $(OBJ)/$(4)/noref$(1).fmu $(OBJ)/$(4)/stage$(1)/documentation/$(4)_ref.csv
-	cd $(OBJ)/$(4)/stage$(1) && rm -f $(abspath $@) && $(abspath $(PYTHON)) -m zipfile -c $(abspath $@) modelDescription.xml binaries documentation
+	@rm -rf $(OBJ)/$(2)/stage$(1) && mkdir -p $(OBJ)/$(2)/stage$(1)/documentation $(dir $@)
+	$(foreach b,$(call binaries$(1),$(2)),$(call stage_binary,$(OBJ)/$(2)/stage$(1)/binaries,$(subst =, ,$(b))))
+	$(OBJ)/$(2)/describe $(1) > $(OBJ)/$(2)/stage$(1)/modelDescription.xml
+	$(PYTHON) ../tools/make_documentation.py models/$(2)/documentation.html $(OBJ)/$(2)/describe $(OBJ)/$(2)/stage$(1)/documentation/index.html $(OBJ)/$(2)/stage$(1)/binaries
+	cd $(OBJ)/$(2)/stage$(1) && rm -f ../noref$(1).fmu && $(abspath $(PYTHON)) -m zipfile -c ../noref$(1).fmu modelDescription.xml binaries documentation
+	$(PYTHON) ../tools/make_reference.py $(OBJ)/$(2)/noref$(1).fmu $(OBJ)/$(2)/stage$(1)/documentation/$(2)_ref.csv
+	cd $(OBJ)/$(2)/stage$(1) && rm -f $(abspath $@) && $(abspath $(PYTHON)) -m zipfile -c $(abspath $@) modelDescription.xml binaries documentation
 endef
 
-PACKAGE_DEPS = $(OBJ)/%/describe models/%/documentation.html ../tools/make_reference.py ../tools/make_documentation.py $(PLATFORMS_STAMP)
-
-$(OUT)/fmi2/%.fmu: $(OBJ)/%/fmi2.so $(if $(WIN64),$(WOBJ)/%/fmi2.dll) $(PACKAGE_DEPS)
-	$(call package,2,linux64,win64,$*)
-
-$(OUT)/fmi3/%.fmu: $(OBJ)/%/fmi3.so $(if $(WIN64),$(WOBJ)/%/fmi3.dll) $(PACKAGE_DEPS)
-	$(call package,3,x86_64-linux,x86_64-windows,$*)
+$(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 
 # test and benchmark helpers: the kernel's numbers as JSON, the raw C loop over the FMI API,
 # and the FMI 2/3 driver of the cross-platform check, for Linux and for Windows (under Wine)

@@ -1,12 +1,18 @@
-"""One archive per FMU for Linux and 64-bit Windows, and the Windows binaries run, not only built.
+"""One archive per FMU for Linux, Windows and macOS; the Windows binaries run, not only built.
 
-`make fmus` puts a Linux shared object and a Windows DLL (Debian's mingw-w64, the same C
-flags and SUNDIALS configuration) into every archive. Here:
+`make fmus` puts a Linux shared object, a Windows DLL (Debian's mingw-w64, the same C flags
+and SUNDIALS configuration) and macOS dylibs (zig cc) into every archive. Here:
 
-* the archive holds exactly binaries/linux64 + win64 (FMI 2) or x86_64-linux + x86_64-windows
-  (FMI 3), and fmpy sees both platforms (`fmpy validate` runs on every archive in test_fmi3.py);
+* the archive holds exactly binaries/linux64 + win64 + darwin64 (FMI 2) or x86_64-linux +
+  x86_64-windows + x86_64-darwin + aarch64-darwin (FMI 3), and fmpy sees every platform
+  (`fmpy validate` runs on every archive in test_fmi3.py);
 * each DLL imports only Windows system DLLs (no libgcc or winpthread beside it) and exports
   exactly the fmi2* / fmi3* functions (the mingw objdump);
+* each macOS binary (read with tests/macho.py) is a dylib for the right CPUs (darwin64: one
+  universal file with x86_64 and arm64), links only libSystem, exports the fmi2* / fmi3*
+  functions and the two symbols the linker defines in every dylib, needs macOS 11, and is
+  code-signed on arm64. The macOS binaries are built, not run;
+* rebuilt into another folder, the Linux, Windows and macOS binaries are byte-identical;
 * fmus/tests/fmi_run.c, cross-compiled for Windows, runs each FMU's Windows binary under Wine
   (one 64-bit prefix per test session, in a temporary folder): the default experiment, a bad
   parameter, the default experiment again after Reset. The same driver compiled for Linux runs
@@ -22,8 +28,9 @@ last bit of 0.1 % of atan2 or pow results on Linux alone moves ZeroDynamics' ene
 Measured (FMI 2 = FMI 3): Mechanism 9.4e-15, ZeroDynamics 1.4e-8 (energy; J1 3.2e-9),
 OrbitalStabilizer 1.1e-13 (P) and 6.8e-10 (the Floquet multipliers).
 
-Skipped with their reason: the Wine runs where Wine is not installed; every Windows check when
-the FMUs were built for Linux only (`make test WINDOWS=0` sets SYNERGY_WINDOWS=0).
+Skipped with their reason: the Wine runs where Wine is not installed; the Windows (macOS)
+checks when the FMUs were built without them (`make test WINDOWS=0` sets SYNERGY_WINDOWS=0,
+MACOS=0 SYNERGY_MACOS=0).
 """
 
 from __future__ import annotations
@@ -33,12 +40,14 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import zipfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import fmpy
+import macho
 import numpy as np
 import pytest
 from fmu_files import (
@@ -53,10 +62,22 @@ from fmu_files import (
 
 from pipeline.paths import FMU_DIR
 
+ROOT = Path(__file__).resolve().parents[1]
 WINDOWS_BUILT = os.environ.get("SYNERGY_WINDOWS", "1") not in ("0", "no", "false")
+MACOS_BUILT = os.environ.get("SYNERGY_MACOS", "1") not in ("0", "no", "false")
 windows_only = pytest.mark.skipif(
-    not WINDOWS_BUILT, reason="the FMUs were built for Linux only (WINDOWS=0): no Windows binaries"
+    not WINDOWS_BUILT, reason="the FMUs were built without Windows binaries (WINDOWS=0)"
 )
+macos_only = pytest.mark.skipif(
+    not MACOS_BUILT, reason="the FMUs were built without macOS binaries (MACOS=0)"
+)
+MACOS_DIRS = {
+    2: {"darwin64": ("x86_64", "arm64")},
+    3: {"x86_64-darwin": ("x86_64",), "aarch64-darwin": ("arm64",)},
+}
+CPU = {"x86_64": macho.CPU_X86_64, "arm64": macho.CPU_ARM64}
+# defined by the linker in every dylib (the Mach-O header, the C++ ABI's DSO handle)
+LINKER_SYMBOLS = {"__mh_dylib_header", "___dso_handle"}
 DRIVER = FMU_DIR / "bin" / "fmi_run"
 WINDOWS_DRIVER = FMU_DIR / "bin" / "fmi_run.exe"
 OBJDUMP = "x86_64-w64-mingw32-objdump"
@@ -111,7 +132,7 @@ def find_wine() -> str | None:
 def wine(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Wine]:
     """Wine with a fresh 64-bit prefix for this session (created once: ~7 s), stopped after."""
     if not WINDOWS_BUILT:
-        pytest.skip("the FMUs were built for Linux only (WINDOWS=0): no Windows binaries")
+        pytest.skip("the FMUs were built without Windows binaries (WINDOWS=0)")
     exe = find_wine()
     if exe is None:
         pytest.skip(
@@ -175,17 +196,24 @@ IDS = [f"{name}-fmi{version}" for name, version in CASES]
 # ------------------------------------------------------------------ the archives
 
 
-@windows_only
+def expected_binaries(name: str, version: int) -> list[str]:
+    folders = {BINARY_DIR[version]: "so"}
+    if WINDOWS_BUILT:
+        folders[WINDOWS_BINARY_DIR[version]] = "dll"
+    if MACOS_BUILT:
+        folders.update(dict.fromkeys(MACOS_DIRS[version], "dylib"))
+    return sorted(f"binaries/{folder}/{name}.{suffix}" for folder, suffix in folders.items())
+
+
 @pytest.mark.parametrize("name,version", CASES, ids=IDS)
-def test_archive_holds_the_linux_and_the_windows_binary(name, version):
+def test_archive_holds_the_binaries_of_every_platform(name, version):
     path = built(name, version)
-    binaries = sorted(n for n in zipfile.ZipFile(path).namelist() if n.startswith("binaries/"))
-    linux, windows = BINARY_DIR[version], WINDOWS_BINARY_DIR[version]
-    assert [n for n in binaries if not n.endswith("/")] == [
-        f"binaries/{linux}/{name}.so",
-        f"binaries/{windows}/{name}.dll",
-    ], binaries
-    assert sorted(fmpy.supported_platforms(str(path))) == ["linux64", "win64"]
+    names = zipfile.ZipFile(path).namelist()
+    binaries = sorted(n for n in names if n.startswith("binaries/") and not n.endswith("/"))
+    assert binaries == expected_binaries(name, version)
+    platforms = {"linux64"} | ({"win64"} if WINDOWS_BUILT else set())
+    platforms |= {"darwin64"} if MACOS_BUILT else set()  # fmpy's name for every macOS folder
+    assert set(fmpy.supported_platforms(str(path))) == platforms
 
 
 def dll_table(name: str, version: int, tmp_path: Path) -> str:
@@ -213,6 +241,49 @@ def test_windows_dll_is_self_contained_and_exports_only_fmi_functions(name, vers
     names = table.split("[Ordinal/Name Pointer] Table", 1)[1].split("\n\n", 1)[0]
     exported = {line.split("]")[-1].strip() for line in names.splitlines() if "]" in line}
     assert exported == co_simulation_functions(version), exported ^ co_simulation_functions(version)
+
+
+@macos_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_macos_dylibs_link_only_libsystem_and_export_only_fmi_functions(name, version):
+    archive = zipfile.ZipFile(built(name, version))
+    exports = {"_" + f for f in co_simulation_functions(version)} | LINKER_SYMBOLS
+    for folder, cpus in MACOS_DIRS[version].items():
+        data = archive.read(f"binaries/{folder}/{name}.dylib")
+        images = [macho.read(image) for image in macho.slices(data)]
+        assert [image.cpu for image in images] == [CPU[c] for c in cpus], folder
+        for cpu, image in zip(cpus, images, strict=True):
+            assert image.filetype == macho.MH_DYLIB
+            assert image.dylibs == ["/usr/lib/libSystem.B.dylib"], image.dylibs
+            assert image.install_name == f"@rpath/{name}.dylib"
+            assert image.min_macos == (11, 0)
+            assert image.signed or cpu != "arm64"  # macOS loads only signed arm64 code
+            assert image.exports == exports, image.exports ^ exports
+
+
+def test_binaries_are_reproducible(tmp_path):
+    """The Makefile's own rules, run into another folder, give the same bytes: ZeroDynamics
+    FMI 3 for Linux, Windows and macOS arm64, and its FMI 2 universal macOS file."""
+    out = tmp_path / "fmus"
+    members = {"obj/ZeroDynamics/fmi3.so": "binaries/x86_64-linux/ZeroDynamics.so"}
+    if WINDOWS_BUILT:
+        members["obj-win64/ZeroDynamics/fmi3.dll"] = "binaries/x86_64-windows/ZeroDynamics.dll"
+    if MACOS_BUILT:
+        members["obj-macos-aarch64/ZeroDynamics/fmi3.dylib"] = (
+            "binaries/aarch64-darwin/ZeroDynamics.dylib"
+        )
+        members["obj-macos/ZeroDynamics/fmi2.dylib"] = "binaries/darwin64/ZeroDynamics.dylib"
+    make = subprocess.run(
+        ["make", "-s", "-j2", "-C", str(ROOT / "fmus"), f"OUT={out}", f"PYTHON={sys.executable}",
+         f"WINDOWS={int(WINDOWS_BUILT)}", f"MACOS={int(MACOS_BUILT)}",
+         *(str(out / target) for target in members)],
+        capture_output=True, text=True, timeout=600,
+    )
+    assert make.returncode == 0, make.stdout[-2000:] + make.stderr[-2000:]
+    for target, member in members.items():
+        version = 2 if "fmi2" in target else 3
+        shipped = zipfile.ZipFile(built("ZeroDynamics", version)).read(member)
+        assert (out / target).read_bytes() == shipped, f"{target} differs from {member}"
 
 
 # ------------------------------------------------------------------ the runs
