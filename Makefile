@@ -18,7 +18,7 @@ WINDOWS ?= 1
 MACOS ?= 1
 WIN64 := $(filter 1 yes true,$(WINDOWS))
 MAC := $(filter 1 yes true,$(MACOS))
-APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind
+APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind chromium chromium-driver
 # the Windows cross compiler and Wine (64-bit only: wine64 alone runs 64-bit programs in a
 # 64-bit prefix), without their recommendations (the 32-bit Wine and ~80 desktop libraries)
 APT_WINDOWS_PACKAGES := $(if $(WIN64),gcc-mingw-w64-x86-64 wine64)
@@ -31,8 +31,9 @@ RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 setup: system-packages python-env sundials
 
 # Debian packages: compilers, CMake/Ninja for SUNDIALS, valgrind for the leak check, libtbb12
-# for the second co-simulation engine, mingw-w64 and Wine for the Windows binaries and their
-# test. Skipped when already present.
+# for the second co-simulation engine, chromium and chromium-driver for the browser test of
+# the Pareto front page, mingw-w64 and Wine for the Windows binaries and their test. Skipped
+# when already present.
 system-packages:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
 	lean=$$(for p in $(APT_WINDOWS_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \

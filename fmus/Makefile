@@ -30,7 +30,8 @@ MAC := $(filter 1 yes true,$(MACOS))
 
 # the FMI 2.0 / 3.0 headers of the standard, vendored (include/README.md)
 FMI_HEADERS := include
-SUNDIALS_COMPONENTS := cvode arkode nvecserial sunmatrixdense sunlinsoldense sunnonlinsolnewton generic
+SUNDIALS_COMPONENTS := cvode arkode nvecserial sunmatrixdense sunlinsoldense sunnonlinsolnewton \
+  sunnonlinsolfixedpoint generic
 sundials_libs = $(foreach l,$(SUNDIALS_COMPONENTS),\
   $(firstword $(wildcard $(1)/lib/libsundials_$(l).a $(1)/lib64/libsundials_$(l).a)))
 SUNDIALS_LIBS := $(call sundials_libs,$(SUNDIALS_DIR))
@@ -91,7 +92,8 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 .DELETE_ON_ERROR:
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
   $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
-  $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
+  $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs $(OUT)/bin/fmi_run \
+  $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
 
 check-sundials:
 	$(call check_sundials,$(SUNDIALS_LIBS),SUNDIALS_DIR=$(SUNDIALS_DIR),run tools/build_sundials.sh or set SUNDIALS_DIR)
@@ -182,13 +184,17 @@ endef
 
 $(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 
-# test and benchmark helpers: the kernel's numbers as JSON, the raw C loop over the FMI API,
-# and the FMI 2/3 driver of the cross-platform check, for Linux and for Windows (under Wine)
+# test and benchmark helpers: the kernel's numbers as JSON, the raw C loops over the FMI API
+# (the valgrind driver, one design at a time), and the FMI 2/3 driver of the cross-platform check, for Linux and for Windows (under Wine)
 $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
 
 $(OUT)/bin/fmu_loop: $(OBJ)/tests/fmu_loop.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -ldl -o $@
+
+$(OUT)/bin/zd_designs: $(OBJ)/tests/zd_designs.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -ldl -o $@
 

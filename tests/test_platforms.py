@@ -18,15 +18,21 @@ and SUNDIALS configuration) and macOS dylibs (zig cc) into every archive. Here:
   parameter, the default experiment again after Reset. The same driver compiled for Linux runs
   the Linux binary, and reproduces fmpy's reference result of the archive bitwise.
 
-Windows against Linux, max |difference| / peak |value| of each output: 1e-12 (every output of
-Mechanism, OrbitalStabilizer's control law and Riccati solution, the closed-form outputs),
-except the outputs that CVODE integrates with adaptive steps in ZeroDynamics and the Floquet
-multipliers of OrbitalStabilizer (from its monodromy integration): 1e-7. mingw-w64's libm
-rounds atan2 and pow differently from glibc's in the last bit for ~0.1 % of arguments, and
-CVODE's step-size and order choices at rtol 1e-10 turn one such bit into ~1e-8: flipping the
-last bit of 0.1 % of atan2 or pow results on Linux alone moves ZeroDynamics' energy by 1.3e-8.
-Measured (FMI 2 = FMI 3): Mechanism 9.4e-15, ZeroDynamics 1.4e-8 (energy; J1 3.2e-9),
-OrbitalStabilizer 1.1e-13 (P) and 6.8e-10 (the Floquet multipliers).
+Windows against Linux, max |difference| over the run, relative to the output's peak (plus
+1e-14 absolute: outputs that are zero up to rounding, as OrbitalStabilizer's I and v on its
+orbit, ~1e-17): 1e-12, the issue's bound, for every output except
+* those that come out of an adaptive integration: 1e-6, SPEC's tolerance for integrated
+  quantities (ZeroDynamics' states and costs at the communication points, dense-output values
+  of a free-running ERK integration; OrbitalStabilizer's orbit, Riccati solution and Floquet
+  multipliers). mingw-w64's libm rounds atan2 and pow differently from glibc's in the last
+  bit for ~0.1 % of arguments, which moves the step points;
+* ZeroDynamics' alpha_margin and dyad_margin: 1e-3, extremes over the x the step points have
+  swept so far, so they move with the step points at the intermediate communication points.
+Measured (FMI 2 = FMI 3): Mechanism 1.4e-16; ZeroDynamics 1.5e-7 (accuracy; its costs at
+T_r 8.9e-15), alpha_margin 2.0e-5 (2.2e-10 at T_r); OrbitalStabilizer u 4.1e-16, P 8.1e-11,
+the Floquet multipliers 1.2e-9. On Linux alone, one ulp on 0.1 % of the atan2 results moves
+ZeroDynamics' accuracy by 2.2e-5 and alpha_margin by 1.7e-2, and glibc's own path for CPUs
+without FMA moves OrbitalStabilizer's Floquet multipliers by 2.3e-9.
 
 Skipped with their reason: the Wine runs where Wine is not installed; the Windows (macOS)
 checks when the FMUs were built without them (`make test WINDOWS=0` sets SYNERGY_WINDOWS=0,
@@ -85,23 +91,27 @@ BAD = ("k_b", -0.1, "k_b = -0.1 is outside the allowed range [0, 1000] N.m/rad")
 # what a Windows DLL may import: the system DLLs present on every Windows
 SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "user32.dll", "advapi32.dll"}
 
-PLATFORM_RTOL = 1e-12
-# integrated with adaptive steps whose choice depends on the last bit of libm's atan2 and pow
-LIBM_SENSITIVE_RTOL = 1e-7
-LIBM_SENSITIVE = {
+PLATFORM_RTOL = 1e-12  # the issue's bound
+INTEGRATED_RTOL = 1e-6  # SPEC's tolerance for integrated quantities
+SAMPLED_RTOL = 1e-3  # extremes over the step points so far
+NOISE_FLOOR = 1e-14  # absolute: outputs that are zero up to rounding
+ORBIT = {"T_q", "t_turn", "x_turn", "Delta_1", "Delta_2", "P_min_eig", "riccati_residual"}
+INTEGRATED = {
     "ZeroDynamics": {"x", "xdot", "tau", "accuracy", "energy", "J1", "J2"},
-    "OrbitalStabilizer": {
-        "floquet_1_re",
-        "floquet_1_im",
-        "floquet_2_re",
-        "floquet_2_im",
-        "floquet_3_re",
-        "floquet_3_im",
-        "floquet_max_abs",
-    },
+    "OrbitalStabilizer": ORBIT
+    | {f"P{s}_{ij}" for s in ("", "0") for ij in ("11", "12", "13", "22", "23", "33")}
+    | {f"floquet_{k}_{part}" for k in (1, 2, 3) for part in ("re", "im")}
+    | {"floquet_max_abs"},
 }
+SAMPLED = {"ZeroDynamics": {"alpha_margin", "dyad_margin"}}
 # a residual is measured against what it is the residual of: |P(T) - P(0)| against P
 SCALE_OF = {"riccati_residual": "P0_22"}
+
+
+def tolerance(name: str, output: str) -> float:
+    if output in SAMPLED.get(name, set()):
+        return SAMPLED_RTOL
+    return INTEGRATED_RTOL if output in INTEGRATED.get(name, set()) else PLATFORM_RTOL
 
 
 def run(command: list[str], env: dict[str, str] | None = None) -> dict:
@@ -309,7 +319,7 @@ def test_linux_driver_reproduces_fmpys_reference_result(name, version, unzipped,
 
 
 def deviations(linux: dict, windows: dict) -> dict[str, float]:
-    """max |windows - linux| / peak |linux| of every output (0 where both are 0)."""
+    """max |windows - linux| beyond the noise floor, over the peak |linux| of every output."""
     a, b = np.array(linux["rows"], dtype=float), np.array(windows["rows"], dtype=float)
     peak = np.max(np.abs(a), axis=0)
     index = {n: i for i, n in enumerate(linux["names"])}
@@ -317,7 +327,7 @@ def deviations(linux: dict, windows: dict) -> dict[str, float]:
     for n, i in index.items():
         scale = peak[index[SCALE_OF[n]]] if n in SCALE_OF and SCALE_OF[n] in index else peak[i]
         diff = float(np.max(np.abs(a[:, i] - b[:, i])))
-        out[n] = diff / scale if diff > 0 else 0.0
+        out[n] = 0.0 if diff <= NOISE_FLOOR else diff / scale
     return out
 
 
@@ -332,14 +342,10 @@ def test_windows_binary_under_wine_matches_the_linux_binary(
     assert windows["names"] == linux["names"] and len(windows["rows"]) == len(linux["rows"])
     times = [row[0] for row in linux["rows"]]
     assert [row[0] for row in windows["rows"]] == times  # the same communication points
-    sensitive = LIBM_SENSITIVE.get(name, set())
-    assert sensitive <= set(linux["names"])
+    listed = INTEGRATED.get(name, set()) | SAMPLED.get(name, set())
+    assert listed <= set(linux["names"]), listed - set(linux["names"])
     dev = deviations(linux, windows)
-    too_far = {
-        n: d
-        for n, d in dev.items()
-        if d > (LIBM_SENSITIVE_RTOL if n in sensitive else PLATFORM_RTOL)
-    }
+    too_far = {n: d for n, d in dev.items() if d > tolerance(name, n)}
     worst = max(dev, key=dev.__getitem__)
     assert not too_far, f"beyond tolerance: {too_far} (worst {worst}: {dev[worst]:.2e})"
 

@@ -21,8 +21,9 @@ LINUX = (
 WINDOWS = (
     "mingw-w64 gcc (Debian 12), runtime linked statically; imports only KERNEL32 and msvcrt",
     "tested under Wine (64-bit): the default experiment and a bad parameter, against the "
-    "Linux binary (to 1e-12 of each output's peak; 1e-7 for the outputs integrated with "
-    "adaptive steps, as mingw-w64's libm rounds atan2 and pow differently from glibc's)",
+    "Linux binary (to 1e-12 of each output's peak; 1e-6 for the outputs of an adaptive "
+    "integration, whose step points move as mingw-w64's libm rounds atan2 and pow "
+    "differently from glibc's in the last bit)",
 )
 MACOS_NOTE = "built, not run: its numbers are not checked (macOS's libm is not glibc's)"
 PLATFORMS = {
