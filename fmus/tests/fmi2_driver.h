@@ -1,5 +1,5 @@
-/* What the raw C FMI 2 drivers (fmu_loop.c, stabilizer_loop.c) share: a logger that counts
- * errors and symbol loading; value references and the loader come from driver_common.h. */
+/* What the raw C FMI 2 drivers (fmu_loop.c, stabilizer_loop.c, zd_designs.c) share: a logger
+ * that counts errors and symbol loading; value references and the loader: driver_common.h. */
 #ifndef FMUS_TESTS_FMI2_DRIVER_H
 #define FMUS_TESTS_FMI2_DRIVER_H
 
