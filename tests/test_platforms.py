@@ -20,19 +20,14 @@ and SUNDIALS configuration) and macOS dylibs (zig cc) into every archive. Here:
 
 Windows against Linux, max |difference| over the run, relative to the output's peak (plus
 1e-14 absolute: outputs that are zero up to rounding, as OrbitalStabilizer's I and v on its
-orbit, ~1e-17): 1e-12, the issue's bound, for every output except
-* those that come out of an adaptive integration: 1e-6, SPEC's tolerance for integrated
-  quantities (ZeroDynamics' states and costs at the communication points, dense-output values
-  of a free-running ERK integration; OrbitalStabilizer's orbit, Riccati solution and Floquet
-  multipliers). mingw-w64's libm rounds atan2 and pow differently from glibc's in the last
-  bit for ~0.1 % of arguments, which moves the step points;
-* ZeroDynamics' alpha_margin and dyad_margin: 1e-3, extremes over the x the step points have
-  swept so far, so they move with the step points at the intermediate communication points.
-Measured (FMI 2 = FMI 3): Mechanism 1.4e-16; ZeroDynamics 1.5e-7 (accuracy; its costs at
-T_r 8.9e-15), alpha_margin 2.0e-5 (2.2e-10 at T_r); OrbitalStabilizer u 4.1e-16, P 8.1e-11,
-the Floquet multipliers 1.2e-9. On Linux alone, one ulp on 0.1 % of the atan2 results moves
-ZeroDynamics' accuracy by 2.2e-5 and alpha_margin by 1.7e-2, and glibc's own path for CPUs
-without FMA moves OrbitalStabilizer's Floquet multipliers by 2.3e-9.
+orbit, ~1e-17): 1e-12, the issue's bound, for every output except OrbitalStabilizer's orbit,
+Riccati solution and Floquet multipliers, which come out of adaptive integrations whose step
+points move with the last bit of libm's atan2 and pow (mingw-w64's rounds differently from
+glibc's for ~0.1 % of arguments): 1e-6, SPEC's tolerance for integrated quantities.
+Measured (FMI 2 = FMI 3): Mechanism 1.4e-16 (4 of 10 010 values not bitwise), ZeroDynamics
+8e-21 (2 of 1 818, a zero crossing of r_xdot; its right-hand side runs on Chebyshev tables,
+no libm), OrbitalStabilizer u 4e-16, T_q 1.5e-12, P 8.1e-11, the Floquet multipliers 1.2e-9
+(glibc's own path for CPUs without FMA moves them by 2.3e-9 on Linux).
 
 Skipped with their reason: the Wine runs where Wine is not installed; the Windows (macOS)
 checks when the FMUs were built without them (`make test WINDOWS=0` sets SYNERGY_WINDOWS=0,
@@ -93,24 +88,18 @@ SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "user32.dll", "adva
 
 PLATFORM_RTOL = 1e-12  # the issue's bound
 INTEGRATED_RTOL = 1e-6  # SPEC's tolerance for integrated quantities
-SAMPLED_RTOL = 1e-3  # extremes over the step points so far
 NOISE_FLOOR = 1e-14  # absolute: outputs that are zero up to rounding
-ORBIT = {"T_q", "t_turn", "x_turn", "Delta_1", "Delta_2", "P_min_eig", "riccati_residual"}
 INTEGRATED = {
-    "ZeroDynamics": {"x", "xdot", "tau", "accuracy", "energy", "J1", "J2"},
-    "OrbitalStabilizer": ORBIT
+    "OrbitalStabilizer": {"T_q", "t_turn", "x_turn", "Delta_1", "Delta_2", "P_min_eig"}
+    | {"riccati_residual", "floquet_max_abs"}
     | {f"P{s}_{ij}" for s in ("", "0") for ij in ("11", "12", "13", "22", "23", "33")}
-    | {f"floquet_{k}_{part}" for k in (1, 2, 3) for part in ("re", "im")}
-    | {"floquet_max_abs"},
+    | {f"floquet_{k}_{part}" for k in (1, 2, 3) for part in ("re", "im")},
 }
-SAMPLED = {"ZeroDynamics": {"alpha_margin", "dyad_margin"}}
 # a residual is measured against what it is the residual of: |P(T) - P(0)| against P
 SCALE_OF = {"riccati_residual": "P0_22"}
 
 
 def tolerance(name: str, output: str) -> float:
-    if output in SAMPLED.get(name, set()):
-        return SAMPLED_RTOL
     return INTEGRATED_RTOL if output in INTEGRATED.get(name, set()) else PLATFORM_RTOL
 
 
@@ -342,7 +331,7 @@ def test_windows_binary_under_wine_matches_the_linux_binary(
     assert windows["names"] == linux["names"] and len(windows["rows"]) == len(linux["rows"])
     times = [row[0] for row in linux["rows"]]
     assert [row[0] for row in windows["rows"]] == times  # the same communication points
-    listed = INTEGRATED.get(name, set()) | SAMPLED.get(name, set())
+    listed = INTEGRATED.get(name, set())
     assert listed <= set(linux["names"]), listed - set(linux["names"])
     dev = deviations(linux, windows)
     too_far = {n: d for n, d in dev.items() if d > tolerance(name, n)}
