@@ -1,8 +1,10 @@
 # Synergistic structure-control design: one target per study.
 #   make demo     set up (idempotent), build the FMUs, run the main job on its default config
 #   make test     set up, build, run the whole test suite
-# SUNDIALS_DIR=/path/to/sundials uses your own SUNDIALS (>= 6, static libraries) instead of
-# building CVODE into build/sundials.
+# SUNDIALS_DIR=/path/to/sundials uses your own SUNDIALS (>= 6, static CVODE and ARKODE) instead
+# of building them into build/sundials.
+# WINDOWS=0 leaves the Windows binaries out of the FMUs (no mingw-w64, no Wine; the Windows
+# tests skip), MACOS=0 the macOS ones (no zig); WINDOWS=0 MACOS=0 builds Linux only.
 
 SHELL := /bin/bash
 PYTHON ?= python3
@@ -10,7 +12,16 @@ VENV := .venv
 PY := $(VENV)/bin/python
 BUILD := build
 SUNDIALS_DIR ?= $(abspath $(BUILD)/sundials)
+SUNDIALS_WIN64_DIR ?= $(abspath $(BUILD)/sundials-win64)
+SUNDIALS_MACOS_PREFIX ?= $(abspath $(BUILD)/sundials-macos)
+WINDOWS ?= 1
+MACOS ?= 1
+WIN64 := $(filter 1 yes true,$(WINDOWS))
+MAC := $(filter 1 yes true,$(MACOS))
 APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind chromium chromium-driver
+# the Windows cross compiler and Wine (64-bit only: wine64 alone runs 64-bit programs in a
+# 64-bit prefix), without their recommendations (the 32-bit Wine and ~80 desktop libraries)
+APT_WINDOWS_PACKAGES := $(if $(WIN64),gcc-mingw-w64-x86-64 wine64)
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
@@ -19,14 +30,22 @@ RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
 setup: system-packages python-env sundials
 
-# Debian packages: compilers, CMake/Ninja for CVODE, valgrind for the leak check, libtbb12
+# Debian packages: compilers, CMake/Ninja for SUNDIALS, valgrind for the leak check, libtbb12
 # for the second co-simulation engine, chromium and chromium-driver for the browser test of
-# the Pareto front page. Skipped when already present.
+# the Pareto front page, mingw-w64 and Wine for the Windows binaries and their test. Skipped
+# when already present.
 system-packages:
 	@missing=$$(for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	lean=$$(for p in $(APT_WINDOWS_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || echo $$p; done); \
+	if [ -n "$$missing$$lean" ]; then \
+	  echo "installing Debian packages:" $$missing $$lean; \
+	  apt-get update -qq; \
+	fi; \
 	if [ -n "$$missing" ]; then \
-	  echo "installing Debian packages: $$missing"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
+	fi; \
+	if [ -n "$$lean" ]; then \
+	  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$lean >/dev/null; \
 	fi
 
 $(VENV)/.installed: pyproject.toml
@@ -35,20 +54,36 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e '.[dev,dask]'
 	touch $@
 
-python-env: $(VENV)/.installed
+# zig's C compiler for the macOS binaries (the ziglang wheel: zig itself, from PyPI)
+$(VENV)/.installed-macos: $(VENV)/.installed
+	$(PY) -m pip install -q -e '.[macos]'
+	touch $@
 
-sundials: system-packages
-	@if [ "$(SUNDIALS_DIR)" = "$(abspath $(BUILD)/sundials)" ]; then bash tools/build_sundials.sh $(SUNDIALS_DIR); fi
+python-env: $(VENV)/.installed $(if $(MAC),$(VENV)/.installed-macos)
+
+# build/sundials (Linux), build/sundials-win64 (Windows), build/sundials-macos-{x86_64,aarch64}
+# (macOS), unless you bring your own
+sundials: system-packages python-env
+	@if [ "$(SUNDIALS_DIR)" = "$(abspath $(BUILD)/sundials)" ]; then bash tools/build_sundials.sh $(SUNDIALS_DIR) linux; fi
+	@if [ -n "$(WIN64)" ] && [ "$(SUNDIALS_WIN64_DIR)" = "$(abspath $(BUILD)/sundials-win64)" ]; then \
+	  bash tools/build_sundials.sh $(SUNDIALS_WIN64_DIR) win64; fi
+	@if [ -n "$(MAC)" ] && [ "$(SUNDIALS_MACOS_PREFIX)" = "$(abspath $(BUILD)/sundials-macos)" ]; then \
+	  export ZIG=$$($(PY) -c "import os, ziglang; print(os.path.join(os.path.dirname(ziglang.__file__), 'zig'))") \
+	    ZIG_GLOBAL_CACHE_DIR=$(abspath $(BUILD))/zig-cache ZIG_LOCAL_CACHE_DIR=$(abspath $(BUILD))/zig-cache; \
+	  for arch in x86_64 aarch64; do \
+	    bash tools/build_sundials.sh $(SUNDIALS_MACOS_PREFIX)-$$arch macos-$$arch || exit 1; done; fi
 
 fmus: setup
-	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) OUT=$(abspath $(BUILD)/fmus)
+	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) \
+	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) SUNDIALS_MACOS_PREFIX=$(SUNDIALS_MACOS_PREFIX) \
+	  WINDOWS=$(if $(WIN64),1,0) MACOS=$(if $(MAC),1,0) OUT=$(abspath $(BUILD)/fmus)
 
 demo: fmus
 	$(PY) -m pipeline demo --config configs/demo.toml
 
 test: fmus
 	$(PY) -m ruff check pipeline tests tools
-	$(PY) -m pytest tests
+	SYNERGY_WINDOWS=$(if $(WIN64),1,0) SYNERGY_MACOS=$(if $(MAC),1,0) $(PY) -m pytest tests
 
 bench: fmus
 	$(PY) tools/bench.py

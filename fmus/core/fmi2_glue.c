@@ -117,8 +117,8 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
 static fmi2Status no_variables(fmi2Component c, size_t n, const char *function, const char *type) {
     ENTER(function);
     if (n == 0) return fmi2OK;
-    return (fmi2Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%zu value reference%s given, but "
-                                  "%s has no %s variables", n, n == 1 ? "" : "s", MODEL.name, type);
+    return (fmi2Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%lu value reference%s given, but "
+                                  "%s has no %s variables", (unsigned long)n, n == 1 ? "" : "s", MODEL.name, type);
 }
 
 static fmi2Status unsupported(fmi2Component c, const char *function, const char *why) {

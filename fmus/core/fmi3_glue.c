@@ -149,8 +149,9 @@ fmi3Status fmi3Reset(fmi3Instance c) {
 
 /* Scalar variables only: one value per value reference. */
 static fmi3Status scalars_only(Instance *inst, size_t n, size_t n_values) {
-    return (fmi3Status)inst_error(inst, CAT_BAD_ARGUMENT, "nValues = %zu differs from "
-                                  "nValueReferences = %zu (every variable is a scalar)", n_values, n);
+    return (fmi3Status)inst_error(inst, CAT_BAD_ARGUMENT, "nValues = %lu differs from "
+                                  "nValueReferences = %lu (every variable is a scalar)",
+                                  (unsigned long)n_values, (unsigned long)n);
 }
 
 fmi3Status fmi3GetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t n,
@@ -172,8 +173,8 @@ fmi3Status fmi3SetFloat64(fmi3Instance c, const fmi3ValueReference vr[], size_t 
 static fmi3Status no_variables(fmi3Instance c, size_t n, const char *function, const char *type) {
     ENTER(function);
     if (n == 0) return fmi3OK;
-    return (fmi3Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%zu value reference%s given, but "
-                                  "%s has no %s variables", n, n == 1 ? "" : "s", MODEL.name, type);
+    return (fmi3Status)inst_error(inst, CAT_BAD_VALUE_REFERENCE, "%lu value reference%s given, but "
+                                  "%s has no %s variables", (unsigned long)n, n == 1 ? "" : "s", MODEL.name, type);
 }
 
 #define NO_GETTER(TYPE)                                                               \

@@ -216,14 +216,15 @@ Mode inst_mode(const Instance *inst) { return inst->mode; }
 
 Status inst_set_logging(Instance *inst, int on, size_t n, const char *const categories[]) {
     if (n > 0 && !categories)
-        return fail(inst, CAT_BAD_ARGUMENT, "categories is NULL with nCategories = %zu", n);
+        return fail(inst, CAT_BAD_ARGUMENT, "categories is NULL with nCategories = %lu",
+                    (unsigned long)n);
     for (size_t k = 0; k < n; k++) {
         int known = categories[k] && strcmp(categories[k], "logAll") == 0;
         for (int id = 0; categories[k] && !known && inst_category(id); id++)
             known = strcmp(categories[k], inst_category(id)->name) == 0;
         if (!known)
-            return fail(inst, CAT_BAD_ARGUMENT, "categories[%zu] = %s%s%s is not one of the "
-                        "model description's <LogCategories>", k, categories[k] ? "\"" : "",
+            return fail(inst, CAT_BAD_ARGUMENT, "categories[%lu] = %s%s%s is not one of the "
+                        "model description's <LogCategories>", (unsigned long)k, categories[k] ? "\"" : "",
                         categories[k] ? categories[k] : "NULL", categories[k] ? "\"" : "");
     }
     inst->logging_on = on;
@@ -528,15 +529,17 @@ static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
 
 static Status check_arrays(Instance *inst, const void *vr, size_t n, const void *value) {
     if (n > 0 && !vr)
-        return fail(inst, CAT_BAD_ARGUMENT, "valueReferences is NULL with nValueReferences = %zu", n);
+        return fail(inst, CAT_BAD_ARGUMENT, "valueReferences is NULL with nValueReferences = %lu",
+                    (unsigned long)n);
     if (n > 0 && !value)
-        return fail(inst, CAT_BAD_ARGUMENT, "values is NULL with nValueReferences = %zu", n);
+        return fail(inst, CAT_BAD_ARGUMENT, "values is NULL with nValueReferences = %lu",
+                    (unsigned long)n);
     return ST_OK;
 }
 
 static Status no_such_reference(Instance *inst, size_t i, unsigned vr) {
-    return fail(inst, CAT_BAD_VALUE_REFERENCE, "valueReferences[%zu] = %u does not exist in %s "
-                "(0 .. %d)", i, vr, MODEL.name, MODEL.n_vars - 1);
+    return fail(inst, CAT_BAD_VALUE_REFERENCE, "valueReferences[%lu] = %u does not exist in %s "
+                "(0 .. %d)", (unsigned long)i, vr, MODEL.name, MODEL.n_vars - 1);
 }
 
 Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value) {
