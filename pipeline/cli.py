@@ -1,7 +1,9 @@
 """`python -m pipeline <study> [--config FILE] [--resume]`: run one study.
 
 Each study is a module pipeline/studies/<study>.py with `run(config: Path, resume: bool)`;
-its default config is configs/<study>.toml.
+its default config is configs/<study>.toml. Exit codes: 0 done; 2 a config error, or a
+checkpoint that cannot be resumed from (corrupt, another config); 3 evaluations stopped
+because workers kept dying (resume from the last checkpoint).
 """
 
 from __future__ import annotations
@@ -13,7 +15,9 @@ import sys
 from pathlib import Path
 
 from . import studies
+from .checkpoint import CheckpointError
 from .config import ConfigError
+from .evaluate import WorkerLostError
 from .paths import CONFIGS
 
 
@@ -35,4 +39,14 @@ def main(argv: list[str] | None = None) -> int:
     except ConfigError as err:
         print(f"config error: {err}", file=sys.stderr)
         return 2
+    except CheckpointError as err:
+        print(f"checkpoint error: {err}", file=sys.stderr)
+        return 2
+    except WorkerLostError as err:
+        print(
+            f"evaluation stopped: {err}\nwhat was computed up to the last checkpoint is kept: "
+            "run again with --resume (make ... RESUME=1) to continue from it",
+            file=sys.stderr,
+        )
+        return 3
     return 0

@@ -8,11 +8,17 @@ refuses it (the orbit leaves the domain N: the FMU's reason is kept) or when Ome
 an infeasible design is a value, never an exception.
 
 `evaluate_many` spreads a batch over a `Backend`: `SerialBackend` (this process),
-`PoolBackend` (a fork `multiprocessing` pool, one FMU instance per worker process) or
+`PoolBackend` (a fork process pool, one FMU instance per worker process) or
 `DaskBackend` (a Dask cluster: a scheduler address, or a `LocalCluster`). A backend only has
 to map a picklable function over batches of designs (`map_batches`). Every evaluation
 resets the instance, so the numbers do not depend on the backend, the number of workers or
-the chunking.
+the chunking, and a batch evaluated again gives bitwise the same results.
+
+That is what makes the backends survive a lost worker: `PoolBackend` replaces a pool whose
+worker died (kill -9, the out-of-memory killer, a crash) and evaluates again only the
+batches whose results had not come back; Dask's scheduler does the same for a worker that
+dies or leaves. Losses beyond a bound (a batch that kills every worker it reaches) are a
+`WorkerLostError` that says what happened.
 """
 
 from __future__ import annotations
@@ -22,9 +28,13 @@ import multiprocessing
 import os
 import re
 import shutil
+import signal
+import sys
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 from functools import partial
 from pathlib import Path
@@ -161,30 +171,139 @@ class SerialBackend:
         pass
 
 
+class WorkerLostError(RuntimeError):
+    """Worker processes kept dying while evaluating: the evaluations stopped. The message
+    says which workers died and how (signal or exit code)."""
+
+
+def _ignore_sigint() -> None:
+    """Pool worker initializer: Ctrl-C reaches the whole process group; the parent handles
+    it (and shuts the pool down), the workers finish their batch instead of dying mid-way."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+_SIGNAL_CAUSES = {
+    "SIGKILL": "kill -9, or the kernel's out-of-memory killer (see dmesg)",
+    "SIGSEGV": "a crash in native code, e.g. the FMU",
+    "SIGABRT": "an abort in native code, e.g. the FMU",
+}
+
+
+def describe_exit(code: int | None) -> str:
+    """How a process ended, from its exit code (negative: the signal that killed it)."""
+    if code is None:
+        return "still running"
+    if code >= 0:
+        return f"exited with code {code}"
+    try:
+        return f"killed by {signal.Signals(-code).name}"
+    except ValueError:
+        return f"killed by signal {-code}"
+
+
 class PoolBackend:
-    """A fork `multiprocessing` pool, created on first use and kept until `close()`.
+    """A fork process pool (`concurrent.futures.ProcessPoolExecutor`), created on first use
+    and kept until `close()`.
 
     Fork (not spawn): workers inherit the extracted FMU and the imported modules, and build
-    their own FMU instance on first use (`process_instance`, pid-checked).
+    their own FMU instance on first use (`process_instance`, pid-checked, so the workers of
+    a replacement pool build theirs too).
+
+    A worker that dies (SIGKILL, a crash) breaks the pool: every batch not yet returned
+    fails with BrokenProcessPool (multiprocessing.Pool would wait forever instead). The
+    results that did come back are kept; the pool is replaced and only the missing batches
+    are evaluated again, bitwise the same since every evaluation resets its instance. After
+    `max_rebuilds` replacements within one `map_batches` call it gives up with a
+    `WorkerLostError` naming the workers and how they died. `rebuilds` and `rerun` count the
+    replacements and the batches evaluated again over the backend's life.
     """
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, *, max_rebuilds: int = 3) -> None:
         if workers < 1:
             raise ValueError(f"workers must be >= 1, got {workers}")
+        if max_rebuilds < 0:
+            raise ValueError(f"max_rebuilds must be >= 0, got {max_rebuilds}")
         self.workers = workers
-        self._pool: Any = None
+        self.max_rebuilds = max_rebuilds
+        self.rebuilds = 0
+        self.rerun = 0
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(
+                max_workers=self.workers,
+                mp_context=multiprocessing.get_context("fork"),
+                initializer=_ignore_sigint,
+            )
+        return self._pool
+
+    def pids(self) -> list[int]:
+        """The worker processes of the current pool (none before its first batch)."""
+        return sorted(getattr(self._pool, "_processes", None) or ())
 
     def map_batches(
         self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
     ) -> list[list[R]]:
-        if self._pool is None:
-            self._pool = multiprocessing.get_context("fork").Pool(self.workers)
-        return self._pool.map(fn, batches, chunksize=1)
+        results: list[list[R] | None] = [None] * len(batches)
+        missing = list(range(len(batches)))
+        losses: list[str] = []
+        while missing:
+            pool = self._executor()
+            futures: dict[Future[list[R]], int] = {}
+            broken = False
+            try:
+                for i in missing:
+                    futures[pool.submit(fn, batches[i])] = i
+            except BrokenProcessPool:  # a worker died while the pool was idle
+                broken = True
+            wait(futures)
+            for future, i in futures.items():
+                err = future.exception()
+                if err is None:
+                    results[i] = future.result()
+                elif isinstance(err, BrokenProcessPool):
+                    broken = True
+                else:
+                    raise err  # the function itself failed: not a lost worker
+            missing = [i for i in missing if results[i] is None]
+            if not broken:
+                continue
+            losses.append(self._discard_broken_pool())
+            if len(losses) > self.max_rebuilds:
+                text = "; ".join(losses)
+                causes = [f"{k}: {v}" for k, v in _SIGNAL_CAUSES.items() if k in text]
+                raise WorkerLostError(
+                    f"the process pool lost workers {len(losses)} times in a row ({text}); "
+                    f"{len(missing)} of {len(batches)} batches have no result after "
+                    f"{self.max_rebuilds} new pools" + (f" ({'; '.join(causes)})" if causes else "")
+                )
+            self.rebuilds += 1
+            self.rerun += len(missing)
+            print(
+                f"process pool: {losses[-1]}; evaluating {len(missing)} of {len(batches)} "
+                f"batches again on new pool {len(losses)} of at most {self.max_rebuilds}",
+                file=sys.stderr,
+            )
+        return [r for r in results if r is not None]
+
+    def _discard_broken_pool(self) -> str:
+        """Shut the broken pool down; which workers died, and how."""
+        pool, self._pool = self._pool, None
+        assert pool is not None
+        processes = dict(getattr(pool, "_processes", None) or {})
+        pool.shutdown(wait=True, cancel_futures=True)
+        codes = {pid: p.exitcode for pid, p in processes.items()}
+        # the pool terminates (SIGTERM) the survivors of a broken pool itself
+        dead = {pid: c for pid, c in codes.items() if c is not None and c != -signal.SIGTERM}
+        shown = dead or codes
+        if not shown:
+            return "a worker process died"
+        return ", ".join(f"worker {pid} {describe_exit(c)}" for pid, c in shown.items())
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.close()
-            self._pool.join()
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
@@ -239,8 +358,23 @@ class DaskBackend:
     def map_batches(
         self, fn: Callable[[list[T]], list[R]], batches: list[list[T]]
     ) -> list[list[R]]:
+        """One task per batch, gathered in order. A worker that dies or leaves: the
+        scheduler runs its tasks again elsewhere (and recomputes results it held that were
+        not gathered yet); `fn` is deterministic, so the results do not change. A task on
+        which `distributed.scheduler.allowed-failures` (3) workers died, or a lost scheduler,
+        is a `WorkerLostError`."""
+        from distributed import KilledWorker
+
         futures = self.client.map(partial(_one_at_a_time, fn), batches, pure=False)
-        return self.client.gather(futures)
+        try:
+            return self.client.gather(futures)
+        except KilledWorker as err:
+            raise WorkerLostError(f"Dask workers kept dying on a batch of designs: {err}") from err
+        except CancelledError as err:
+            raise WorkerLostError(
+                f"the Dask tasks were cancelled ({err}); is the scheduler at {self.address} "
+                "still running?"
+            ) from err
 
     def close(self) -> None:
         self.client.close()

@@ -1,8 +1,15 @@
-"""Results on disk: atomic writes (nothing half-written survives a kill) and provenance."""
+"""Results on disk: atomic writes (nothing half-written survives a kill) and provenance.
+
+Every file is written to a temporary file in the target folder and renamed over the target.
+The temporary file is created private (0600, `tempfile.mkstemp`); before the rename it gets
+the mode an ordinary `open()` would have given it, 0666 minus the user's umask (0644 with
+umask 022, 0664 with 002 for a group-shared results folder, 0600 with 077).
+"""
 
 from __future__ import annotations
 
 import hashlib
+import io
 import json
 import os
 import platform
@@ -19,6 +26,20 @@ import numpy as np
 PACKAGES = ("fmpy", "numpy", "scipy", "pymoo", "matplotlib", "tqdm", "dask", "distributed")
 
 
+def umask() -> int:
+    """This process's umask, read without changing it (Linux: /proc/self/status)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o077)  # elsewhere: set and restore at once (the only portable way)
+    os.umask(mask)
+    return mask
+
+
 def _atomic(path: Path, write: Any, mode: str = "w") -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
@@ -26,6 +47,7 @@ def _atomic(path: Path, write: Any, mode: str = "w") -> None:
         with os.fdopen(fd, mode) as f:
             write(f)
             f.flush()
+            os.fchmod(f.fileno(), 0o666 & ~umask())  # mkstemp's 0600 -> what open() gives
             os.fsync(f.fileno())
         os.replace(tmp, path)
     except BaseException:
@@ -49,6 +71,13 @@ def write_json_atomic(path: str | Path, obj: Any) -> None:
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     _atomic(Path(path), lambda f: f.write(data), "wb")
+
+
+def write_npz_atomic(path: str | Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """A compressed .npz of numeric arrays (read back with allow_pickle=False)."""
+    buffer = io.BytesIO()
+    np.savez_compressed(buffer, allow_pickle=False, **arrays)
+    write_bytes_atomic(path, buffer.getvalue())
 
 
 def write_csv_atomic(

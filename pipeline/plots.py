@@ -6,6 +6,7 @@ Each function writes `<base>.png` and `<base>.pdf` and returns both paths.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from io import BytesIO
 from pathlib import Path
 
 import matplotlib
@@ -17,16 +18,20 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
+from .io import write_bytes_atomic  # noqa: E402
+
 REFERENCE_COLOR = "tab:red"
 DESIGN_COLORS = ("tab:blue", "goldenrod", "tab:green", "tab:purple")
 
 
 def save(fig: Figure, base: Path) -> list[Path]:
-    """Write `base`.png and `base`.pdf and close the figure."""
-    base.parent.mkdir(parents=True, exist_ok=True)
+    """Write `base`.png and `base`.pdf (atomically, with the umask's mode: `io`) and close
+    the figure."""
     paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
-    fig.savefig(paths[0], dpi=150)
-    fig.savefig(paths[1])
+    for path, options in zip(paths, ({"dpi": 150}, {}), strict=True):
+        buffer = BytesIO()
+        fig.savefig(buffer, format=path.suffix[1:], **options)
+        write_bytes_atomic(path, buffer.getvalue())
     plt.close(fig)
     return paths
 

@@ -9,9 +9,9 @@ config otherwise. The full default run (100 x 200) is `make pareto`.
 
 from __future__ import annotations
 
+import json
 import math
 import os
-import pickle
 import tempfile
 import tomllib
 from pathlib import Path
@@ -21,6 +21,7 @@ import pandas as pd
 import pytest
 
 from pipeline import cli
+from pipeline.checkpoint import CheckpointError
 from pipeline.config import ConfigError
 from pipeline.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
@@ -222,8 +223,13 @@ def test_resume_after_an_interruption_gives_the_identical_front(local_run, tmp_p
         pareto.run(path)
     monkeypatch.setattr(Evaluator, "evaluate_many", original)
     assert not (out / "front.csv").exists()
-    state = pickle.loads((out / "checkpoint.pkl").read_bytes())
-    assert state.generation == 8 and state.counts.evaluations == 8 * POP
+    # data only: numeric arrays and a JSON text, nothing that needs pickle to load
+    with np.load(out / "checkpoint.npz", allow_pickle=False) as npz:
+        assert all(npz[name].dtype.kind in "biuf" for name in npz.files)
+        meta = json.loads(npz["meta"].tobytes())
+        assert npz["state.algorithm.pop.X"].shape == (POP, 4)
+    assert meta["state"]["generation"] == 8 and meta["state"]["counts"]["evaluations"] == 8 * POP
+    assert meta["state"]["algorithm"]["n_iter"] == 9  # pymoo's counter: the next generation
 
     summary = pareto.run(path, resume=True)
     assert summary["session"]["resumed_at_generation"] == 8
@@ -235,12 +241,23 @@ def test_resume_after_an_interruption_gives_the_identical_front(local_run, tmp_p
     assert summary["infeasible_reasons"] == local_run["summary"]["infeasible_reasons"]
 
 
-def test_resume_refuses_a_checkpoint_of_another_config(local_run, tmp_path):
+def test_resume_refuses_a_checkpoint_of_another_config(local_run, tmp_path, capsys):
+    """Another seed, same output folder: a CheckpointError with both hashes; the CLI prints
+    it without a traceback and exits with 2; nothing in the folder changes."""
     config = tomllib.loads(local_run["config"].read_text())
     config["nsga2"]["seed"] = 2
     path = write_config(tmp_path / "other_seed.toml", config)  # same output folder
-    with pytest.raises(ValueError, match="different config"):
+    theirs = pareto.search_hash(pareto.load(local_run["config"]))
+    ours = pareto.search_hash(pareto.load(path))
+    assert theirs != ours
+    before = {p.name: p.stat().st_mtime_ns for p in local_run["out"].iterdir()}
+    with pytest.raises(CheckpointError, match=f"different config hash: {theirs} .* {ours} "):
         pareto.run(path, resume=True)
+    assert cli.main(["pareto", "--config", str(path), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("checkpoint error: ") and "Traceback" not in err
+    assert theirs in err and ours in err and "run without --resume" in err
+    assert {p.name: p.stat().st_mtime_ns for p in local_run["out"].iterdir()} == before
 
 
 # ----------------------------------------------------------------------------- Dask
@@ -313,6 +330,8 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
         ({"reference_designs": {"J2": [0.1, 0.0, 0.005, 0.02]}}, "reference_designs.J2"),
         ({"dask": {"batch_size": 0}}, "dask.batch_size"),
         ({"checkpoint": {"every": -1}}, "checkpoint.every"),
+        ({"checkpoint": {"file": "checkpoint.pkl"}}, "checkpoint.file"),
+        ({"checkpoint": {"file": "../elsewhere/checkpoint.npz"}}, "checkpoint.file"),
         ({"workers": 1.5}, "workers"),
     ],
 )

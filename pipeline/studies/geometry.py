@@ -17,7 +17,7 @@ import numpy as np
 from .. import plots
 from ..config import bounds, integer, load_config, vector
 from ..evaluate import Evaluation, Evaluator
-from ..io import provenance, write_json_atomic
+from ..io import provenance, write_json_atomic, write_npz_atomic
 from . import _common as c
 
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
@@ -102,7 +102,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
                 ),
             }
             orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-            np.savez_compressed(out / f"orbit_{cost}.npz", **orbits[cost])
+            write_npz_atomic(out / f"orbit_{cost}.npz", orbits[cost])
             phases[cost] = time.perf_counter() - t
         summary: dict[str, Any] = {
             **c.summary_header(

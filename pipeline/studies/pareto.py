@@ -16,9 +16,11 @@ population's front can lose points to crowding truncation, the archive cannot, s
 hypervolume (fixed reference point, in the scaled space) never decreases.
 
 The loop is ask/tell on a problem without an evaluation function, so the whole state (the
-algorithm with its random generator, the archive, the counts, the hypervolume history) is
-plain data: it is pickled atomically every `checkpoint.every` generations, and `--resume`
-continues from it to the same front as an uninterrupted run with the same seed.
+algorithm's population, random generator and counters, the archive, the counts, the
+hypervolume history) is plain data: it is written atomically every `checkpoint.every`
+generations as a data-only .npz (`pipeline/checkpoint.py`: arrays and JSON, no pickle), and
+`--resume` continues from it to the same front as an uninterrupted run with the same seed,
+after checking that it belongs to this config and FMU.
 
 Evaluations run on a fork pool by default (`workers`), or on a Dask cluster: the config's
 `dask.scheduler` ("local" for a LocalCluster) or the DASK_SCHEDULER environment variable.
@@ -32,7 +34,6 @@ from __future__ import annotations
 
 import math
 import os
-import pickle
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -56,18 +57,21 @@ from pymoo.termination.max_eval import MaximumFunctionCallTermination
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from tqdm import tqdm
 
+from .. import checkpoint as checkpoints
 from .. import plots_pareto
 from ..config import ConfigError, bounds, integer, load_config, number, string, vector
 from ..evaluate import Backend, Counts, DaskBackend, Evaluation, Evaluator
+from ..fmu import sha256
 from ..front_page import write_front_page
-from ..io import config_hash, provenance, write_bytes_atomic, write_csv_atomic, write_json_atomic
+from ..io import config_hash, provenance, write_csv_atomic, write_json_atomic
+from ..paths import fmu_path
 from . import _common as c
 
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 OBJECTIVES = ("accuracy", "energy", "mass")
 EXTRA = ("J1", "J2", "m3", "m4", "Omega")
 COLUMNS = (*NAMES, *OBJECTIVES, *EXTRA)
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2  # of `State` (1: pickled, no longer read)
 ENERGY_FLOOR = 1e-6  # figures: energy axes are logarithmic above this (designs that hardly move)
 # config tables that do not change the numbers: how and where it runs, how often it saves
 NOT_IN_SEARCH_HASH = ("output", "workers", "progress", "chunk_size", "dask", "checkpoint")
@@ -111,7 +115,7 @@ SCHEMA: dict[str, Any] = {
     },
     "checkpoint": {
         "every": integer(10, min=0, doc="checkpoint every N generations (0: never)"),
-        "file": string("checkpoint.pkl", doc="in the output folder"),
+        "file": string("checkpoint.npz", doc="a file name (.npz) in the output folder"),
     },
     "decision": {
         "pseudo_weights": vector(3, [0.4, 0.3, 0.3], doc="weights of (accuracy, energy, mass)"),
@@ -142,6 +146,12 @@ def check(config: dict[str, Any]) -> None:
     for i, r in enumerate(config["hypervolume"]["reference"]):
         if r <= 0.0:
             raise ConfigError(f"hypervolume.reference[{i}] = {r!r} must be > 0")
+    name = config["checkpoint"]["file"]
+    if Path(name).name != name or name == ".npz" or not name.endswith(".npz"):
+        raise ConfigError(
+            f"checkpoint.file = {name!r} must be a file name ending in .npz, in the output "
+            "folder (checkpoints are data-only .npz files; pickled ones are no longer read)"
+        )
     box = config["design"]["bounds"]
     for name in ("J1", "J2"):
         p = config["reference_designs"][name]
@@ -260,7 +270,9 @@ class Archive:
 
 @dataclass
 class State:
-    """Everything a resumed run needs: pickled as the checkpoint."""
+    """Everything a resumed run needs: the checkpoint (`pipeline/checkpoint.py` stores each
+    field by its type; a new field must be plain data: numbers, strings, lists of numbers,
+    arrays, dataclasses of those)."""
 
     algorithm: Any
     search_hash: str
@@ -304,21 +316,35 @@ def new_state(config: Mapping[str, Any]) -> State:
     return State(algorithm=algorithm, search_hash=search_hash(config))
 
 
+def checkpoint_identity(search: str) -> dict[str, str]:
+    """What a checkpoint must match to be resumed: the config tables that decide the
+    numbers, the FMU that computed them, the layout of `State`."""
+    return {
+        "config hash": search,
+        "ZeroDynamics FMU SHA-256": sha256(fmu_path("ZeroDynamics")),
+        "Pareto state version": str(CHECKPOINT_VERSION),
+    }
+
+
+IDENTITY_HINTS = {
+    "config hash": "a config table that decides the numbers differs: model, design, "
+    "objectives, constraint, nsga2, termination, hypervolume, decision or reference_designs",
+    "ZeroDynamics FMU SHA-256": "the FMU was rebuilt or changed since: resuming would mix "
+    "the numbers of two FMUs",
+    "Pareto state version": "written by another version of this study",
+}
+
+
 def save_checkpoint(path: Path, state: State) -> None:
-    write_bytes_atomic(path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+    checkpoints.save(path, state, checkpoint_identity(state.search_hash))
 
 
 def load_checkpoint(path: Path, config: Mapping[str, Any]) -> State:
-    """A checkpoint of this config (only files this study wrote: pickle runs code)."""
-    state = pickle.loads(path.read_bytes())
-    if not isinstance(state, State) or state.version != CHECKPOINT_VERSION:
-        raise ValueError(f"{path} is not a checkpoint of this version of the Pareto study")
-    if state.search_hash != search_hash(config):
-        raise ValueError(
-            f"{path} was written with a different config (model, design, objectives, "
-            "constraint, nsga2, termination, hypervolume, decision or reference_designs "
-            "differ): run without --resume to start over"
-        )
+    """The checkpoint at `path`, restored into a fresh state of `config`; a
+    `CheckpointError` if it is unreadable, corrupt or of another config or FMU."""
+    template = new_state(config)
+    identity = checkpoint_identity(template.search_hash)
+    state = checkpoints.load(path, template, identity, hints=IDENTITY_HINTS)
     state.sessions += 1
     return state
 
@@ -518,7 +544,9 @@ def run(
             state = load_checkpoint(ckpt, config)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
         else:
-            print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
+            old = sorted(p.name for p in out.glob("*.pkl"))
+            note = f" ({', '.join(old)}: pickles are no longer read)" if old else ""
+            print(f"no checkpoint at {ckpt}{note}: starting from the beginning", file=sys.stderr)
     resumed_at = state.generation if state is not None else 0
     if state is None:
         state = new_state(config)

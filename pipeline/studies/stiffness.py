@@ -24,7 +24,7 @@ from tqdm import tqdm
 from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
-from ..io import provenance, write_json_atomic
+from ..io import provenance, write_json_atomic, write_npz_atomic
 from . import _common as c
 
 NAMES = ("k_b", "k_t")
@@ -197,7 +197,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         # 1. cost map and its local minima
         t = time.perf_counter()
         cmap = cost_map(ev, config)
-        np.savez_compressed(out / "map.npz", **cmap)
+        write_npz_atomic(out / "map.npz", cmap)
         minima = c.grid_local_minima(cmap["J1"], cmap["feasible"])
         i, j = np.unravel_index(
             np.argmin(np.where(cmap["feasible"], cmap["J1"], np.inf)), cmap["J1"].shape
@@ -237,7 +237,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         # 4. the optimal orbit
         t = time.perf_counter()
         traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-        np.savez_compressed(out / "orbit.npz", **traj)
+        write_npz_atomic(out / "orbit.npz", traj)
         phases["orbit"] = time.perf_counter() - t
         wall = time.perf_counter() - t_start
 
