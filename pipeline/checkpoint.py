@@ -20,7 +20,8 @@ dict[str, int | float | str] go to the JSON text; np.ndarray, list[float] and li
 arrays; a nested dataclass field by field; a pymoo `GeneticAlgorithm` (NSGA-II) as
 
 * the population, individual by individual (X, F, G, H, CV, the `evaluated` keys and the
-  `data` entries the survival wrote: rank, crowding, n_gen, n_iter),
+  `data` entries: n_gen, n_iter, and the rank and crowding that the survival gives the
+  feasible designs only),
 * `n_iter`, `evaluator.n_eval`, `is_initialized`, `start_time`,
 * its numpy Generator's bit-generator state (PCG64: two 128-bit integers, exact in JSON),
 * the termination criteria's attributes (their sliding windows and the previous ideal,
@@ -167,19 +168,23 @@ def _encode_population(pop: Population, key: str, arrays: dict[str, np.ndarray])
         raise TypeError(f"checkpoint: {key} is empty")
     default = Individual.default_config()
     evaluated = inds[0].evaluated
-    data_keys = list(inds[0].data)
+    data_keys: dict[str, None] = {}  # every data name, in order of appearance
     for i, ind in enumerate(inds):
-        if ind.config != default or ind.evaluated != evaluated or set(ind.data) != set(data_keys):
-            raise TypeError(f"checkpoint: {key}[{i}] differs in config, evaluated or data keys")
+        if ind.config != default or ind.evaluated != evaluated:
+            raise TypeError(f"checkpoint: {key}[{i}] differs in config or evaluated keys")
         if any(np.asarray(getattr(ind, d)).size for d in _DERIVATIVES):
             raise TypeError(f"checkpoint: {key}[{i}] has derivatives: not stored")
+        data_keys.update(dict.fromkeys(ind.data))
     for name in _POPULATION_ARRAYS:
         arrays[f"{key}.{name}"] = _numeric(
             np.array([np.asarray(getattr(ind, name), dtype=float) for ind in inds]), key
         )
-    kinds: list[list[str]] = []  # [name, kind] in the order of the first design's data
+    # [name, kind]; a name that some designs lack (NSGA-II ranks and crowds only the
+    # feasible ones) also gets a boolean member <name>.present
+    kinds: list[list[str]] = []
     for name in data_keys:
-        values = [ind.data[name] for ind in inds]
+        present = np.array([name in ind.data for ind in inds])
+        values = [ind.data[name] for ind in inds if name in ind.data]
         if all(isinstance(v, bool | np.bool_) for v in values):
             kind, dtype = "bool", np.bool_
         elif all(isinstance(v, int | np.integer) and not isinstance(v, bool) for v in values):
@@ -189,7 +194,11 @@ def _encode_population(pop: Population, key: str, arrays: dict[str, np.ndarray])
         else:
             raise TypeError(f"checkpoint: {key} data {name!r} is not a number per design")
         kinds.append([name, kind])
-        arrays[f"{key}.data.{name}"] = np.array(values, dtype=dtype)
+        column = np.zeros(len(inds), dtype=dtype)
+        column[present] = values
+        arrays[f"{key}.data.{name}"] = column
+        if not present.all():
+            arrays[f"{key}.data.{name}.present"] = present
     return {"size": len(inds), "evaluated": sorted(evaluated), "data": kinds}
 
 
@@ -445,8 +454,15 @@ def _decode_population(alg: GeneticAlgorithm, enc: Any, key: str, arrays: _Array
     for name, kind in kinds:
         _expect(kind in types, f"{key}.data.{name}", f"one of {list(types)}", kind)
         dtype, convert = types[kind]
-        column = arrays.get(f"{key}.data.{name}", dtype, 1, (n,))
-        pop.set(name, [convert(v) for v in column.tolist()])
+        column = arrays.get(f"{key}.data.{name}", dtype, 1, (n,)).tolist()
+        mask = f"{key}.data.{name}.present"
+        if mask in arrays.arrays:
+            present = arrays.get(mask, np.bool_, 1, (n,)).tolist()
+        else:
+            present = [True] * n
+        for ind, v, here in zip(pop, column, present, strict=True):
+            if here:
+                ind.set(name, convert(v))
     for ind in pop:
         ind.evaluated = set(evaluated)
     return pop

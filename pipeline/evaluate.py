@@ -324,7 +324,8 @@ class DaskBackend:
     address None means the environment variable DASK_SCHEDULER, and "local" if that is unset
     or empty. Workers of a remote cluster need this package installed and the FMU file at
     the same path (a shared file system); each worker process extracts it once. A
-    LocalCluster keeps its scratch files in a temporary folder that `close()` removes.
+    LocalCluster keeps its scratch files and its workers' temporary files in a temporary
+    folder that `close()` removes (even those of a worker that was killed).
     """
 
     def __init__(self, address: str | None = None, *, local_workers: int = 2) -> None:
@@ -349,6 +350,9 @@ class DaskBackend:
                 processes=True,
                 dashboard_address=None,
                 local_directory=self._scratch,
+                # the workers' temporary files (their extracted FMU) go there too: a worker
+                # that is killed cannot remove its own, close() removes the folder
+                env={"TMPDIR": self._scratch},
             )
             self.client = Client(self._cluster)
         else:
