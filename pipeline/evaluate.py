@@ -32,6 +32,7 @@ import signal
 import sys
 import tempfile
 import threading
+import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import CancelledError, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -176,10 +177,19 @@ class WorkerLostError(RuntimeError):
     says which workers died and how (signal or exit code)."""
 
 
-def _ignore_sigint() -> None:
-    """Pool worker initializer: Ctrl-C reaches the whole process group; the parent handles
-    it (and shuts the pool down), the workers finish their batch instead of dying mid-way."""
+def _init_pool_worker(parent: int) -> None:
+    """Pool worker initializer. Ctrl-C reaches the whole process group: the parent handles
+    it (and shuts the pool down), the workers finish their batch instead of dying mid-way.
+    A parent killed with SIGKILL cannot shut the pool down, and its workers would wait on
+    the task queue forever (they hold its write end too): they exit when it is gone."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
 
 
 _SIGNAL_CAUSES = {
@@ -234,7 +244,8 @@ class PoolBackend:
             self._pool = ProcessPoolExecutor(
                 max_workers=self.workers,
                 mp_context=multiprocessing.get_context("fork"),
-                initializer=_ignore_sigint,
+                initializer=_init_pool_worker,
+                initargs=(os.getpid(),),
             )
         return self._pool
 

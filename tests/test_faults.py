@@ -9,8 +9,11 @@ The studies are the reduced Pareto run of test_pareto.py (population 60, 30 gene
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
+import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -203,6 +206,38 @@ def test_an_error_in_the_batch_function_is_not_a_lost_worker():
         assert pool.rebuilds == 0 and len(pool.pids()) == 2
     finally:
         pool.close()
+
+
+def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
+    """kill -9 of the study's own process (what RESUME=1 is for) must not leave its pool
+    workers waiting on the task queue forever: they exit within a second or so."""
+    code = (
+        "import os, signal\n"
+        "from pipeline.evaluate import PoolBackend\n"
+        "pool = PoolBackend(2)\n"
+        "assert pool.map_batches(sum, [[1], [2]]) == [1, 2]\n"
+        "print(*pool.pids(), flush=True)\n"
+        "os.kill(os.getpid(), signal.SIGKILL)\n"
+    )
+    root = Path(__file__).resolve().parent.parent
+    log = tmp_path / "pids"
+    with open(log, "w") as f:  # a file, not a pipe: the workers would hold a pipe open
+        done = subprocess.run([sys.executable, "-c", code], cwd=root, stdout=f, timeout=60)
+    assert done.returncode == -signal.SIGKILL
+    pids = [int(p) for p in log.read_text().split()]
+    assert len(pids) == 2
+    deadline = time.monotonic() + 10
+    try:
+        while time.monotonic() < deadline and any(
+            process_state(p) not in ("gone", "Z") for p in pids
+        ):
+            time.sleep(0.05)
+        assert all(process_state(p) in ("gone", "Z") for p in pids)  # Z: exited, not reaped
+    finally:
+        for p in pids:  # a failed run: no orphan left behind (checked to be ours)
+            with contextlib.suppress(OSError):
+                if b"PoolBackend" in Path(f"/proc/{p}/cmdline").read_bytes():
+                    os.kill(p, signal.SIGKILL)
 
 
 def test_pool_study_with_a_worker_killed_mid_run_gives_the_same_front(
