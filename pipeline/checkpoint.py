@@ -117,9 +117,16 @@ def _encode_field(value: Any, hint: Any, key: str, arrays: dict[str, np.ndarray]
     if origin is dict and len(args) == 2 and args[0] is str:
         if all(isinstance(k, str) and _is_scalar(v, args[1]) for k, v in value.items()):
             return dict(value)
-    elif hint in (int, float, str, bool) and _is_scalar(value, hint):
+    elif _scalar_hint(hint) and _is_scalar(value, hint):
         return value
     raise TypeError(f"checkpoint: {key} = {value!r} ({hint}) cannot be stored as plain data")
+
+
+def _scalar_hint(hint: Any) -> bool:
+    """int, float, str, bool, or a union of them (e.g. int | float)."""
+    return hint in (int, float, str, bool) or bool(
+        typing.get_args(hint) and all(_scalar_hint(h) for h in typing.get_args(hint))
+    )
 
 
 def _is_scalar(value: Any, hint: Any) -> bool:

@@ -386,6 +386,23 @@ def test_cli_reports_a_corrupt_checkpoint_with_exit_code_2_and_no_fresh_start(tm
     assert (out / "checkpoint.npz").read_bytes() == b"PK\x03\x04 truncated"
 
 
+def test_resume_with_only_an_old_pickled_checkpoint_is_an_error(tmp_path, capsys):
+    """The checkpoint.pkl of an older version is never unpickled: resuming says so (exit
+    code 2) instead of running its code or silently starting over."""
+    from test_pareto import reduced, write_config
+
+    out = tmp_path / "out"
+    out.mkdir()
+    path = write_config(tmp_path / "c.toml", reduced(out))
+    (out / "checkpoint.pkl").write_bytes(pickle.dumps(Payload(tmp_path / "pwned")))
+    assert cli.main(["pareto", "--config", str(path), "--resume"]) == 2
+    err = capsys.readouterr().err
+    assert f"only {out / 'checkpoint.pkl'}, a checkpoint of an older version" in err
+    assert "run without --resume" in err and "Traceback" not in err
+    assert not (tmp_path / "pwned").exists()
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.pkl"]
+
+
 def test_saving_unknown_state_fails_loudly(tmp_path, saved):
     """A State field or algorithm attribute that is not plain data is a TypeError when
     saving (not a checkpoint that resumes to different numbers)."""

@@ -543,10 +543,14 @@ def run(
         if ckpt.is_file():
             state = load_checkpoint(ckpt, config)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
+        elif (out / "checkpoint.pkl").is_file():
+            raise checkpoints.CheckpointError(
+                f"there is no {ckpt}, only {out / 'checkpoint.pkl'}, a checkpoint of an older "
+                "version: a pickle, which is not read (loading it could run any code): run "
+                "without --resume to start over"
+            )
         else:
-            old = sorted(p.name for p in out.glob("*.pkl"))
-            note = f" ({', '.join(old)}: pickles are no longer read)" if old else ""
-            print(f"no checkpoint at {ckpt}{note}: starting from the beginning", file=sys.stderr)
+            print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
     resumed_at = state.generation if state is not None else 0
     if state is None:
         state = new_state(config)
