@@ -368,3 +368,37 @@ def test_dask_study_with_a_killed_and_a_stopped_worker_gives_the_same_front(
     assert process_state(events["pid_a"]) in ("gone", "Z")
     assert_same_study(out, summary, undisturbed)
     assert sorted(os.listdir(tmp)) == []
+
+
+def test_dask_lost_scheduler_stops_with_a_clear_error(tmp_path):
+    """The scheduler goes away while its tasks run: a WorkerLostError that says so (the
+    study stops, exit code 3, and resumes from its checkpoint), not a hang."""
+    import dask
+    from distributed import LocalCluster
+
+    from pipeline.evaluate import DaskBackend
+
+    rng = np.random.default_rng(5)
+    designs = [tuple(d) for d in rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], (3000, 4))]
+    with (
+        dask.config.set({"temporary-directory": str(tmp_path)}),
+        Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev,
+    ):
+        cluster = LocalCluster(
+            n_workers=1, threads_per_worker=1, dashboard_address=None, local_directory=tmp_path
+        )
+        backend = DaskBackend(cluster.scheduler_address)
+        try:
+            fn = partial(evaluate_batch, ev.spec)
+            assert len(backend.map_batches(fn, [designs[:2]])[0]) == 2  # the worker is warm
+            threading.Timer(0.3, cluster.close).start()
+            t = time.perf_counter()
+            with pytest.raises(WorkerLostError, match="scheduler-connection-lost") as info:
+                backend.map_batches(fn, chunks(designs, 1000))
+            assert time.perf_counter() - t < 30
+            assert f"is the scheduler at {cluster.scheduler_address} still running" in str(
+                info.value
+            )
+        finally:
+            backend.close()
+            cluster.close()
