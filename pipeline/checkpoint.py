@@ -15,9 +15,11 @@ equals the checkpoint's. Anything else - a truncated or corrupt file, bad JSON, 
 or extra member, a wrong dtype or shape, another program's file - is a `CheckpointError`
 that says what is wrong; never a crash, never a silent fresh start.
 
-How a dataclass field is stored follows its type annotation: int, float, str, bool and
-dict[str, int | float | str] go to the JSON text; np.ndarray, list[float] and list[int] to
-arrays; a nested dataclass field by field; a pymoo `GeneticAlgorithm` (NSGA-II) as
+How a dataclass field is stored follows its type annotation: int, float, str, bool (or a
+union of them), list[str], tuple[str, ...], dict[str, <scalar>] and dict[str, Any] (JSON-like
+values only: None, bool, int, float, str, lists and str-keyed dicts of those) go to the
+JSON text; np.ndarray, list[float] and list[int] to arrays; a nested dataclass field by
+field; a pymoo `GeneticAlgorithm` (NSGA-II) as
 
 * the population, individual by individual (X, F, G, H, CV, the `evaluated` keys and the
   `data` entries: n_gen, n_iter, and the rank and crowding that the survival gives the
@@ -114,12 +116,37 @@ def _encode_field(value: Any, hint: Any, key: str, arrays: dict[str, np.ndarray]
         if arrays[key].ndim != 1:
             raise TypeError(f"checkpoint: {key} must be a flat list of numbers")
         return key
-    if origin is dict and len(args) == 2 and args[0] is str:
+    if _string_sequence(hint):
+        if isinstance(value, list | tuple) and all(isinstance(v, str) for v in value):
+            return list(value)
+    elif origin is dict and len(args) == 2 and args[0] is str and args[1] is Any:
+        if isinstance(value, dict):
+            return _json_like(value, key)
+    elif origin is dict and len(args) == 2 and args[0] is str:
         if all(isinstance(k, str) and _is_scalar(v, args[1]) for k, v in value.items()):
             return dict(value)
     elif _scalar_hint(hint) and _is_scalar(value, hint):
         return value
     raise TypeError(f"checkpoint: {key} = {value!r} ({hint}) cannot be stored as plain data")
+
+
+def _string_sequence(hint: Any) -> bool:
+    """list[str] or tuple[str, ...]."""
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    return (origin is list and args == (str,)) or (origin is tuple and args == (str, ...))
+
+
+def _json_like(value: Any, key: str) -> Any:
+    """`value` if it is JSON-like (numpy scalars become Python numbers), else a TypeError."""
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    if isinstance(value, np.bool_ | np.integer | np.floating):
+        return value.item()
+    if isinstance(value, list | tuple):
+        return [_json_like(v, f"{key}.{i}") for i, v in enumerate(value)]
+    if isinstance(value, dict) and all(isinstance(k, str) for k in value):
+        return {k: _json_like(v, f"{key}.{k}") for k, v in value.items()}
+    raise TypeError(f"checkpoint: {key} = {value!r} ({type(value).__name__}) is not JSON-like")
 
 
 def _scalar_hint(hint: Any) -> bool:
@@ -380,6 +407,13 @@ def _decode_field(current: Any, hint: Any, enc: Any, key: str, arrays: _Arrays) 
         _expect(enc == key, key, f"the member {key!r}", enc)
         a = arrays.get(key, np.float64 if args[0] is float else np.int64, 1)
         return [args[0](v) for v in a.tolist()]
+    if _string_sequence(hint):
+        ok = isinstance(enc, list) and all(isinstance(v, str) for v in enc)
+        _expect(ok, key, "a list of strings", enc)
+        return tuple(enc) if origin is tuple else list(enc)
+    if origin is dict and args[1] is Any:
+        _expect(isinstance(enc, dict), key, "a table", enc)
+        return enc
     if origin is dict:
         _expect(isinstance(enc, dict), key, "a table", enc)
         for k, v in enc.items():

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import pickle
 import shutil
 from pathlib import Path
@@ -22,16 +23,19 @@ from pymoo.problems.static import StaticProblem
 
 from pipeline import checkpoint, cli
 from pipeline.checkpoint import CheckpointError
-from pipeline.paths import CONFIGS
+from pipeline.fmu import sha256
+from pipeline.paths import CONFIGS, fmu_path
 from pipeline.studies import pareto
+from pipeline.studies._common import problem_of
 
 
-def fake_objectives(x: np.ndarray, limit: float) -> tuple[np.ndarray, np.ndarray]:
-    """Three objectives and the constraint x0 + x1 >= limit."""
+def fake_objectives(x: np.ndarray, limit: float, n_constr: int) -> tuple[np.ndarray, np.ndarray]:
+    """Three objectives and the constraint x0 + x1 >= limit (for each of n_constr)."""
     f = np.column_stack(
         [x[:, 0] ** 2 + x[:, 2], (1 - x[:, 0]) ** 2 + x[:, 1], 10 * x[:, 3] + x[:, 1]]
     )
-    return f, (limit - x[:, 0] - x[:, 1])[:, None]
+    g = (limit - x[:, 0] - x[:, 1])[:, None] * np.linspace(1.0, 2.0, n_constr)[None, :]
+    return f, g
 
 
 def generation(state: pareto.State, limit: float = 0.1) -> None:
@@ -39,22 +43,30 @@ def generation(state: pareto.State, limit: float = 0.1) -> None:
     alg = state.algorithm
     pop = alg.ask()
     x = pop.get("X")
-    f, g = fake_objectives(x, limit)
+    f, g = fake_objectives(x, limit, alg.problem.n_ieq_constr)
     alg.evaluator.eval(StaticProblem(alg.problem, F=f, G=g), pop)
     alg.tell(infills=pop)
     feasible = g[:, 0] <= 0
-    rows = np.zeros((int(feasible.sum()), len(pareto.COLUMNS)))
+    rows = np.zeros((int(feasible.sum()), len(state.archive.columns)))
     rows[:, :4], rows[:, 4:7] = x[feasible], f[feasible]
     state.archive.add(rows)
     state.counts.evaluations += len(x)
     state.counts.infeasible += int((~feasible).sum())
     state.counts.reasons["Omega <= 0"] = state.counts.infeasible
     state.generation += 1
-    state.hypervolume.append(0.5 + 0.01 * state.generation)
-    state.hypervolume_raw.append(0.1 * state.generation)
-    state.front_size.append(len(state.archive.rows))
-    state.evaluations.append(state.counts.evaluations)
+    h = state.history
+    h.hypervolume.append(0.5 + 0.01 * state.generation)
+    h.hypervolume_raw.append(0.1 * state.generation)
+    h.front_size.append(len(state.archive.rows))
+    h.evaluations.append(state.counts.evaluations)
+    h.phase.append("NSGA-II")
     state.optimization_time_s += 0.125
+
+
+def save(path: Path, state: pareto.State, config: dict) -> None:
+    """pareto.save_checkpoint with this config's identity (as `pareto.run` saves)."""
+    identity = pareto.checkpoint_identity(config, problem_of(config))
+    pareto.save_checkpoint(path, state, identity)
 
 
 def config(**termination) -> dict:
@@ -87,8 +99,10 @@ def saved(tmp_path):
     state = pareto.new_state(c)
     for _ in range(6):
         generation(state)
+    state.refined = True  # what a refinement phase leaves: JSON-like data
+    state.refine_summary = {"rounds": 2, "gain": [0.5, float("inf")], "why": None}
     path = tmp_path / "checkpoint.npz"
-    pareto.save_checkpoint(path, state)
+    save(path, state, c)
     return {"path": path, "config": c, "state": state}
 
 
@@ -109,7 +123,7 @@ def test_restored_algorithm_continues_bitwise(tmp_path, termination):
     for _ in range(7):
         generation(a)
     path = tmp_path / "c.npz"
-    pareto.save_checkpoint(path, a)
+    save(path, a, c)
     b = pareto.load_checkpoint(path, c)
     assert individuals(b) == individuals(a)
     assert b.sessions == 2 and a.sessions == 1
@@ -125,7 +139,7 @@ def test_restored_algorithm_continues_bitwise(tmp_path, termination):
     term_a = checkpoint._encode_node(alg_a.termination, "t", arrays_a)
     assert checkpoint._encode_node(alg_b.termination, "t", arrays_b) == term_a
     assert all(np.array_equal(arrays_a[k], arrays_b[k]) for k in arrays_a)
-    assert (b.generation, b.hypervolume, b.counts) == (a.generation, a.hypervolume, a.counts)
+    assert (b.generation, b.history, b.counts) == (a.generation, a.history, a.counts)
     if termination.get("ftol"):
         assert a.generation < 80  # the front-stall criterion ended the run, not n_gen
 
@@ -140,7 +154,7 @@ def test_infeasible_designs_in_the_population_are_restored(tmp_path):
     unranked = [ind for ind in a.algorithm.pop if "rank" not in ind.data]
     assert 0 < len(unranked) < len(a.algorithm.pop)
     path = tmp_path / "c.npz"
-    pareto.save_checkpoint(path, a)
+    save(path, a, c)
     b = pareto.load_checkpoint(path, c)
     assert individuals(b) == individuals(a)
     for _ in range(5):
@@ -157,7 +171,7 @@ def test_ftol_resume_needs_the_termination_memory(tmp_path):
     for _ in range(50):  # the front stalls at generation 65
         generation(a)
     path = tmp_path / "c.npz"
-    pareto.save_checkpoint(path, a)
+    save(path, a, c)
     b = pareto.load_checkpoint(path, c)
     forgetful = pareto.load_checkpoint(path, c)
     forgetful.algorithm.termination = pareto.new_state(c).algorithm.termination
@@ -174,10 +188,18 @@ def test_checkpoint_is_arrays_and_json_only(saved):
     assert meta["format"] == checkpoint.FORMAT and meta["version"] == checkpoint.FORMAT_VERSION
     identity = meta["identity"]
     assert identity["config hash"] == pareto.search_hash(saved["config"])
-    assert len(identity["ZeroDynamics FMU SHA-256"]) == 64
+    assert identity["FMU SHA-256"] == sha256(fmu_path("ZeroDynamics"))
     assert identity["Pareto state version"] == str(pareto.CHECKPOINT_VERSION)
     assert identity["pymoo version"] == "0.6.2"
     assert meta["state"]["generation"] == 6
+    assert meta["state"]["refine_summary"] == {"rounds": 2, "gain": [0.5, math.inf], "why": None}
+    assert meta["state"]["history"]["phase"] == ["NSGA-II"] * 6
+    restored = pareto.load_checkpoint(saved["path"], saved["config"])
+    assert restored.refined and restored.refine_summary == saved["state"].refine_summary
+    assert restored.archive.columns == saved["state"].archive.columns
+    assert (
+        isinstance(restored.archive.columns, tuple) and restored.history == saved["state"].history
+    )
     assert meta["state"]["algorithm"]["random_state"]["bit_generator"] == "PCG64"
     np.testing.assert_array_equal(x, saved["state"].algorithm.pop.get("X"))
 
@@ -332,17 +354,17 @@ def test_a_bad_file_is_a_clear_error_and_runs_no_code(saved, tmp_path, spoil, me
         (lambda m: m.update(format="someone else's"), "is not a checkpoint of this program"),
         (lambda m: m.update(version=1), "format version 1; this program reads version 2"),
         (
-            lambda m: m["identity"].update({"ZeroDynamics FMU SHA-256": "0" * 64}),
-            "different ZeroDynamics FMU SHA-256: 0{64} in the checkpoint, [0-9a-f]{64} for "
-            "this run .the FMU was rebuilt",
+            lambda m: m["identity"].update({"FMU SHA-256": "0" * 64}),
+            "different FMU SHA-256: 0{64} in the checkpoint, [0-9a-f]{64} for "
+            "this run .the problem's FMU was rebuilt",
         ),
         (
             lambda m: m["identity"].update({"pymoo version": "0.6.1"}),
             "different pymoo version: 0.6.1 in the checkpoint, 0.6.2 for this run",
         ),
         (
-            lambda m: m["identity"].update({"Pareto state version": "1"}),
-            "different Pareto state version: 1 in the checkpoint, 2 for this run",
+            lambda m: m["identity"].update({"Pareto state version": "2"}),
+            "different Pareto state version: 2 in the checkpoint, 3 for this run",
         ),
     ],
     ids=["format", "format-version", "fmu", "pymoo", "state-version"],
@@ -355,7 +377,7 @@ def test_a_foreign_checkpoint_is_refused(saved, change, message):
 
 def test_a_checkpoint_of_another_config_names_both_hashes(saved):
     other = config()
-    other["constraint"]["penalty"] = 1e5
+    other["search"]["penalty"] = 1e5
     theirs, ours = pareto.search_hash(saved["config"]), pareto.search_hash(other)
     with pytest.raises(CheckpointError) as info:
         pareto.load_checkpoint(saved["path"], other)
@@ -409,9 +431,9 @@ def test_saving_unknown_state_fails_loudly(tmp_path, saved):
     state = saved["state"]
     state.counts.reasons["bad"] = object()  # type: ignore[assignment]
     with pytest.raises(TypeError, match=r"state\.counts\.reasons"):
-        pareto.save_checkpoint(tmp_path / "x.npz", state)
+        save(tmp_path / "x.npz", state, saved["config"])
     del state.counts.reasons["bad"]
     state.algorithm.termination.extra = object()
     with pytest.raises(TypeError, match=r"termination\.extra .* is not plain data"):
-        pareto.save_checkpoint(tmp_path / "x.npz", state)
+        save(tmp_path / "x.npz", state, saved["config"])
     assert not (tmp_path / "x.npz").exists()

@@ -385,7 +385,7 @@ def test_dask_lost_scheduler_stops_with_a_clear_error(tmp_path):
         Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev,
     ):
         cluster = LocalCluster(
-            n_workers=1, threads_per_worker=1, dashboard_address=None, local_directory=tmp_path
+            n_workers=1, threads_per_worker=1, dashboard_address=":0", local_directory=tmp_path
         )
         backend = DaskBackend(cluster.scheduler_address)
         try:
