@@ -32,7 +32,7 @@ from ..evaluate import Backend, Counts, Evaluation, Evaluator
 from ..problem import Problem
 from .archive import Archive
 
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3  # of `State`; 3: stored as data (pipeline/checkpoint.py)
 
 
 @dataclass
@@ -48,7 +48,9 @@ class History:
 
 @dataclass
 class State:
-    """Everything a resumed run needs."""
+    """Everything a resumed run needs. pipeline/checkpoint.py stores each field by its type:
+    a new field must be plain data (numbers, strings, lists of them, arrays, JSON-like
+    dicts, dataclasses of those)."""
 
     algorithm: Any
     search_hash: str

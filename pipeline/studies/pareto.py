@@ -8,9 +8,11 @@ constraints. A design the FMU rejects is infeasible, its reason counted. The fro
 nondominated set of every feasible design evaluated (pipeline/search/archive.py), so its
 hypervolume (fixed reference point, in the scaled space) never decreases.
 
-The whole state (the algorithm with its random generator, the archive, the counts, the
-histories) is saved atomically every `checkpoint.every` generations, and `--resume`
-continues from it to the same front as an uninterrupted run with the same seed.
+The whole state (the algorithm's population, random generator and counters, the archive,
+the counts, the histories) is saved atomically every `checkpoint.every` generations as a
+data-only .npz (`pipeline/checkpoint.py`: arrays and JSON, no pickle), and `--resume`
+continues from it to the same front as an uninterrupted run with the same seed, after
+checking that it belongs to this config and FMU.
 
 Evaluations run on a fork pool by default (`workers`), or on a Dask cluster: the config's
 `dask.scheduler` ("local" for a LocalCluster) or the DASK_SCHEDULER environment variable.
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import math
 import os
-import pickle
 import sys
 import time
 from collections.abc import Callable, Mapping
@@ -33,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import checkpoint as checkpoints
 from .. import plots_pareto
 from ..config import (
     ConfigError,
@@ -46,10 +48,11 @@ from ..config import (
 )
 from ..evaluate import Backend, DaskBackend
 from ..front_page import write_front_page
-from ..io import config_hash, provenance, write_bytes_atomic, write_csv_atomic, write_json_atomic
+from ..io import config_hash, provenance, write_csv_atomic, write_json_atomic
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
 from ..search import decision
+from ..search.archive import Archive
 from ..search.nsga2 import (
     CHECKPOINT_VERSION,
     FrontTracker,
@@ -92,7 +95,7 @@ SCHEMA: dict[str, Any] = {
     "hypervolume": {"reference": vector(doc="reference point, raw objectives")},
     "checkpoint": {
         "every": integer(10, min=0, doc="checkpoint every N generations (0: never)"),
-        "file": string("checkpoint.pkl", doc="in the output folder"),
+        "file": string("checkpoint.npz", doc="a file name (.npz) in the output folder"),
     },
     "decision": {"pseudo_weights": vector(doc="weights of the objectives")},
     "reference_designs": {
@@ -127,6 +130,7 @@ def check(config: dict[str, Any]) -> None:
     for i, r in enumerate(config["hypervolume"]["reference"]):
         if r <= 0.0:
             raise ConfigError(f"hypervolume.reference[{i}] = {r!r} must be > 0")
+    _check_checkpoint_file(config)
     box = list(p["variables"].items())
     for name, d in config["reference_designs"]["designs"].items():
         if len(d) != n_var:
@@ -139,6 +143,15 @@ def check(config: dict[str, Any]) -> None:
                     f"reference_designs.designs.{name}: {var} = {v!r} is outside "
                     f"problem.variables [{lo:g}, {hi:g}]"
                 )
+
+
+def _check_checkpoint_file(config: Mapping[str, Any]) -> None:
+    name = config["checkpoint"]["file"]
+    if Path(name).name != name or name == ".npz" or not name.endswith(".npz"):
+        raise ConfigError(
+            f"checkpoint.file = {name!r} must be a file name ending in .npz, in the output "
+            "folder (checkpoints are data-only .npz files; pickled ones are no longer read)"
+        )
 
 
 def load(path: str | Path) -> dict[str, Any]:
@@ -166,21 +179,45 @@ def columns_of(problem: Problem, config: Mapping[str, Any]) -> tuple[str, ...]:
 # ----------------------------------------------------------------------------- checkpoints
 
 
-def save_checkpoint(path: Path, state: State) -> None:
-    write_bytes_atomic(path, pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
+def new_state(config: Mapping[str, Any], problem: Problem | None = None) -> State:
+    """The state of a run that has not started: NSGA-II set up from the config."""
+    problem = problem or c.problem_of(config)
+    return State(
+        algorithm=new_algorithm(problem, config["nsga2"], config["termination"]),
+        search_hash=search_hash(config),
+        archive=Archive(columns_of(problem, config), len(problem.names), len(problem.objectives)),
+    )
 
 
-def load_checkpoint(path: Path, config: Mapping[str, Any]) -> State:
-    """A checkpoint of this config (only files this study wrote: pickle runs code)."""
-    state = pickle.loads(path.read_bytes())
-    if not isinstance(state, State) or state.version != CHECKPOINT_VERSION:
-        raise ValueError(f"{path} is not a checkpoint of this version of the Pareto study")
-    if state.search_hash != search_hash(config):
-        raise ValueError(
-            f"{path} was written with a different config (problem, search, nsga2, "
-            "termination, hypervolume, decision or reference_designs differ): run without "
-            "--resume to start over"
-        )
+def checkpoint_identity(config: Mapping[str, Any], problem: Problem) -> dict[str, str]:
+    """What a checkpoint must match to be resumed: the config tables that decide the
+    numbers, the FMU that computed them, the layout of `State`."""
+    return {
+        "config hash": search_hash(config),
+        "FMU SHA-256": problem.fmu.sha256,
+        "Pareto state version": str(CHECKPOINT_VERSION),
+    }
+
+
+IDENTITY_HINTS = {
+    "config hash": "a config table that decides the numbers differs: problem, search, front, "
+    "nsga2, termination, hypervolume, decision or reference_designs",
+    "FMU SHA-256": "the problem's FMU was rebuilt or changed since: resuming would mix the "
+    "numbers of two FMUs",
+    "Pareto state version": "written by another version of this study",
+}
+
+
+def save_checkpoint(path: Path, state: State, identity: Mapping[str, str]) -> None:
+    checkpoints.save(path, state, identity)
+
+
+def load_checkpoint(path: Path, config: Mapping[str, Any], problem: Problem | None = None) -> State:
+    """The checkpoint at `path`, restored into a fresh state of `config`; a
+    `CheckpointError` if it is unreadable, corrupt or of another config or FMU."""
+    problem = problem or c.problem_of(config)
+    identity = checkpoint_identity(config, problem)
+    state = checkpoints.load(path, new_state(config, problem), identity, hints=IDENTITY_HINTS)
     state.sessions += 1
     return state
 
@@ -249,20 +286,23 @@ def run(
         config["search"]["penalty"],
         config["search"]["rejected_violation"],
     )
+    identity = checkpoint_identity(config, problem)
     state: State | None = None
     if resume:
         if ckpt.is_file():
-            state = load_checkpoint(ckpt, config)
+            state = load_checkpoint(ckpt, config, problem)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
+        elif (out / "checkpoint.pkl").is_file():
+            raise checkpoints.CheckpointError(
+                f"there is no {ckpt}, only {out / 'checkpoint.pkl'}, a checkpoint of an older "
+                "version: a pickle, which is not read (loading it could run any code): run "
+                "without --resume to start over"
+            )
         else:
             print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
     resumed_at = state.generation if state is not None else 0
     if state is None:
-        state = State(
-            algorithm=new_algorithm(problem, config["nsga2"], config["termination"]),
-            search_hash=search_hash(config),
-            archive=tracker.new_archive(),
-        )
+        state = new_state(config, problem)
     evals_before = state.counts.evaluations
     time_before = state.optimization_time_s
 
@@ -279,14 +319,14 @@ def run(
                 total_generations=max_generations(config["nsga2"], config["termination"]),
                 backend=backend,
                 chunk_size=chunk,
-                checkpoint=(lambda s: save_checkpoint(ckpt, s))
+                checkpoint=(lambda s: save_checkpoint(ckpt, s, identity))
                 if config["checkpoint"]["every"]
                 else None,
                 every=config["checkpoint"]["every"],
                 on_generation=on_generation,
             )
             if config["checkpoint"]["every"]:
-                save_checkpoint(ckpt, state)  # the finished state: a rerun with --resume reports
+                save_checkpoint(ckpt, state, identity)  # the finished state: --resume reports
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
             fmu = ev.fmu
     finally:

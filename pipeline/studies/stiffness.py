@@ -25,7 +25,7 @@ from tqdm import tqdm
 from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
-from ..io import provenance, write_json_atomic
+from ..io import provenance, write_json_atomic, write_npz_atomic
 from ..problem import Problem
 from . import _common as c
 
@@ -205,7 +205,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         # 1. cost map and its local minima
         t = time.perf_counter()
         cmap = cost_map(ev, problem, config)
-        np.savez_compressed(out / "map.npz", **cmap)
+        write_npz_atomic(out / "map.npz", cmap)
         kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
         minima = c.grid_local_minima(jmap, cmap["feasible"])
         i, j = np.unravel_index(np.argmin(np.where(cmap["feasible"], jmap, np.inf)), jmap.shape)
@@ -241,7 +241,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         # 4. the optimal orbit
         t = time.perf_counter()
         traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-        np.savez_compressed(out / "orbit.npz", **traj)
+        write_npz_atomic(out / "orbit.npz", traj)
         phases["orbit"] = time.perf_counter() - t
         wall = time.perf_counter() - t_start
 
