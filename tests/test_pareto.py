@@ -34,6 +34,7 @@ OBJ = ["accuracy", "energy", "mass"]
 COLUMNS = [*NAMES, *OBJ, "J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
 POP, GENS = 60, 30
+TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
 EVALS = POP * GENS
 # what the reduced run reaches of the J2 design: a front design within this relative margin
 # in every objective (measured +1.91 %; the full default run gets below +1 %, see README)
@@ -128,7 +129,7 @@ def test_archive_equals_brute_force_nondominated_set():
 def test_rows_reproduce_through_the_fmu(local_run):
     """Re-evaluating every row through a fresh serial evaluator: 1e-9 relative."""
     front = local_run["front"]
-    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev:  # the run's
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=TOLERANCE) as ev:
         results = ev.evaluate_many(front[NAMES].to_numpy(), workers=1)
     assert all(r.feasible for r in results)
     for name in [*OBJ, "J1", "J2", "m3", "m4", "Omega"]:
@@ -286,7 +287,7 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
         backend = DaskBackend()  # the address from DASK_SCHEDULER
         try:
             assert backend.address == cluster.scheduler_address and backend.workers == 2
-            with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=1e-9) as ev:  # the run's
+            with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=TOLERANCE) as ev:
                 serial = ev.evaluate_many(designs, workers=1)
                 dask_results = ev.evaluate_many(designs, backend=backend, chunk_size=7)
         finally:

@@ -12,12 +12,15 @@ Designs (seeded):
 For every design the FMU's verdict (accepted, or the reason) is stored; the reference is
 computed for the accepted ones: solve_ivp(DOP853, rtol 1e-12) on (x, xd, running costs),
 tau_peak from its 7th-order dense output (sampled, then refined by a bounded scalar search).
-Takes ~20 min on 2 cores:  python tools/make_zd_reference.py [--workers 2]
+References already in the file are kept (a design's reference does not depend on the FMU),
+so after an FMU change only the verdicts and the new border designs are computed.
+From scratch ~45 min on 2 cores:  python tools/make_zd_reference.py [--workers 2]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import multiprocessing
 import sys
@@ -122,12 +125,21 @@ def main() -> None:
                 designs.append(("corner", np.array([*k, db, dt])))
     designs += [("border", p) for p in border_designs(inst, rng, 24)]
     verdicts = [fmu_verdict(inst, p) for _, p in designs]
-    todo = [i for i, v in enumerate(verdicts) if v["accepted"]]
-    print(f"{len(designs)} designs, {len(todo)} accepted by the FMU: computing references ...")
+    known: dict[tuple[float, ...], dict] = {}
+    if OUT.is_file():
+        for row in json.loads(OUT.read_text())["designs"]:
+            if row["ref"]:
+                known[tuple(row["p"])] = row["ref"]
+    accepted = [i for i, v in enumerate(verdicts) if v["accepted"]]
+    todo = [i for i in accepted if tuple(map(float, designs[i][1])) not in known]
+    print(f"{len(designs)} designs, {len(accepted)} accepted by the FMU, {len(todo)} without a "
+          "reference yet: computing them ...")
     start = time.perf_counter()
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
         refs = pool.map(reference, [list(map(float, designs[i][1])) for i in todo], chunksize=4)
     by_index = dict(zip(todo, refs, strict=True))
+    for i in accepted:
+        by_index.setdefault(i, known.get(tuple(map(float, designs[i][1]))))
     rows = []
     for i, ((kind, p), v) in enumerate(zip(designs, verdicts, strict=True)):
         rows.append({"kind": kind, "p": [float(x) for x in p], "fmu": v, "ref": by_index.get(i)})
@@ -143,7 +155,7 @@ def main() -> None:
         },
     )
     print(f"wrote {OUT} in {time.perf_counter() - start:.0f} s")
-    assert all(math.isfinite(r.get("J1", 0.0)) for r in refs if r)
+    assert all(math.isfinite(r.get("J1", 0.0)) for r in by_index.values() if r)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,7 @@ model ZeroDynamics "Zero dynamics on y = r_y, alpha(x) xdd + beta(x) xd^2 + gamm
   parameter Units.PositionCostWeight L_b(max = 1e12) = 200 "Mass penalty weight on (delta_b - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter Units.PositionCostWeight L_t(max = 1e12) = 200 "Mass penalty weight on (delta_t - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter SI.Length delta_min(min = 0, max = 1) = 0.01 "Depth at which the mass penalty of J2 vanishes" annotation(Dialog(group = "Cost weights"));
-  parameter Real alpha_margin_min(min = 1e-3, max = 1) = 0.1 "Reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this" annotation(Dialog(group = "Conditioning"));
+  parameter Real alpha_margin_min(min = 1e-3, max = 1) = 0.4 "Reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this" annotation(Dialog(group = "Conditioning"));
   parameter Real dyad_margin_min(min = Constants.sinMin, max = 1) = Constants.sinMin "Reject the design when |sin q2| or |sin q4| on the orbit falls below this (a dyad near its dead point)" annotation(Dialog(group = "Conditioning"));
   output SI.Position x(start = x_c + amplitude, fixed = true) "Zero-dynamics position xbar";
   output SI.Velocity xdot(start = 0, fixed = true) "Zero-dynamics velocity xbar'";
@@ -83,7 +83,7 @@ equation
   m4 = m[4];
   x0 = x_centre;
   Omega = Omega_centre;
-  annotation(experiment(StartTime = 0, StopTime = 0.4579, Interval = 0.004579, Tolerance = 1e-9), Documentation(info = "<html>
+  annotation(experiment(StartTime = 0, StopTime = 0.4579, Interval = 0.004579, Tolerance = 2e-10), Documentation(info = "<html>
 <p>The internal dynamics of the mechanism under perfect tracking of the virtual holonomic
 constraint y = r_y (SPEC sec. 5-6), kept by the feedforward torque tau = tau_0(x, xdot):</p>
 <pre>
@@ -97,7 +97,7 @@ r_x(t) = x_c + amplitude cos(2 pi t / T_r):</p>
   J2 = J1 + L_b (delta_b - delta_min)^2 + L_t (delta_t - delta_min)^2
 </pre>
 <p>Simulate over one period [0, T_r] (the experiment annotation: 0.4579 s at a tolerance of
-1e-9, the FMU's default experiment): J1 and J2 at t = T_r are the design costs. The costs are
+2e-10, the FMU's default experiment): J1 and J2 at t = T_r are the design costs. The costs are
 dimensionless; see <a href=\"modelica://SynergisticDesign.Units\">Units</a> for the units of the
 weights.</p>
 <p>At initialisation the model finds the equilibrium x0 of the zero dynamics (Newton on gamma from

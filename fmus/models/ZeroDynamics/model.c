@@ -38,7 +38,7 @@ enum {
     N_VARS
 };
 
-#define ALPHA_MARGIN_DEFAULT 0.1
+#define ALPHA_MARGIN_DEFAULT 0.4 /* below it the costs at the default tolerance drift past 1e-6 (README) */
 
 static const VarInfo VARS[N_VARS] = {
     MECH_PARAM_VARS(VAR_FIXED),
@@ -450,7 +450,7 @@ const ModelSpec MODEL = {
     .default_step = 0.4579 / 100,
     /* accuracy and energy to better than 1e-6 over the whole design box at this tolerance
      * (measured against the SciPy model: tests/test_zd_box_accuracy.py) */
-    .default_tolerance = 1e-9,
+    .default_tolerance = 2e-10,
     .initialize = initialize,
     .retune = NULL,
     .rhs = rhs,
