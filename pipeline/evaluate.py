@@ -27,7 +27,6 @@ from __future__ import annotations
 import math
 import multiprocessing
 import os
-import re
 import shutil
 import signal
 import sys
@@ -44,6 +43,7 @@ from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
+from .failures import words
 from .fmu import FMUError, extracted, process_instance
 from .rule import Rule
 
@@ -51,7 +51,6 @@ TRAJECTORY_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
 
 T = TypeVar("T")
 R = TypeVar("R")
-_NUMBER = re.compile(r"(?<![A-Za-z_])[-+]?\d[\d.eE+-]*")
 
 
 @dataclass(frozen=True)
@@ -63,7 +62,8 @@ class Evaluation:
     ran: bool  # the FMU computed the outputs over the whole horizon
     feasible: bool  # ... and the rule holds
     reason: str = ""
-    #: what kind of failure, without the numbers: the FMU's failure category, or the rule
+    #: what kind of failure, without the numbers: the FMU's failure category in words
+    #: (pipeline/failures.py), or the rule that failed
     kind: str = ""
     #: the constraint outputs at the start (after initialisation): what is known of a design
     #: whose run failed (e.g. Omega, a property of the design, not of the run)
@@ -134,7 +134,7 @@ def evaluate_one(spec: EvaluatorSpec, design: Sequence[float]) -> Evaluation:
     except FMUError as err:
         reason = _short_reason(str(err))
         return Evaluation(
-            point, values, False, False, reason, kind=_NUMBER.sub("#", reason), initial=initial
+            point, values, False, False, reason, kind=words(err.category), initial=initial
         )
     ok, kind, why = spec.rule.verdict(values)
     return Evaluation(point, values, True, ok, why, kind=kind, initial=initial)

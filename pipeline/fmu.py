@@ -37,7 +37,12 @@ _STATUS = ["OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING"]
 
 
 class FMUError(RuntimeError):
-    """An FMI call failed; the message carries what the FMU logged."""
+    """An FMI call failed; the message carries what the FMU logged, `category` the log
+    category of its last error (the FMU's class of the cause, e.g. "domainLeft")."""
+
+    def __init__(self, message: str, category: str = "") -> None:
+        super().__init__(message)
+        self.category = category
 
 
 def sha256(path: Path) -> str:
@@ -97,7 +102,9 @@ class _Slave3:
     makes: setupExperiment's tolerance and start time go to fmi3EnterInitializationMode,
     Real is Float64. The FMI 3 logger has no instance name, so each instance has its own."""
 
-    def __init__(self, fmu: FMU, instance_name: str, log: list[str]) -> None:
+    def __init__(
+        self, fmu: FMU, instance_name: str, log: list[str], categories: list[str]
+    ) -> None:
         self._slave = FMU3Slave(
             guid=fmu.model_description.guid,
             unzipDirectory=str(fmu.unzip_dir),
@@ -107,6 +114,7 @@ class _Slave3:
 
         def on_log(env: object, status: int, category: bytes, message: bytes) -> None:
             log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+            categories.append(category.decode(errors="replace") if status >= 3 else "")
 
         self._slave.instantiate(logMessage=on_log)
         self._experiment: tuple[float | None, float, float | None] = (None, 0.0, None)
@@ -147,11 +155,12 @@ class Instance:
     def __init__(self, fmu: FMU, instance_name: str) -> None:
         self.fmu = fmu
         self.log: list[str] = []
+        self.categories: list[str] = []  # the log category of each error line ("" otherwise)
         self._key = f"{instance_name}#{next(_instance_ids)}"
         self._started = False
         self.time = 0.0
         if fmu.fmi_version == 3:
-            self._slave = _Slave3(fmu, self._key, self.log)  # type: ignore[assignment]
+            self._slave = _Slave3(fmu, self._key, self.log, self.categories)  # type: ignore[assignment]
             return
         self._slave = FMU2Slave(
             guid=fmu.model_description.guid,
@@ -162,7 +171,7 @@ class Instance:
         # fmpy's C logger proxy (which formats the variadic message) keeps one Python logger
         # for the whole process, so every instance logs through one dispatcher, keyed by a
         # unique instance name
-        _logs[self._key] = self.log
+        _logs[self._key] = (self.log, self.categories)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = _dispatch_logger
         self._callbacks.allocateMemory = _allocate
@@ -183,7 +192,8 @@ class Instance:
             return fn(*args)  # type: ignore[operator]
         except FMICallException as err:
             said = " | ".join(line for line in self.log[mark:]) or str(err)
-            raise FMUError(f"{self.fmu.name}: {what} failed: {said}") from None
+            category = next((c for c in reversed(self.categories[mark:]) if c), "")
+            raise FMUError(f"{self.fmu.name}: {what} failed: {said}", category) from None
 
     def start(
         self,
@@ -201,6 +211,7 @@ class Instance:
             self._call("reset", self._slave.reset)
         self._started = True
         self.log.clear()
+        self.categories.clear()
         tol = self.fmu.default_tolerance if tolerance is None else tolerance
         self._call("setupExperiment", self._slave.setupExperiment, tol, start_time, stop_time)
         self._call("enterInitializationMode", self._slave.enterInitializationMode)
@@ -265,14 +276,15 @@ class Instance:
             _logs.pop(self._key, None)
 
 
-_logs: dict[str, list[str]] = {}
+_logs: dict[str, tuple[list[str], list[str]]] = {}
 _instance_ids = itertools.count()
 
 
 def _on_log(env: object, name: bytes, status: int, category: bytes, message: bytes) -> None:
-    log = _logs.get(name.decode(errors="replace"))
-    if log is not None:
-        log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+    entry = _logs.get(name.decode(errors="replace"))
+    if entry is not None:
+        entry[0].append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
+        entry[1].append(category.decode(errors="replace") if status >= 3 else "")
 
 
 _dispatch_logger = fmi2CallbackLoggerTYPE(_on_log)

@@ -12,6 +12,7 @@ import pytest
 import reference_model as rm
 
 from pipeline.evaluate import Evaluation, Evaluator, PoolBackend, SerialBackend, as_arrays
+from pipeline.failures import words
 from pipeline.paths import fmu_path
 from pipeline.rule import Constraint, Rule
 
@@ -82,6 +83,7 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     light = ev4((0.2, 0.0, 0.01, 0.01))  # light link 4: the orbit reaches the dyad singularity
     assert not light.feasible
     assert "dyad A-C-D near its dead point" in light.reason and "|sin q2| = " in light.reason
+    assert light.kind == words("deadPoint")
     assert math.isnan(light.J1) and math.isnan(light.J2)
     assert not light.ran and math.isnan(light.Omega)
     assert light.initial["Omega"] < 0.0  # known from initialisation though the orbit failed
@@ -100,7 +102,7 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert ok.feasible and ok.reason == ""
     assert ev4.counts.evaluations - before[0] == 3
     assert ev4.counts.infeasible - before[1] == 2
-    assert sum(n for k, n in ev4.counts.reasons.items() if "dead point" in k) >= 1
+    assert ev4.counts.reasons.get(words("deadPoint"), 0) >= 1  # by the FMU's category
     assert ev4.counts.reasons.get("constraint Omega >= 1e-09 violated", 0) >= 1
 
 

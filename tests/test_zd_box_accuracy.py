@@ -48,7 +48,7 @@ def runs(zd):
             values = zd.run(params, T_R, names)
             out.append((row, dict(zip(names, values, strict=True)), ""))
         except FMUError as err:
-            out.append((row, None, str(err)))
+            out.append((row, None, err.category))
     return out
 
 
@@ -94,9 +94,9 @@ def test_verdicts_agree_with_the_table_and_rejections_are_few(runs):
     for row, values, why in runs:
         assert (values is not None) == row["fmu"]["accepted"], (row["p"], why)
         if values is None and row["kind"] == "random":
-            if "ill-conditioned" in why:
+            if why == "illConditioned":  # the FMU's log category of the rejection
                 ill += 1
-            elif "dead point" in why or "out of reach" in why:
+            elif why == "deadPoint":
                 dyad += 1
             else:
                 other.append(why)

@@ -82,6 +82,16 @@ static const VarInfo VARS[N_VARS] = {
      "min(|sin q2|, |sin q4|) over the x the orbit has swept from 0 to t (0: a dyad at its dead point)"},
 };
 
+/* The model's own failure categories (CAT_MODEL + i), declared in <LogCategories>: the
+ * pipeline tells a rejected design's cause by them, not by the message's words. */
+enum { CAT_ILL_CONDITIONED = CAT_MODEL, CAT_DEAD_POINT };
+static const CategoryInfo CATEGORIES[] = {
+    {"illConditioned", "the design's zero dynamics come near g_y = 0: alpha_margin below "
+                       "alpha_margin_min (the costs are not resolved there)"},
+    {"deadPoint", "the orbit brings a dyad within dyad_margin_min of its dead point, or out "
+                  "of reach"},
+};
+
 /* x, xdot, running accuracy cost, running energy */
 static const double SCALE[4] = {1e-3, 1e-2, 1e-3, 1e-4};
 
@@ -244,15 +254,15 @@ static int check_margins(Instance *inst, ZDData *d) {
         mech_margins(&d->p, chi, g);
         const char *dyad = g[0] <= g[1] ? "A-C-D" : "B-E-D", *q = g[0] <= g[1] ? "q2" : "q4";
         if (e->dyad_min <= 0.0)
-            return inst_fail(inst, "the orbit leaves the domain N at x = %.9g (y = r_y = %.9g): the "
+            return inst_fail_as(inst, CAT_DEAD_POINT, "the orbit leaves the domain N at x = %.9g (y = r_y = %.9g): the "
                              "end-effector is out of reach of dyad %s", e->x_dyad_min, d->ry, dyad);
-        return inst_fail(inst, "dyad %s near its dead point at x = %.9g: |sin %s| = %.4g < "
+        return inst_fail_as(inst, CAT_DEAD_POINT, "dyad %s near its dead point at x = %.9g: |sin %s| = %.4g < "
                          "dyad_margin_min = %g", dyad, e->x_dyad_min, q, e->dyad_min,
                          v[VR_DYAD_MARGIN_MIN]);
     }
     double margin = e->alpha_max > 0.0 ? e->alpha_min / e->alpha_max : 0.0;
     if (margin < v[VR_ALPHA_MARGIN_MIN])
-        return inst_fail(inst, "ill-conditioned design: |alpha| falls to %.3g %% of its largest "
+        return inst_fail_as(inst, CAT_ILL_CONDITIONED, "ill-conditioned design: |alpha| falls to %.3g %% of its largest "
                          "value on the orbit at x = %.9g (alpha_margin = %.4g < alpha_margin_min = "
                          "%g; g_y -> 0, the feedforward torque spikes)",
                          100.0 * margin, e->x_alpha_min, margin, v[VR_ALPHA_MARGIN_MIN]);
@@ -459,4 +469,6 @@ const ModelSpec MODEL = {
     .roots = roots,
     .on_root = on_root,
     .on_step = on_step,
+    .categories = CATEGORIES,
+    .n_categories = (int)(sizeof CATEGORIES / sizeof CATEGORIES[0]),
 };
