@@ -102,9 +102,7 @@ class _Slave3:
     makes: setupExperiment's tolerance and start time go to fmi3EnterInitializationMode,
     Real is Float64. The FMI 3 logger has no instance name, so each instance has its own."""
 
-    def __init__(
-        self, fmu: FMU, instance_name: str, log: list[str], categories: list[str]
-    ) -> None:
+    def __init__(self, fmu: FMU, instance_name: str, log: list[str], categories: list[str]) -> None:
         self._slave = FMU3Slave(
             guid=fmu.model_description.guid,
             unzipDirectory=str(fmu.unzip_dir),
@@ -310,9 +308,15 @@ def extracted(path: str | Path) -> FMU:
 
 
 def process_instance(path: str | Path) -> Instance:
-    key = (os.getpid(), str(Path(path).resolve()))
-    inst = _instances.get(key)
+    """This process's instance of the FMU at `path` (looked up by the path as given first:
+    resolving it costs more than a short evaluation's Python side)."""
+    fast = (os.getpid(), str(path))
+    inst = _instances.get(fast)
     if inst is None:
-        inst = extracted(path).instantiate()
-        _instances[key] = inst
+        key = (os.getpid(), str(Path(path).resolve()))
+        inst = _instances.get(key)
+        if inst is None:
+            inst = extracted(path).instantiate()
+            _instances[key] = inst
+        _instances[fast] = inst
     return inst

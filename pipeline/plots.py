@@ -26,9 +26,9 @@ DESIGN_COLORS = ("tab:blue", "goldenrod", "tab:green", "tab:purple")
 
 def save(fig: Figure, base: Path) -> list[Path]:
     """Write `base`.png and `base`.pdf (atomically, with the umask's mode: `io`) and close
-    the figure."""
+    the figure. The dpi of the PDF is that of its rasterized layers (large scatters)."""
     paths = [base.with_suffix(".png"), base.with_suffix(".pdf")]
-    for path, options in zip(paths, ({"dpi": 150}, {}), strict=True):
+    for path, options in zip(paths, ({"dpi": 150}, {"dpi": 200}), strict=True):
         buffer = BytesIO()
         fig.savefig(buffer, format=path.suffix[1:], **options)
         write_bytes_atomic(path, buffer.getvalue())

@@ -107,7 +107,7 @@ def front_3d_figure(
 
     sc = ax.scatter(
         coord(front, 0), coord(front, 1), coord(front, 2), c=front[:, 2], cmap="viridis", s=6,
-        alpha=0.75,
+        alpha=0.75, rasterized=True,  # thousands of points: a bitmap layer in the PDF
     )  # fmt: skip
     for label, f, style in _marks(references, picks):
         ax.scatter(
@@ -161,7 +161,9 @@ def _projection(
     if _logarithmic(color):
         norm = LogNorm(_floor(color), color.max())
         extend = "min" if color.min() < _floor(color) else "neither"
-    sc = ax.scatter(front[:, i], front[:, j], c=color, cmap="viridis", norm=norm, s=6)
+    sc = ax.scatter(
+        front[:, i], front[:, j], c=color, cmap="viridis", norm=norm, s=6, rasterized=True
+    )
     fig.colorbar(sc, ax=ax, label=axes.short[k], extend=extend)
     for n, setter in ((i, ax.set_xscale), (j, ax.set_yscale)):
         v = front[:, n]

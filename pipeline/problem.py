@@ -133,9 +133,7 @@ class Problem:
             vmin = -math.inf if v.min is None else float(v.min)
             vmax = math.inf if v.max is None else float(v.max)
             if not vmin <= value <= vmax:
-                raise ConfigError(
-                    f"{key}.fixed.{name} = {value:g} is outside [{vmin:g}, {vmax:g}]"
-                )
+                raise ConfigError(f"{key}.fixed.{name} = {value:g} is outside [{vmin:g}, {vmax:g}]")
 
         def output(name: str, where: str) -> None:
             if name not in outputs:

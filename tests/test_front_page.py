@@ -22,9 +22,8 @@ from urllib.parse import urlparse
 import numpy as np
 import pandas as pd
 import pytest
-import toml_write
 
-from pipeline import front_page
+from pipeline import front_page, toml_write
 from pipeline.config import load_config
 from pipeline.io import write_csv_atomic
 from pipeline.paths import CONFIGS

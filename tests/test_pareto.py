@@ -1,10 +1,13 @@
-"""The Pareto study (NSGA-II over accuracy, energy, mass) on a reduced config: the front is
-nondominated and reproducible through the FMU, the hypervolume never decreases, a resumed
-run ends with the same front, a Dask LocalCluster gives the same front as the local pool,
-config errors name their key, and a reduced run already reaches the J2 design's region.
+"""The Pareto study (NSGA-II then local refinement, over accuracy, energy, mass) on a
+reduced config: the front is nondominated and reproducible through the FMU, re-verified at a
+tighter tolerance and carrying each design's Pareto criticality, the hypervolume never
+decreases through both phases, a run resumed in either phase ends with the same front, a Dask
+LocalCluster gives the same front as the local pool, config errors name their key, and a
+reduced run already reaches the J2 design's region.
 
-The reduced run: population 60, 30 generations (1800 evaluations), seed 1, the default
-config otherwise. The full default run (100 x 200) is `make pareto`.
+The reduced run: population 60, 30 generations (1800 evaluations), then 2 refinement rounds
+of 10 inner weights, seed 1, the default config otherwise. The default run (100 x 100 and 8
+rounds) is `make pareto`; tests/test_pareto_reference.py holds it to the best-known front.
 """
 
 from __future__ import annotations
@@ -19,23 +22,24 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import toml_write
 
-from pipeline import cli
+from pipeline import cli, toml_write
 from pipeline.checkpoint import CheckpointError
 from pipeline.config import ConfigError
 from pipeline.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
+from pipeline.search import refine
 from pipeline.search.archive import Archive
 from pipeline.studies import pareto
 
 NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
 OBJ = ["accuracy", "energy", "mass"]
-COLUMNS = [*NAMES, *OBJ, "J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
+OUTPUTS = ["J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
+COLUMNS = [*NAMES, *OBJ, *OUTPUTS, "estimated_error", "criticality"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
-POP, GENS = 60, 30
+POP, GENS, ROUNDS = 60, 30, 2
 TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
-EVALS = POP * GENS
+NSGA_EVALS = POP * GENS
 # what the reduced run reaches of the J2 design: a front design within this relative margin
 # in every objective (measured +1.91 %; the full default run gets below +1 %, see README)
 REDUCED_J2_MARGIN = 0.03
@@ -46,12 +50,14 @@ def write_config(path: Path, config: dict) -> Path:
 
 
 def reduced(out: Path, **tables) -> dict:
-    """The default config, reduced: population POP, GENS generations, checkpoint every 4."""
+    """The default config, reduced: population POP, GENS generations, checkpoint every 4,
+    ROUNDS refinement rounds of 10 inner weights and 6 SLSQP iterations."""
     config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
     config.update(output=str(out), progress=False, workers=2)
     config["nsga2"]["pop_size"] = POP
     config["termination"]["n_gen"] = GENS
     config["checkpoint"]["every"] = 4
+    config["refine"].update(rounds=ROUNDS, inside=10, maxiter=6, max_evals_per_solve=60)
     for table, values in tables.items():
         if isinstance(values, dict):
             config[table] = {**config.get(table, {}), **values}
@@ -84,7 +90,9 @@ def test_front_csv_is_readable_with_provenance(local_run):
     header = [ln for ln in (out / "front.csv").read_text().splitlines() if ln.startswith("# ")]
     text = "\n".join(header)
     assert "seed = 1" in text and f"generations = {GENS}" in text
-    assert f"evaluations = {s['evaluations']}" in text and s["evaluations"] == EVALS
+    assert f"evaluations = {s['evaluations']}" in text and s["evaluations"] > NSGA_EVALS
+    assert "accuracy: every design re-evaluated at tolerance 2e-12" in text
+    assert "criticality: " in text
     sha = s["provenance"]["fmu_sha256"]["ZeroDynamics"]
     assert len(sha) == 64 and sha in text
     assert f"config hash = {s['provenance']['config_hash']}" in text
@@ -170,9 +178,14 @@ def hv3d(points: np.ndarray, ref: np.ndarray) -> float:
 def test_hypervolume_never_decreases_and_matches_an_independent_count(local_run):
     s, front = local_run["summary"], local_run["front"]
     hv = np.array(s["hypervolume"]["history"])
-    assert len(hv) == GENS
+    phases = s["hypervolume"]["phase_history"]
+    assert phases == ["NSGA-II"] * GENS + [f"refine {r + 1}" for r in range(ROUNDS)]
     assert np.all(np.diff(hv) >= 0.0)
     assert hv[-1] > 1.5 * hv[0] > 0
+    assert hv[-1] > hv[GENS - 1]  # the refinement adds to what NSGA-II found
+    evals = s["hypervolume"]["evaluations_history"]
+    assert evals[GENS - 1] == NSGA_EVALS and evals[-1] == s["evaluations"]
+    assert sum(r["evaluations"] for r in s["refine"].values()) == s["evaluations"] - NSGA_EVALS
     raw = np.array(s["hypervolume"]["raw_history"])
     assert np.all(np.diff(raw) >= 0.0)
     # the final values against a slicing hypervolume of front.csv (scaled and raw)
@@ -220,12 +233,41 @@ def test_resume_after_an_interruption_gives_the_identical_front(local_run, tmp_p
 
     summary = pareto.run(path, resume=True)
     assert summary["session"]["resumed_at_generation"] == 8
-    assert summary["session"]["evaluations"] == EVALS - 8 * POP
-    assert summary["evaluations"] == EVALS
+    assert summary["evaluations"] == local_run["summary"]["evaluations"]
+    assert summary["session"]["evaluations"] == summary["evaluations"] - 8 * POP
     resumed = read_front(out)
     pd.testing.assert_frame_equal(resumed, local_run["front"], check_exact=True)
     assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
     assert summary["infeasible_reasons"] == local_run["summary"]["infeasible_reasons"]
+
+
+def test_resume_in_the_refinement_gives_the_identical_front(local_run, tmp_path, monkeypatch):
+    """Interrupted in refinement round 2: the checkpoint written after round 1 resumes
+    (NSGA-II is not run again) to the uninterrupted front."""
+    out = tmp_path / "resumed_refine"
+    path = write_config(tmp_path / "resumed_refine.toml", reduced(out))
+    calls = {"n": 0}
+    original = refine.run_tasks
+
+    def interrupt(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(refine, "run_tasks", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        pareto.run(path)
+    monkeypatch.setattr(refine, "run_tasks", original)
+    with np.load(out / "checkpoint.npz", allow_pickle=False) as npz:
+        meta = json.loads(npz["meta"].tobytes())
+    assert meta["state"]["generation"] == GENS and meta["state"]["refine_rounds"] == 1
+    summary = pareto.run(path, resume=True)
+    assert summary["session"]["resumed_at_generation"] == GENS
+    assert summary["evaluations"] == local_run["summary"]["evaluations"]
+    pd.testing.assert_frame_equal(read_front(out), local_run["front"], check_exact=True)
+    assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
+    assert summary["hypervolume"]["phase_history"][-ROUNDS:] == ["refine 1", "refine 2"]
 
 
 def test_resume_refuses_a_checkpoint_of_another_config(local_run, tmp_path, capsys):
@@ -343,7 +385,8 @@ def test_cli_reports_a_config_error_with_exit_code_2(tmp_path, capsys):
 
 def test_default_config_is_valid_and_is_the_full_run():
     config = pareto.load(CONFIGS / "pareto.toml")
-    assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 200
+    assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 100
+    assert config["refine"]["rounds"] == 8 and config["nsga2"]["snap_prob"] == 0.1
     assert config["reference_designs"]["margin"] == 0.01
 
 
@@ -397,8 +440,86 @@ def test_figures_and_summary(local_run):
         size = (out / name).stat().st_size
         assert size > (10_000 if name.endswith((".png", ".pdf")) else 1_000), name
     assert {"front_3d.png", "front_projections.png", "hypervolume.png"} <= set(s["files"])
-    assert s["evaluations"] == EVALS and 0 < s["infeasible"] < EVALS
+    assert 0 < s["infeasible"] < s["evaluations"]
     assert sum(s["infeasible_reasons"].values()) == s["infeasible"]
     assert s["evaluated_on"] == "fork pool (2 workers)"
     assert s["session"]["evaluations_per_s"] > 100
     assert math.isfinite(s["wall_time_s"]) and s["wall_time_s"] > s["optimization_time_s"]
+
+
+# ----------------------------------------------------------------------------- front checks
+
+
+def test_every_front_design_is_reverified_and_its_error_is_a_column(local_run):
+    s, front = local_run["summary"], local_run["front"]
+    v = s["verification"]
+    assert v["tolerance"] == pytest.approx(TOLERANCE / 100, rel=1e-12)
+    assert v["designs"] - v["dropped"] == len(front) == s["front_size"]
+    err = front["estimated_error"].to_numpy()
+    assert v["max_error_allowed"] == 1e-6
+    assert np.all(np.isfinite(err)) and np.all(err <= 1e-6)
+    assert v["error_worst"] == pytest.approx(err.max(), rel=1e-12)
+    assert v["error_median"] == pytest.approx(np.median(err), rel=1e-12)
+    assert sum(v["dropped_reasons"].values()) == v["dropped"]
+
+
+def test_criticality_column_against_an_independent_computation(local_run):
+    """For 6 front designs (seeded pick): central differences recomputed here through a fresh
+    evaluator, and the minimum over the simplex by SLSQP instead of NNLS: same measure.
+    The summary's median and worst are those of the column."""
+    from scipy.optimize import minimize
+
+    s, front = local_run["summary"], local_run["front"]
+    c = front["criticality"].to_numpy()
+    crit = s["criticality"]
+    finite = c[np.isfinite(c)]
+    assert crit["designs"] == len(front) and crit["not_computed"] == len(c) - len(finite)
+    assert crit["median"] == pytest.approx(np.median(finite), rel=1e-12)
+    assert crit["worst"] == pytest.approx(finite.max(), rel=1e-12)
+    assert np.all(finite >= 0.0)
+
+    log_scale = np.array([1e-3, 1e-4, 0.0])
+
+    def scaled(f):
+        return np.where(log_scale > 0, np.log1p(f / np.where(log_scale > 0, log_scale, 1)), f)
+
+    s_all = scaled(front[OBJ].to_numpy())
+    lo_f, span_f = s_all.min(axis=0), np.ptp(s_all, axis=0)
+    box = np.array([[0, 1], [0, 1], [0.01, 0.03], [0.01, 0.03]], dtype=float)
+    h = crit["step"]
+    rng = np.random.default_rng(1)
+    picks = rng.choice(np.flatnonzero(np.isfinite(c)), size=6, replace=False)
+    with Evaluator(fmu_path("ZeroDynamics"), NAMES, tolerance=TOLERANCE) as ev:
+        for i in picks:
+            u = (front.loc[i, NAMES].to_numpy(float) - box[:, 0]) / np.ptp(box, axis=1)
+            s0 = (s_all[i] - lo_f) / span_f
+            grad = np.empty((3, 4))
+            for k in range(4):
+
+                def at(du, k=k, u=u):
+                    v = u.copy()
+                    v[k] += du
+                    e = ev(box[:, 0] + v * np.ptp(box, axis=1))
+                    return (scaled(np.array([getattr(e, o) for o in OBJ])) - lo_f) / span_f
+
+                if u[k] - h < 0:
+                    grad[:, k] = (4 * at(h) - at(2 * h) - 3 * s0) / (2 * h)
+                elif u[k] + h > 1:
+                    grad[:, k] = -(4 * at(-h) - at(-2 * h) - 3 * s0) / (2 * h)
+                else:
+                    grad[:, k] = (at(h) - at(-h)) / (2 * h)
+            low, high = u <= h, u >= 1 - h
+
+            def norm2(w, g=grad, low=low, high=high):
+                v = w @ g
+                p = np.where(low, np.minimum(v, 0), np.where(high, np.maximum(v, 0), v))
+                return float(p @ p)
+
+            best = min(
+                minimize(norm2, w0, method="SLSQP", bounds=[(0, 1)] * 3,
+                         constraints=[{"type": "eq", "fun": lambda w: w.sum() - 1}],
+                         options={"ftol": 1e-14}).fun
+                for w0 in np.eye(3) * 0.98 + 0.01 / 1.0
+            )  # fmt: skip
+            # SLSQP's minimum is itself only good to ~1e-12 in c^2, hence abs 1e-5 in c
+            assert c[i] == pytest.approx(np.sqrt(max(best, 0.0)), rel=1e-3, abs=1e-5), i

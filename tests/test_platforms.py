@@ -273,10 +273,21 @@ def test_binaries_are_reproducible(tmp_path):
         )
         members["obj-macos/ZeroDynamics/fmi2.dylib"] = "binaries/darwin64/ZeroDynamics.dylib"
     make = subprocess.run(
-        ["make", "-s", "-j2", "-C", str(ROOT / "fmus"), f"OUT={out}", f"PYTHON={sys.executable}",
-         f"WINDOWS={int(WINDOWS_BUILT)}", f"MACOS={int(MACOS_BUILT)}",
-         *(str(out / target) for target in members)],
-        capture_output=True, text=True, timeout=600,
+        [
+            "make",
+            "-s",
+            "-j2",
+            "-C",
+            str(ROOT / "fmus"),
+            f"OUT={out}",
+            f"PYTHON={sys.executable}",
+            f"WINDOWS={int(WINDOWS_BUILT)}",
+            f"MACOS={int(MACOS_BUILT)}",
+            *(str(out / target) for target in members),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
     )
     assert make.returncode == 0, make.stdout[-2000:] + make.stderr[-2000:]
     for target, member in members.items():

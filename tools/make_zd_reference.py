@@ -132,8 +132,10 @@ def main() -> None:
                 known[tuple(row["p"])] = row["ref"]
     accepted = [i for i, v in enumerate(verdicts) if v["accepted"]]
     todo = [i for i in accepted if tuple(map(float, designs[i][1])) not in known]
-    print(f"{len(designs)} designs, {len(accepted)} accepted by the FMU, {len(todo)} without a "
-          "reference yet: computing them ...")
+    print(
+        f"{len(designs)} designs, {len(accepted)} accepted by the FMU, {len(todo)} without a "
+        "reference yet: computing them ..."
+    )
     start = time.perf_counter()
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
         refs = pool.map(reference, [list(map(float, designs[i][1])) for i in todo], chunksize=4)

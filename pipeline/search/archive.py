@@ -7,9 +7,37 @@ mutually nondominated; the set's hypervolume therefore never decreases as design
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass, field
 
 import numpy as np
+
+SWEEP_BATCH = 300  # a batch larger than this is merged by the sweep (see Archive.add)
+
+
+def nondominated_mask(f: np.ndarray) -> np.ndarray:
+    """Rows of f (at most three objectives) that no other row weakly dominates; of equal
+    rows, the first. Rows in lexicographic order: a row is out when a kept row before it is
+    <= in objectives 2 and 3 (objective 1 is <= by the order); the kept rows' (f2, f3) form a
+    staircase (f2 up, f3 down), so the test is one bisection."""
+    n, m = f.shape
+    g = np.hstack([f, np.zeros((n, 3 - m))]) if m < 3 else f
+    order = np.lexsort((np.arange(n), g[:, 2], g[:, 1], g[:, 0]))
+    keep = np.zeros(n, dtype=bool)
+    stair1: list[float] = []
+    stair2: list[float] = []
+    for i, a, b in zip(order.tolist(), g[order, 1].tolist(), g[order, 2].tolist(), strict=True):
+        j = bisect.bisect_right(stair1, a) - 1
+        if j >= 0 and stair2[j] <= b:
+            continue  # weakly dominated by a kept row
+        keep[i] = True
+        lo = bisect.bisect_left(stair1, a)
+        hi = lo
+        while hi < len(stair2) and stair2[hi] >= b:
+            hi += 1
+        stair1[lo:hi] = [a]
+        stair2[lo:hi] = [b]
+    return keep
 
 
 @dataclass
@@ -36,6 +64,8 @@ class Archive:
         Returns how many of `rows` were kept."""
         if len(rows) == 0:
             return 0
+        if self.n_obj <= 3 and len(rows) > SWEEP_BATCH:
+            return self._add_by_sweep(rows)
         i, k = self.n_var, self.n_var + self.n_obj
         f = rows[:, i:k]
         # within the batch: drop a point dominated by another, or equal to an earlier one
@@ -57,6 +87,14 @@ class Archive:
                 self.rows = self.rows[~gone]
         self.rows = np.vstack([self.rows, rows])
         return len(rows)
+
+    def _add_by_sweep(self, rows: np.ndarray) -> int:
+        """`add` for a large batch and at most three objectives: one sweep over the kept rows
+        and the batch together (O(N log N) comparisons instead of N x batch), same result."""
+        both = np.vstack([self.rows, rows])
+        keep = nondominated_mask(both[:, self.n_var : self.n_var + self.n_obj])
+        self.rows = both[keep]
+        return int(np.count_nonzero(keep[len(both) - len(rows) :]))
 
     def order(self) -> np.ndarray:
         """Row indices sorted by the objectives, first to last."""

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.core.repair import Repair
 from pymoo.core.termination import Termination
 from pymoo.indicators.hv import HV
 from pymoo.operators.crossover.sbx import SBX
@@ -61,6 +62,7 @@ class State:
     optimization_time_s: float = 0.0
     sessions: int = 1
     refined: bool = False
+    refine_rounds: int = 0  # local refinement rounds done
     refine_summary: dict[str, Any] = field(default_factory=dict)
     version: int = CHECKPOINT_VERSION
 
@@ -78,6 +80,31 @@ def make_termination(t: Mapping[str, Any]) -> Termination:
     return MaximumGenerationTermination(t["n_gen"])
 
 
+class SnapToBounds(Repair):
+    """Put an offspring's variable that lands within `width` (a fraction of its range) of a
+    bound on that bound, with probability `prob`. Pareto sets often lie on faces of the box
+    (here k_t = 0 and delta_t at its minimum over much of the front); SBX and polynomial
+    mutation only come near a face, never onto it, so without this the search keeps paying
+    for the last fraction of a percent that a face gives."""
+
+    def __init__(self, prob: float, width: float) -> None:
+        super().__init__()
+        self.prob, self.width = prob, width
+
+    def _do(self, problem: Any, X: np.ndarray, random_state: Any = None, **kwargs: Any) -> Any:
+        if self.prob <= 0.0 or self.width <= 0.0:
+            return X
+        rng = random_state if random_state is not None else np.random.default_rng()
+        xl, xu = problem.xl, problem.xu
+        band = self.width * (xu - xl)
+        pick = rng.random(X.shape) < self.prob
+        X = np.array(X, dtype=float, copy=True)
+        low, high = pick & (X - xl < band), pick & (xu - X < band)
+        X[low] = np.broadcast_to(xl, X.shape)[low]
+        X[high & ~low] = np.broadcast_to(xu, X.shape)[high & ~low]
+        return X
+
+
 def new_algorithm(
     problem: Problem, settings: Mapping[str, Any], termination: Mapping[str, Any]
 ) -> Any:
@@ -86,6 +113,7 @@ def new_algorithm(
         n_offsprings=settings["n_offsprings"] or None,
         crossover=SBX(eta=settings["crossover_eta"], prob=settings["crossover_prob"]),
         mutation=PM(eta=settings["mutation_eta"]),
+        repair=SnapToBounds(settings["snap_prob"], settings["snap_width"]),
         eliminate_duplicates=True,
     )
     algorithm.setup(

@@ -92,9 +92,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             )
             ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], f"GA {cost}")
             c.polish(ga, ev, true_cost, config["polish"])
-            pso = c.run_search(
-                "PSO", ev, barrier_cost, pso_cfg, config["progress"], f"PSO {cost}"
-            )
+            pso = c.run_search("PSO", ev, barrier_cost, pso_cfg, config["progress"], f"PSO {cost}")
             c.polish(pso, ev, true_cost, config["polish"])
             best = min((ga, pso), key=lambda r: r.polished_f)
             optimum = ev(best.polished_x)

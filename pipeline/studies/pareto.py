@@ -33,11 +33,13 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from .. import checkpoint as checkpoints
 from .. import plots_pareto
 from ..config import (
     ConfigError,
+    boolean,
     integer,
     load_config,
     number,
@@ -46,12 +48,12 @@ from ..config import (
     vector,
     vector_table,
 )
-from ..evaluate import Backend, DaskBackend
+from ..evaluate import Backend, DaskBackend, Evaluator
 from ..front_page import write_front_page
 from ..io import config_hash, provenance, write_csv_atomic, write_json_atomic
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
-from ..search import decision
+from ..search import criticality, decision, refine, verify
 from ..search.archive import Archive
 from ..search.nsga2 import (
     CHECKPOINT_VERSION,
@@ -85,12 +87,36 @@ SCHEMA: dict[str, Any] = {
         "crossover_eta": number(5.0, min=0.0, doc="SBX distribution index"),
         "crossover_prob": number(0.9, min=0.0, max=1.0),
         "mutation_eta": number(10.0, min=0.0, doc="polynomial mutation distribution index"),
+        "snap_prob": number(0.1, min=0.0, max=1.0, doc="chance a near-bound variable snaps"),
+        "snap_width": number(0.02, min=0.0, max=0.5, doc="near a bound: this part of the range"),
     },
     "termination": {
-        "n_gen": integer(200, min=1, doc="generations (the first is the initial population)"),
+        "n_gen": integer(100, min=1, doc="generations (the first is the initial population)"),
         "n_eval": integer(0, min=0, doc="also stop after this many evaluations (0: no limit)"),
         "ftol": number(0.0, min=0.0, doc="> 0: also stop when the front stalls (pymoo ftol)"),
         "period": integer(50, min=1, doc="generations the ftol criterion looks back"),
+    },
+    "refine": {
+        "rounds": integer(8, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
+        "inside": integer(80, min=0, doc="weight vectors inside the simplex per round"),
+        "edge_points": integer(3, min=0, doc="weight vectors per pair of objectives"),
+        "rho": number(1e-3, min=0.0, doc="augmentation of the Chebyshev scalarization"),
+        "maxiter": integer(10, min=1, doc="SLSQP iterations per solve"),
+        "max_evals_per_solve": integer(120, min=2, doc="evaluations per solve"),
+        "fd_step": number(1e-6, min=1e-12, max=0.1, doc="forward-difference step (box = 1)"),
+        "seed": integer(1, min=0, doc="of the weight vectors inside the simplex"),
+        "from_reference_designs": boolean(True, doc="round 1 also starts from them"),
+    },
+    "verify": {
+        "tolerance_factor": number(
+            100.0, min=1.0, doc="re-verify the front at the tolerance divided by this"
+        ),
+        "max_error": number(1e-6, min=0.0, doc="a design whose estimated error is larger goes"),
+    },
+    "criticality": {
+        "enabled": boolean(True, doc="Pareto-criticality of every front design"),
+        "scheme": string("central", choices=("forward", "central"), doc="finite differences"),
+        "step": number(1e-4, min=1e-9, max=0.1, doc="difference step (box scaled to 1)"),
     },
     "hypervolume": {"reference": vector(doc="reference point, raw objectives")},
     "checkpoint": {
@@ -201,7 +227,8 @@ def checkpoint_identity(config: Mapping[str, Any], problem: Problem) -> dict[str
 
 IDENTITY_HINTS = {
     "config hash": "a config table that decides the numbers differs: problem, search, front, "
-    "nsga2, termination, hypervolume, decision or reference_designs",
+    "nsga2, termination, refine, verify, criticality, hypervolume, decision or "
+    "reference_designs",
     "FMU SHA-256": "the problem's FMU was rebuilt or changed since: resuming would mix the "
     "numbers of two FMUs",
     "Pareto state version": "written by another version of this study",
@@ -233,7 +260,137 @@ def make_dask_backend(config: Mapping[str, Any]) -> DaskBackend | None:
     return DaskBackend(address, local_workers=d["local_workers"])
 
 
+# ----------------------------------------------------------------------------- refinement
+
+
+def refine_front(
+    state: State,
+    problem: Problem,
+    ev: Evaluator,
+    tracker: FrontTracker,
+    config: Mapping[str, Any],
+    backend: Backend,
+    checkpoint: Callable[[State], None] | None,
+) -> None:
+    """The rounds of local refinement the state has not done yet (search/refine.py)."""
+    r = config["refine"]
+    seeds = list(config["reference_designs"]["designs"].values())
+    with tqdm(
+        total=r["rounds"], initial=state.refine_rounds, desc="refine", unit="round",
+        disable=not config["progress"] or r["rounds"] == 0,
+    ) as bar:  # fmt: skip
+        while state.refine_rounds < r["rounds"] and len(state.archive.rows) > 0:
+            start = time.perf_counter()
+            weights = refine.weight_vectors(
+                len(problem.objectives), r["inside"], r["edge_points"], r["seed"],
+                state.refine_rounds,
+            )  # fmt: skip
+            tasks = refine.tasks_for_round(
+                ev.spec,
+                problem.objectives,
+                problem.log_scale,
+                problem.bounds,
+                state.archive.X,
+                problem.scaled(state.archive.F),
+                weights,
+                r,
+                seeds if r["from_reference_designs"] and state.refine_rounds == 0 else (),
+            )
+            results = refine.run_tasks(tasks, backend)
+            state.refine_rounds += 1
+            tracker.record(state, results, f"refine {state.refine_rounds}")
+            state.refine_summary[f"round {state.refine_rounds}"] = {
+                "solves": len(tasks),
+                "evaluations": len(results),
+            }
+            state.optimization_time_s += time.perf_counter() - start
+            if checkpoint is not None:
+                checkpoint(state)
+            bar.update(1)
+            bar.set_postfix(
+                evals=str(state.counts.evaluations),
+                front=len(state.archive.rows),
+                hv=f"{state.history.hypervolume[-1]:.5g}",
+            )
+
+
+# ----------------------------------------------------------------------------- checks
+
+
+def check_front(
+    rows: np.ndarray,
+    problem: Problem,
+    ev: Evaluator,
+    config: Mapping[str, Any],
+    backend: Backend,
+) -> tuple[np.ndarray, dict[str, Any], dict[str, Any]]:
+    """Re-verify the front at a tighter tolerance (dropping what it does not resolve) and
+    measure each remaining design's Pareto criticality (search/verify.py, criticality.py).
+    Returns the kept rows, {"kept": mask, "columns": the new front.csv columns} and the
+    summary's entries."""
+    n_var, n_obj = len(problem.names), len(problem.objectives)
+    x, f = rows[:, :n_var], rows[:, n_var : n_var + n_obj]
+    v = config["verify"]
+    base = ev.spec.tolerance or problem.fmu.default_tolerance
+    started = time.perf_counter()
+    checked = verify.verify(
+        ev.spec, x, f, problem.objectives, tolerance=base / v["tolerance_factor"],
+        max_error=v["max_error"], backend=backend,
+    )  # fmt: skip
+    verification = checked.summary(v["max_error"])
+    verification["time_s"] = time.perf_counter() - started
+    verification["search_tolerance"] = base
+    kept = checked.keep
+    columns: dict[str, np.ndarray] = {"estimated_error": checked.error[kept]}
+    crit = config["criticality"]
+    criticality_summary: dict[str, Any] = {"enabled": crit["enabled"]}
+    if crit["enabled"] and np.any(kept):
+        started = time.perf_counter()
+        measure, lam = criticality.of_front(
+            ev.spec, x[kept], f[kept], problem.bounds, problem.objectives, problem.scaled,
+            step=crit["step"], scheme=crit["scheme"], backend=backend,
+        )  # fmt: skip
+        columns["criticality"] = measure
+        finite = measure[np.isfinite(measure)]
+        criticality_summary.update(
+            definition="min over convex combinations of the objective gradients (scaled, "
+            "normalized over the front; variables scaled to [0, 1]) of the norm projected on "
+            "the active bounds; 0: Pareto-critical",
+            scheme=crit["scheme"],
+            step=crit["step"],
+            designs=int(len(measure)),
+            not_computed=int(len(measure) - len(finite)),
+            median=float(np.median(finite)) if len(finite) else math.nan,
+            worst=float(np.max(finite)) if len(finite) else math.nan,
+            quantile_90=float(np.quantile(finite, 0.9)) if len(finite) else math.nan,
+            time_s=time.perf_counter() - started,
+        )
+    return (
+        rows[kept],
+        {"kept": kept, "columns": columns},
+        {"verification": verification, "criticality": criticality_summary},
+    )
+
+
 # ----------------------------------------------------------------------------- the study
+
+
+def _accuracy_line(v: Mapping[str, Any]) -> str:
+    return (
+        f"accuracy: every design re-evaluated at tolerance {v['tolerance']:.3g} (search: "
+        f"{v['search_tolerance']:.3g}); estimated_error = {v['error_definition']}: median "
+        f"{v['error_median']:.2g}, worst {v['error_worst']:.2g}; {v['dropped']} designs above "
+        f"{v['max_error_allowed']:g} or failing there were dropped"
+    )
+
+
+def _criticality_line(c: Mapping[str, Any]) -> str:
+    if not c["enabled"]:
+        return "criticality: not computed (criticality.enabled = false)"
+    return (
+        f"criticality: {c['definition']} ({c['scheme']} differences, step {c['step']:g}): "
+        f"median {c['median']:.2g}, worst {c['worst']:.2g}"
+    )
 
 
 def csv_header(
@@ -242,6 +399,7 @@ def csv_header(
     state: State,
     prov: Mapping[str, Any],
     n_rows: int,
+    checks: Mapping[str, Any],
 ) -> list[str]:
     versions = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
     units = {n: v.unit or "-" for n, v in problem.fmu.variables.items()}
@@ -257,6 +415,8 @@ def csv_header(
         f"seed = {config['nsga2']['seed']}, population = {config['nsga2']['pop_size']}, "
         f"generations = {state.generation}, evaluations = {state.counts.evaluations} "
         f"(infeasible {state.counts.infeasible})",
+        _accuracy_line(checks["verification"]),
+        _criticality_line(checks["criticality"]),
         f"packages: {versions}",
         f"{problem.fmu.name} FMU SHA-256 = {prov['fmu_sha256'][problem.fmu.name]}",
         f"config hash = {prov['config_hash']}, git commit = {prov['git_commit']}",
@@ -327,8 +487,23 @@ def run(
             )
             if config["checkpoint"]["every"]:
                 save_checkpoint(ckpt, state, identity)  # the finished state: --resume reports
+            refine_front(
+                state,
+                problem,
+                ev,
+                tracker,
+                config,
+                backend or ev.backend(),
+                (lambda s: save_checkpoint(ckpt, s, identity))
+                if config["checkpoint"]["every"]
+                else None,
+            )
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
             fmu = ev.fmu
+            order = state.archive.order()
+            rows, checks, check_summary = check_front(
+                state.archive.rows[order], problem, ev, config, backend or ev.backend()
+            )
     finally:
         if backend is not None:
             backend.close()
@@ -337,14 +512,12 @@ def run(
     else:
         where = f"fork pool ({config['workers']} workers)" if config["workers"] != 1 else "serial"
 
-    order = state.archive.order()
-    rows = state.archive.rows[order]
-    subset = np.flatnonzero(np.isin(order, population_front(state)))
+    subset = np.flatnonzero(np.isin(order[checks["kept"]], population_front(state)))
     prov = provenance(config, {problem.fmu.name: fmu})
     write_csv_atomic(
         out / "front.csv",
-        dict(zip(columns, rows.T, strict=True)),
-        csv_header(problem, config, state, prov, len(rows)),
+        {**dict(zip(columns, rows.T, strict=True)), **checks["columns"]},
+        csv_header(problem, config, state, prov, len(rows), check_summary),
     )
 
     n_var, n_obj = len(problem.names), len(problem.objectives)
@@ -414,6 +587,9 @@ def run(
             "evaluations_history": h.evaluations,
             "phase_history": h.phase,
         },
+        "refine": state.refine_summary,
+        "verification": check_summary["verification"],
+        "criticality": check_summary["criticality"],
         "reference_designs": reference,
         "dominance_margin_setting": config["reference_designs"]["margin"],
         "picks": {"knees": len(picks["knees"]), "file": "picks.json"},

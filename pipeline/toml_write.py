@@ -1,5 +1,5 @@
-"""A small TOML writer for the tests' reduced configs (tables nest as [a.b], values are
-numbers, strings, booleans, lists and inline tables)."""
+"""A small TOML writer for the configs tools and tests derive from the shipped ones (tables
+nest as [a.b]; values are numbers, strings, booleans, lists and inline tables)."""
 
 from __future__ import annotations
 
