@@ -22,11 +22,13 @@ APT_PACKAGES := build-essential cmake ninja-build dpkg-dev libtbb12 valgrind chr
 # the Windows cross compiler and Wine (64-bit only: wine64 alone runs 64-bit programs in a
 # 64-bit prefix), without their recommendations (the 32-bit Wine and ~80 desktop libraries)
 APT_WINDOWS_PACKAGES := $(if $(WIN64),gcc-mingw-w64-x86-64 wine64)
+# CONFIG=path/to/your.toml runs a study target on your config instead of its default one
+CONFIG ?=
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
 .PHONY: setup system-packages python-env sundials fmus demo test bench lint valgrind \
-        study-stiffness study-geometry pareto stabilize crosscheck clean
+        study-stiffness study-geometry pareto pareto-reference pareto-torque stabilize crosscheck clean
 
 setup: system-packages python-env sundials
 
@@ -93,19 +95,28 @@ valgrind: fmus
 	bash tools/valgrind_stabilizer.sh
 
 study-stiffness: fmus
-	$(PY) -m pipeline stiffness --config configs/stiffness.toml $(RESUME_FLAG)
+	$(PY) -m pipeline stiffness --config $(or $(CONFIG),configs/stiffness.toml) $(RESUME_FLAG)
 
 study-geometry: fmus
-	$(PY) -m pipeline geometry --config configs/geometry.toml $(RESUME_FLAG)
+	$(PY) -m pipeline geometry --config $(or $(CONFIG),configs/geometry.toml) $(RESUME_FLAG)
 
 pareto: fmus
-	$(PY) -m pipeline pareto --config configs/pareto.toml $(RESUME_FLAG)
+	$(PY) -m pipeline pareto --config $(or $(CONFIG),configs/pareto.toml) $(RESUME_FLAG)
+
+# the best-known front the default Pareto study is tested against (tests/data), and the
+# default study over 5 seeds against it (results/pareto_reference): long, not part of CI
+pareto-reference: fmus
+	$(PY) tools/pareto_reference.py
+
+# the default front with and without a peak-torque limit (TAU_MAX [N m], default 0.07)
+pareto-torque: fmus
+	$(PY) tools/pareto_torque_limit.py $(if $(TAU_MAX),--tau-max $(TAU_MAX))
 
 stabilize: fmus
-	$(PY) -m pipeline stabilize --config configs/stabilize.toml
+	$(PY) -m pipeline stabilize --config $(or $(CONFIG),configs/stabilize.toml)
 
 crosscheck: fmus
-	$(PY) -m pipeline crosscheck --config configs/crosscheck.toml
+	$(PY) -m pipeline crosscheck --config $(or $(CONFIG),configs/crosscheck.toml)
 
 clean:
 	rm -rf $(BUILD) results

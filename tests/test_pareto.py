@@ -386,7 +386,7 @@ def test_cli_reports_a_config_error_with_exit_code_2(tmp_path, capsys):
 def test_default_config_is_valid_and_is_the_full_run():
     config = pareto.load(CONFIGS / "pareto.toml")
     assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 100
-    assert config["refine"]["rounds"] == 8 and config["nsga2"]["snap_prob"] == 0.1
+    assert config["refine"]["rounds"] == 9 and config["nsga2"]["snap_prob"] == 0.1
     assert config["reference_designs"]["margin"] == 0.01
 
 

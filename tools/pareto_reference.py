@@ -8,9 +8,10 @@ provenance go to tests/data/pareto_reference.json, its extremes and a seeded sam
 --stored designs to tests/data/pareto_reference_front.csv (tests/test_pareto_reference.py
 holds the default front to both), the whole merged front to
 results/pareto_reference/front_full.csv. Then the default study runs with each of
---default-seeds and its hypervolume ratio, IGD+ and additive epsilon against the whole merged
-front (pipeline/search/indicators.py), its best values, evaluations and times go to
-results/pareto_reference/summary.json, with their mean and spread. About 15 minutes on 2 cores.
+--default-seeds; its hypervolume ratio (to the whole merged front's hypervolume), IGD+ and
+additive epsilon (against the stored sample; pipeline/search/indicators.py), best values,
+evaluations and times go to results/pareto_reference/summary.json, with their mean and
+spread. About 15 minutes on 2 cores.
 
     python tools/pareto_reference.py [--seeds 1 2 3] [--pop 200] [--gens 200] [--rounds 12]
         [--inside 200] [--keep FILE] [--merge-only] [--default-seeds 1 2 3 4 5]
@@ -185,7 +186,12 @@ def main() -> None:
 
     result: dict[str, Any] = {"reference": reference, "default_seeds": {}}
     for seed in args.default_seeds:
-        result["default_seeds"][str(seed)] = compare_default(seed, base, problem, f_ref, hv_full)
+        # IGD+ and epsilon against the stored sample (as the test does), the ratio against
+        # the whole front's hypervolume
+        f_sample = stored[:, n_var : n_var + n_obj]
+        result["default_seeds"][str(seed)] = compare_default(
+            seed, base, problem, f_sample, hv_full
+        )
         print(seed, result["default_seeds"][str(seed)])
     if args.default_seeds:
         per = list(result["default_seeds"].values())

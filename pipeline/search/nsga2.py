@@ -33,7 +33,7 @@ from ..evaluate import Backend, Counts, Evaluation, Evaluator
 from ..problem import Problem
 from .archive import Archive
 
-CHECKPOINT_VERSION = 3  # of `State`; 3: stored as data (pipeline/checkpoint.py)
+CHECKPOINT_VERSION = 4  # of `State`; 3: stored as data (pipeline/checkpoint.py); 4: refinement
 
 
 @dataclass

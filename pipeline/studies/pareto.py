@@ -97,10 +97,10 @@ SCHEMA: dict[str, Any] = {
         "period": integer(50, min=1, doc="generations the ftol criterion looks back"),
     },
     "refine": {
-        "rounds": integer(8, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
+        "rounds": integer(9, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
         "inside": integer(80, min=0, doc="weight vectors inside the simplex per round"),
         "edge_points": integer(3, min=0, doc="weight vectors per pair of objectives"),
-        "rho": number(1e-3, min=0.0, doc="augmentation of the Chebyshev scalarization"),
+        "rho": number(1e-2, min=0.0, doc="augmentation of the Chebyshev scalarization"),
         "maxiter": integer(10, min=1, doc="SLSQP iterations per solve"),
         "max_evals_per_solve": integer(120, min=2, doc="evaluations per solve"),
         "fd_step": number(1e-6, min=1e-12, max=0.1, doc="forward-difference step (box = 1)"),
