@@ -11,7 +11,9 @@
 # DLLs also link libgcc statically and import only Windows system DLLs (KERNEL32, msvcrt), the
 # dylibs link only libSystem. The C flags are the same for every platform.
 # Each model lists what it links in models/<Name>/sources.mk (SOURCES := ..., paths from here),
-# besides its own model.c and the FMI glue.
+# besides its own model.c and the FMI glue, and the mechanism kernel it is written for
+# (LINKAGE := mechanism: the folder whose linkage_vars.h its model.c includes, on its include
+# path; the kernel's sources are in SOURCES).
 # Each FMU carries documentation/index.html (with the platforms and how each is tested) and
 # documentation/<Name>_ref.csv, the default experiment's outputs simulated with fmpy at build
 # time (tools/make_reference.py).
@@ -67,17 +69,20 @@ export ZIG_LOCAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
 mac_cc = $(ZIG) cc -target $(1)-macos.$(MACOS_MIN)
 mac_libs = $(call sundials_libs,$(SUNDIALS_MACOS_PREFIX)-$(1))
 
-HEADERS := $(wildcard core/*.h mechanism/*.h models/*.h tests/*.h $(FMI_HEADERS)/*.h)
+HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h)
 OBJ := $(OUT)/obj
 WOBJ := $(OUT)/obj-win64
 MOBJ := $(OUT)/obj-macos
 
-# models/<Name>/sources.mk sets SOURCES; SOURCES.<Name> keeps it
+# models/<Name>/sources.mk sets SOURCES and LINKAGE; SOURCES.<Name> and LINKAGE.<Name> keep them
 define read_sources
 SOURCES :=
+LINKAGE :=
 $$(if $$(wildcard models/$(1)/sources.mk),,$$(error models/$(1)/sources.mk is missing: list what $(1) links, e.g. SOURCES := core/instance.c))
 include models/$(1)/sources.mk
+$$(if $$(LINKAGE),$$(if $$(wildcard $$(LINKAGE)/linkage_vars.h),,$$(error models/$(1)/sources.mk: LINKAGE = $$(LINKAGE) has no linkage_vars.h)))
 SOURCES.$(1) := $$(SOURCES)
+LINKAGE.$(1) := $$(LINKAGE)
 endef
 $(foreach m,$(MODELS),$(eval $(call read_sources,$(m))))
 objects = $(patsubst %.c,$(1)/%.o,$(2))
@@ -109,22 +114,26 @@ check-macos:
 
 $(OBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 $(WOBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(WIN64_CC) $(WIN64_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(WIN64_CC) $(WIN64_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 # $(call mac_rules,arch)
 define mac_rules
 $(MOBJ)-$(1)/%.o: %.c $(HEADERS)
 	@mkdir -p $$(dir $$@)
-	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
+	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(MODEL_CPPFLAGS) $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
 endef
 $(foreach a,$(MAC_ARCHS),$(eval $(call mac_rules,$(a))))
 
 # $(call model_rules,Name): the model description writer, and every binary of the model
 define model_rules
+# the model's own source finds its kernel's linkage_vars.h
+$(foreach o,$(OBJ) $(WOBJ) $(foreach a,$(MAC_ARCHS),$(MOBJ)-$(a)),$(o)/models/$(1)/model.o): \
+  MODEL_CPPFLAGS := $(if $(LINKAGE.$(1)),-I$(LINKAGE.$(1)))
+
 # model description and documentation table come from the model's own variable table
 $(OBJ)/$(1)/describe: $(call objects,$(OBJ),models/$(1)/model.c core/describe.c $(SOURCES.$(1))) $(SUNDIALS_LIBS)
 	@mkdir -p $$(dir $$@)

@@ -36,18 +36,18 @@ static void xml_text(const char *s) {
 }
 
 static int unit_used(const char *name) {
-    for (int i = 0; i < MODEL.n_vars; i++)
-        if (strcmp(MODEL.vars[i].unit, name) == 0) return 1;
+    for (int i = 0; i < model_n_refs(); i++)
+        if (strcmp(model_var(i)->unit, name) == 0) return 1;
     return 0;
 }
 
 static int check_units(void) {
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const char *u = MODEL.vars[i].unit;
+    for (int i = 0; i < model_n_refs(); i++) {
+        const char *u = model_var(i)->unit;
         int found = u[0] == '\0';
         for (int k = 0; k < N_UNITS && !found; k++) found = strcmp(UNITS[k].name, u) == 0;
         if (!found) {
-            fprintf(stderr, "describe: unit '%s' of %s is not in the unit table\n", u, MODEL.vars[i].name);
+            fprintf(stderr, "describe: unit '%s' of %s is not in the unit table\n", u, model_var(i)->name);
             return 0;
         }
     }
@@ -138,8 +138,8 @@ static void fmi2(void) {
     log_categories();
     experiment();
     puts("  <ModelVariables>");
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        const VarInfo *v = model_var(i);
         printf("    <!-- %d --><ScalarVariable name=\"%s\" valueReference=\"%d\" causality=\"%s\""
                " variability=\"%s\"%s description=\"", i + 1, v->name, i, causality(v->causality),
                variability(v->variability), initial(v));
@@ -151,12 +151,12 @@ static void fmi2(void) {
     puts("  </ModelVariables>");
     puts("  <ModelStructure>");
     puts("    <Outputs>");
-    for (int i = 0; i < MODEL.n_vars; i++)
-        if (MODEL.vars[i].causality == CAUS_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", i + 1);
+    for (int i = 0; i < model_n_refs(); i++)
+        if (model_var(i)->causality == CAUS_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", i + 1);
     puts("    </Outputs>");
     puts("    <InitialUnknowns>");
-    for (int i = 0; i < MODEL.n_vars; i++)
-        if (MODEL.vars[i].causality == CAUS_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", i + 1);
+    for (int i = 0; i < model_n_refs(); i++)
+        if (model_var(i)->causality == CAUS_OUTPUT) printf("      <Unknown index=\"%d\"/>\n", i + 1);
     puts("    </InitialUnknowns>");
     puts("  </ModelStructure>");
     puts("</fmiModelDescription>");
@@ -173,8 +173,8 @@ static void fmi3(void) {
     log_categories();
     experiment();
     puts("  <ModelVariables>");
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        const VarInfo *v = model_var(i);
         printf("    <Float64 name=\"%s\" valueReference=\"%d\" causality=\"%s\" variability=\"%s\"%s"
                " description=\"", v->name, i, causality(v->causality), variability(v->variability),
                initial(v));
@@ -185,10 +185,10 @@ static void fmi3(void) {
     }
     puts("  </ModelVariables>");
     puts("  <ModelStructure>");
-    for (int i = 0; i < MODEL.n_vars; i++)
-        if (MODEL.vars[i].causality == CAUS_OUTPUT) printf("    <Output valueReference=\"%d\"/>\n", i);
-    for (int i = 0; i < MODEL.n_vars; i++)
-        if (MODEL.vars[i].causality == CAUS_OUTPUT) printf("    <InitialUnknown valueReference=\"%d\"/>\n", i);
+    for (int i = 0; i < model_n_refs(); i++)
+        if (model_var(i)->causality == CAUS_OUTPUT) printf("    <Output valueReference=\"%d\"/>\n", i);
+    for (int i = 0; i < model_n_refs(); i++)
+        if (model_var(i)->causality == CAUS_OUTPUT) printf("    <InitialUnknown valueReference=\"%d\"/>\n", i);
     puts("  </ModelStructure>");
     puts("</fmiModelDescription>");
 }
@@ -197,8 +197,8 @@ static void fmi3(void) {
 static void html(void) {
     puts("<table>\n<tr><th>name</th><th>causality</th><th>variability</th><th>start</th>"
          "<th>range</th><th>unit</th><th>description</th></tr>");
-    for (int i = 1; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = VR_FIRST; i < model_n_refs(); i++) { /* the model's variables, not time */
+        const VarInfo *v = model_var(i);
         printf("<tr><td><code>%s</code></td><td>%s</td><td>%s</td><td>", v->name,
                causality(v->causality), variability(v->variability));
         if (v->causality == CAUS_PARAMETER || v->causality == CAUS_INPUT) printf("%.10g", v->start);

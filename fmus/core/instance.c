@@ -190,8 +190,8 @@ static const char *suspects(const Instance *inst, char *buf, size_t size) {
     size_t len = 0;
     int listed = 0, more = 0;
     buf[0] = '\0';
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        const VarInfo *v = model_var(i);
         if (v->causality != CAUS_PARAMETER && v->causality != CAUS_INPUT) continue;
         if (inst->values[i] == v->start || names(inst->message, v->name)) continue;
         if (listed == 6) {
@@ -207,6 +207,14 @@ static const char *suspects(const Instance *inst, char *buf, size_t size) {
     if (listed) snprintf(buf + len, size - len, more ? " and %d more)" : ")", more);
     return buf;
 }
+
+/* The core's own variable: the independent variable, value reference VR_TIME. Its value is
+ * the instance's time (inst_get_real), it cannot be set. */
+static const VarInfo TIME_VAR = {"time", CAUS_INDEPENDENT, VAR_CONTINUOUS, 0, -HUGE_VAL, HUGE_VAL,
+                                 "s", "simulation time"};
+
+int model_n_refs(void) { return VR_FIRST + MODEL.n_vars; }
+const VarInfo *model_var(int vr) { return vr == VR_TIME ? &TIME_VAR : &MODEL.vars[vr - VR_FIRST]; }
 
 const double *inst_values(const Instance *inst) { return inst->values; }
 double *inst_out(Instance *inst) { return inst->out; }
@@ -294,11 +302,11 @@ int inst_dense(Instance *inst, double t, double *y) { return stepper_dky(inst->s
 /* ---------------------------------------------------------------- life cycle */
 
 static void load_start_values(Instance *inst) {
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        const VarInfo *v = model_var(i);
         inst->values[i] = (v->causality == CAUS_PARAMETER || v->causality == CAUS_INPUT) ? v->start : 0.0;
     }
-    memcpy(inst->out, inst->values, sizeof(double) * (size_t)MODEL.n_vars);
+    memcpy(inst->out, inst->values, sizeof(double) * (size_t)model_n_refs());
     inst->time = 0.0;
     inst->tolerance = MODEL.default_tolerance;
     inst->tolerance_defined = 0;
@@ -327,8 +335,8 @@ Instance *inst_new(const char *function, const char *instance_name, const char *
     inst->logging_on = logging_on;
     inst->function = function;
     inst->name = malloc(strlen(instance_name ? instance_name : "") + 1);
-    inst->values = calloc((size_t)MODEL.n_vars, sizeof(double));
-    inst->out = calloc((size_t)MODEL.n_vars, sizeof(double));
+    inst->values = calloc((size_t)model_n_refs(), sizeof(double));
+    inst->out = calloc((size_t)model_n_refs(), sizeof(double));
     inst->data = MODEL.data_size ? calloc(1, MODEL.data_size) : NULL;
     if (!inst->name || !inst->values || !inst->out || (MODEL.data_size && !inst->data)) {
         if (inst->name) strcpy(inst->name, instance_name ? instance_name : "");
@@ -355,8 +363,8 @@ Instance *inst_new(const char *function, const char *instance_name, const char *
         return NULL;
     }
     inst->free_running = 1;
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        const VarInfo *v = &MODEL.vars[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        const VarInfo *v = model_var(i);
         if (v->causality == CAUS_INPUT || (v->causality == CAUS_PARAMETER && v->variability == VAR_TUNABLE))
             inst->free_running = 0;
     }
@@ -462,13 +470,13 @@ static Status commit_outputs(Instance *inst, double t, const double *y) {
     if (MODEL.outputs(inst, t, y) != MODEL_OK)
         return fail(inst, model_category(inst, CAT_DOMAIN_LEFT), "outputs at t = %.9g%s: %s", t,
                     suspects(inst, why, sizeof why), inst->message);
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        if (MODEL.vars[i].causality == CAUS_OUTPUT && !isfinite(inst->out[i]))
-            return fail(inst, CAT_NON_FINITE, "output %s is not finite at t = %.9g%s", MODEL.vars[i].name,
+    for (int i = 0; i < model_n_refs(); i++) {
+        if (model_var(i)->causality == CAUS_OUTPUT && !isfinite(inst->out[i]))
+            return fail(inst, CAT_NON_FINITE, "output %s is not finite at t = %.9g%s", model_var(i)->name,
                         t, suspects(inst, why, sizeof why));
     }
-    for (int i = 0; i < MODEL.n_vars; i++) {
-        if (MODEL.vars[i].causality == CAUS_OUTPUT) inst->values[i] = inst->out[i];
+    for (int i = 0; i < model_n_refs(); i++) {
+        if (model_var(i)->causality == CAUS_OUTPUT) inst->values[i] = inst->out[i];
     }
     inst->outputs_valid = 1;
     return ST_OK;
@@ -513,7 +521,7 @@ Status inst_terminate(Instance *inst) {
 static Status initial_outputs(Instance *inst, const unsigned *vr, size_t n) {
     int wanted = 0;
     for (size_t i = 0; i < n && !wanted; i++)
-        wanted = vr[i] < (unsigned)MODEL.n_vars && MODEL.vars[vr[i]].causality == CAUS_OUTPUT;
+        wanted = vr[i] < (unsigned)model_n_refs() && model_var(vr[i])->causality == CAUS_OUTPUT;
     if (!wanted || !inst->initial_outputs_stale) return ST_OK;
     double *y0 = MODEL.n_states ? stepper_y(inst->stepper) : NULL;
     char why[400];
@@ -539,13 +547,13 @@ static Status check_arrays(Instance *inst, const void *vr, size_t n, const void 
 
 static Status no_such_reference(Instance *inst, size_t i, unsigned vr) {
     return fail(inst, CAT_BAD_VALUE_REFERENCE, "valueReferences[%lu] = %u does not exist in %s "
-                "(0 .. %d)", (unsigned long)i, vr, MODEL.name, MODEL.n_vars - 1);
+                "(0 .. %d)", (unsigned long)i, vr, MODEL.name, model_n_refs() - 1);
 }
 
 Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value) {
     if (check_arrays(inst, vr, n, value) != ST_OK) return ST_ERROR;
     for (size_t i = 0; i < n; i++)
-        if (vr[i] >= (unsigned)MODEL.n_vars) return no_such_reference(inst, i, vr[i]);
+        if (vr[i] >= (unsigned)model_n_refs()) return no_such_reference(inst, i, vr[i]);
     if (inst->mode == MODE_INITIALIZATION) {
         Status st = initial_outputs(inst, vr, n);
         if (st != ST_OK) return st;
@@ -556,13 +564,13 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
         inst->inputs_dirty = 0;
     }
     for (size_t i = 0; i < n; i++) {
-        if (MODEL.vars[vr[i]].causality == CAUS_OUTPUT && !inst->outputs_valid)
-            return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s%s", MODEL.vars[vr[i]].name,
+        if (model_var(vr[i])->causality == CAUS_OUTPUT && !inst->outputs_valid)
+            return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s%s", model_var(vr[i])->name,
                         inst->mode == MODE_INSTANTIATED ? "before the initialization mode"
                         : "(the initialization failed: see the error before; call ",
                         inst->mode == MODE_INSTANTIATED ? "" : strcmp(fmi_prefix(inst), "fmi3") == 0
                         ? "fmi3Reset)" : "fmi2Reset)");
-        value[i] = (vr[i] == 0) ? inst->time : inst->values[vr[i]];
+        value[i] = (vr[i] == VR_TIME) ? inst->time : inst->values[vr[i]];
     }
     return ST_OK;
 }
@@ -571,8 +579,8 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
     if (inst->mode == MODE_TERMINATED || inst->mode == MODE_ERROR) return wrong_mode(inst);
     if (check_arrays(inst, vr, n, value) != ST_OK) return ST_ERROR;
     for (size_t i = 0; i < n; i++) {
-        if (vr[i] >= (unsigned)MODEL.n_vars) return no_such_reference(inst, i, vr[i]);
-        const VarInfo *v = &MODEL.vars[vr[i]];
+        if (vr[i] >= (unsigned)model_n_refs()) return no_such_reference(inst, i, vr[i]);
+        const VarInfo *v = model_var(vr[i]);
         int category = v->causality == CAUS_INPUT ? CAT_BAD_INPUT : CAT_BAD_PARAMETER;
         if (v->causality != CAUS_PARAMETER && v->causality != CAUS_INPUT)
             return fail(inst, CAT_BAD_VALUE_REFERENCE, "%s is %s and cannot be set", v->name,
@@ -590,7 +598,7 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
     for (size_t i = 0; i < n; i++) {
         if (inst->mode == MODE_STEP && inst->values[vr[i]] != value[i]) {
             inst->needs_reinit = 1;
-            if (MODEL.vars[vr[i]].causality == CAUS_INPUT) inst->inputs_dirty = 1;
+            if (model_var(vr[i])->causality == CAUS_INPUT) inst->inputs_dirty = 1;
         }
         inst->values[vr[i]] = value[i];
         inst->out[vr[i]] = value[i];

@@ -1,8 +1,11 @@
 /* What one FMU model provides to the shared core: its variable table and three callbacks.
  *
- * The value reference of a variable is its index in the table; the model description
- * (FMI 2 and FMI 3) is generated from the same table by describe.c, so the C code and the
- * XML cannot disagree. Every model file defines exactly one `const ModelSpec MODEL`.
+ * The core owns the independent variable `time`: value reference VR_TIME = 0, declared and
+ * answered by the core (its value is the instance's time; it cannot be set). The model's own
+ * variables follow it: ModelSpec.vars[i] has value reference VR_FIRST + i. The model
+ * description (FMI 2 and FMI 3) is generated from the same table by describe.c, so the C
+ * code and the XML cannot disagree. Every model file defines exactly one
+ * `const ModelSpec MODEL`.
  */
 #ifndef CORE_MODEL_H
 #define CORE_MODEL_H
@@ -13,6 +16,9 @@
 
 typedef enum { CAUS_INDEPENDENT, CAUS_PARAMETER, CAUS_INPUT, CAUS_OUTPUT } Causality;
 typedef enum { VAR_FIXED, VAR_TUNABLE, VAR_CONTINUOUS } Variability;
+
+/* value references: the core's time, then the model's variables (ModelSpec.vars) */
+enum { VR_TIME = 0, VR_FIRST = 1 };
 
 typedef struct {
     const char *name;
@@ -58,8 +64,8 @@ typedef struct {
     const char *name;         /* model identifier: the shared object's name */
     const char *token;        /* FMI 2 guid / FMI 3 instantiationToken */
     const char *description;
-    const VarInfo *vars;
-    int n_vars;
+    const VarInfo *vars;      /* the model's variables, value references VR_FIRST .. */
+    int n_vars;               /* entries of vars (time not counted) */
     int n_states;             /* CVODE states; 0 for an algebraic model */
     const double *state_scale; /* typical magnitude of each state: atol_i = rtol * scale_i */
     StepMethod method;        /* the integrator (core/stepper.h) */
@@ -102,6 +108,11 @@ typedef struct {
 } ModelSpec;
 
 extern const ModelSpec MODEL;
+
+/* Every variable by value reference, 0 .. model_n_refs() - 1: the core's `time`
+ * (VR_TIME), then the model's table. */
+int model_n_refs(void);
+const VarInfo *model_var(int vr);
 
 /* Access for model code. */
 const double *inst_values(const Instance *inst); /* every variable, indexed by value reference */

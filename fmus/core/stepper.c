@@ -32,7 +32,9 @@ struct Stepper {
     double t_done;      /* end of the last internal step (reported to on_step) */
     double t_begun;     /* its beginning: the dense output covers [t_begun, t_done] */
     long rhs_evals, rhs_budget;
-    int work_limit;     /* the last failure was a work limit */
+    int stage_limit;    /* rhs_budget holds for every advance until the next start (stepper_limit) */
+    int work_limit;     /* the last failure was a work limit: STEPPER_LIMIT_RHS or _STEPS */
+    int flag;           /* the integrator's flag of the last advance */
     long steps;         /* internal steps towards target: the work limits hold per target, also
                          * across the returns at roots on the way */
     double target;
@@ -70,13 +72,18 @@ static void on_error(int code, const char *module, const char *func, char *msg, 
 static int rhs_adapter(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     Stepper *s = user;
     if (++s->rhs_evals > s->rhs_budget) {
-        set_message(s, "the work limit of %ld right-hand-side evaluations per communication step "
-                    "was reached at t = %.9g: the motion is too fast or stiff for this step (take "
-                    "shorter communication steps)", s->cfg.max_rhs, t);
-        s->work_limit = 1;
+        if (s->stage_limit)
+            set_message(s, "the work limit of %ld right-hand-side evaluations was reached at "
+                        "t = %.9g", s->rhs_budget, t);
+        else
+            set_message(s, "the work limit of %ld right-hand-side evaluations per communication step "
+                        "was reached at t = %.9g: the motion is too fast or stiff for this step (take "
+                        "shorter communication steps)", s->cfg.max_rhs, t);
+        s->work_limit = STEPPER_LIMIT_RHS;
         return -1;
     }
     double *dy = N_VGetArrayPointer(ydot);
+    for (int i = s->cfg.n; i < s->cfg.n_vector; i++) dy[i] = 0.0; /* the padding stays zero */
     int rc = s->cb.rhs(s->user, t, N_VGetArrayPointer(y), dy);
     if (rc != STEPPER_CB_OK) return rc;
     for (int i = 0; i < s->cfg.n; i++) {
@@ -102,6 +109,8 @@ Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callba
     s->cb = *callbacks;
     s->user = user;
     if (s->cfg.max_rhs <= 0) s->cfg.max_rhs = 30 * s->cfg.max_steps;
+    if (s->cfg.n_vector < s->cfg.n) s->cfg.n_vector = s->cfg.n;
+    if (s->cfg.native_loop) s->cb.on_step = NULL;
 #if SUNDIALS_VERSION_MAJOR >= 7
     if (SUNContext_Create(SUN_COMM_NULL, &s->ctx)) goto fail;
     SUNContext_ClearErrHandlers(s->ctx);
@@ -109,7 +118,7 @@ Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callba
 #else
     if (SUNContext_Create(NULL, &s->ctx)) goto fail;
 #endif
-    int n = s->cfg.n;
+    int n = s->cfg.n_vector;
     s->y = N_VNew_Serial(n, s->ctx);
     s->atol = N_VNew_Serial(n, s->ctx);
     s->scratch = N_VNew_Serial(n, s->ctx);
@@ -216,20 +225,28 @@ static int start_erk(Stepper *s, double t) {
 
 int stepper_start(Stepper *s, double t, double rtol, const double *atol) {
     s->message[0] = '\0';
+    double *y = N_VGetArrayPointer(s->y), *at = N_VGetArrayPointer(s->atol);
+    for (int i = s->cfg.n; i < s->cfg.n_vector; i++) y[i] = 0.0, at[i] = 1.0;
     int flag = is_cvode(s) ? start_cvode(s, t) : start_erk(s, t);
     if (flag != 0) {
         if (s->message[0] == '\0') set_message(s, "the integrator could not start (flag %d)", flag);
         return flag;
     }
     s->initialised = 1;
-    memcpy(N_VGetArrayPointer(s->atol), atol, sizeof(double) * (size_t)s->cfg.n);
+    memcpy(at, atol, sizeof(double) * (size_t)s->cfg.n);
     flag = is_cvode(s) ? CVodeSVtolerances(s->mem, rtol, s->atol)
                        : ERKStepSVtolerances(s->mem, rtol, s->atol);
     if (flag != 0) set_message(s, "the tolerances were refused (flag %d)", flag);
     s->t = s->t_done = s->t_begun = t;
     s->rhs_evals = 0;
+    s->stage_limit = 0;
     s->target = NAN;
     return flag;
+}
+
+void stepper_limit(Stepper *s, long max_rhs) {
+    s->stage_limit = 1;
+    s->rhs_budget = s->rhs_evals + max_rhs;
 }
 
 /* ---------------------------------------------------------------- stepping */
@@ -300,12 +317,64 @@ static int report_step(Stepper *s, double t_returned) {
     return s->cb.on_step ? s->cb.on_step(s->user, s->t_begun, t_cur, y_end) : STEPPER_CB_OK;
 }
 
+/* The work limits hold per target, also across the returns at roots on the way. */
+static void new_target(Stepper *s, double t_end) {
+    if (t_end == s->target) return;
+    s->target = t_end;
+    if (!s->stage_limit) s->rhs_budget = s->rhs_evals + s->cfg.max_rhs;
+    s->steps = 0;
+}
+
+/* The advance ended with the integrator's failure flag. */
+static StepperResult failed(Stepper *s, int flag, double t_end) {
+    s->flag = flag;
+    if (flag == CV_TOO_MUCH_WORK || flag == ARK_TOO_MUCH_WORK) {
+        s->work_limit = STEPPER_LIMIT_STEPS;
+        set_message(s, "more than %ld internal steps were needed to reach t = %.9g: the motion is "
+                    "too fast for this communication step", s->cfg.max_steps, t_end);
+    }
+    if (s->message[0] == '\0') set_message(s, "integrator flag %d", flag);
+    return STEPPER_FAILED;
+}
+
+/* native_loop: one call of the integrator's own loop to t_end, forward or backward. */
+static StepperResult advance_native(Stepper *s, double t_end, double t_stop, double *t_reached,
+                                    int *which) {
+    double dir = t_end > s->t ? 1.0 : -1.0;
+    if (!((t_stop - t_end) * dir >= 0.0)) {
+        set_message(s, "cannot advance from t = %.17g to %.17g with stop time %.17g", s->t, t_end,
+                    t_stop);
+        return STEPPER_FAILED;
+    }
+    new_target(s, t_end);
+    int flag = is_cvode(s) ? CVodeSetStopTime(s->mem, t_stop) : ERKStepSetStopTime(s->mem, t_stop);
+    double t = s->t;
+    if (flag == 0) {
+        if (is_cvode(s)) flag = CVode(s->mem, t_end, s->y, &t, CV_NORMAL);
+        else flag = ERKStepEvolve(s->mem, t_end, s->y, &t, ARK_NORMAL);
+    }
+    *t_reached = t;
+    s->flag = flag;
+    if (flag < 0) return failed(s, flag, t_end);
+    s->t = t;
+    if (flag == CV_ROOT_RETURN) { /* == ARK_ROOT_RETURN */
+        if (which) {
+            if (is_cvode(s)) CVodeGetRootInfo(s->mem, which);
+            else ERKStepGetRootInfo(s->mem, which);
+        }
+        return STEPPER_ROOT;
+    }
+    return STEPPER_REACHED; /* at t_end (interpolated, or the stop time) */
+}
+
 StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
                               int *which) {
     s->message[0] = '\0';
     s->work_limit = 0;
+    s->flag = 0;
     *t_reached = s->t;
     if (t_end == s->t) return STEPPER_REACHED; /* a step below the resolution of t */
+    if (s->cfg.native_loop) return advance_native(s, t_end, t_stop, t_reached, which);
     /* one internal step at a time when a callback watches the steps or the target may be
      * passed; otherwise SUNDIALS' own loop to the stop time */
     int one_step = s->cb.on_step != NULL || t_stop > t_end;
@@ -314,11 +383,7 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
                     t_stop);
         return STEPPER_FAILED;
     }
-    if (t_end != s->target) {
-        s->target = t_end;
-        s->rhs_budget = s->rhs_evals + s->cfg.max_rhs;
-        s->steps = 0;
-    }
+    new_target(s, t_end);
     int flag = is_cvode(s) ? CVodeSetStopTime(s->mem, t_stop) : ERKStepSetStopTime(s->mem, t_stop);
     double t = s->t;
     while (flag == 0) {
@@ -354,23 +419,18 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
         if (++s->steps > s->cfg.max_steps) {
             set_message(s, "more than %ld internal steps were needed to reach t = %.9g: the motion "
                         "is too fast for this communication step", s->cfg.max_steps, t_end);
-            s->work_limit = 1;
+            s->work_limit = STEPPER_LIMIT_STEPS;
             *t_reached = t;
             return STEPPER_FAILED;
         }
         flag = 0;
     }
     *t_reached = t;
-    if (flag == CV_TOO_MUCH_WORK || flag == ARK_TOO_MUCH_WORK) {
-        s->work_limit = 1;
-        set_message(s, "more than %ld internal steps were needed to reach t = %.9g: the motion is "
-                    "too fast for this communication step", s->cfg.max_steps, t_end);
-    }
-    if (s->message[0] == '\0') set_message(s, "integrator flag %d", flag);
-    return STEPPER_FAILED;
+    return failed(s, flag, t_end);
 }
 
 int stepper_work_limit(const Stepper *s) { return s->work_limit; }
+int stepper_flag(const Stepper *s) { return s->flag; }
 
 void stepper_counts(const Stepper *s, long *rhs_evals, long *steps) {
     *rhs_evals = s->rhs_evals;

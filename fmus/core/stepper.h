@@ -8,9 +8,14 @@
  * from the last step's start), so that where the communication points fall does not change
  * the internal steps (and hence the result at the stop time).
  * Every advance is bounded: at most max_steps internal steps and max_rhs right-hand-side
- * evaluations, so a failing problem ends in an error, never in a hang. After every accepted
- * internal step an optional on_step callback sees the step [t_prev, t] (and may read the
- * dense output over it with stepper_dky); it can end the advance with an error.
+ * evaluations, so a failing problem ends in an error, never in a hang (stepper_limit instead
+ * bounds all the advances of a stage together). After every accepted internal step an
+ * optional on_step callback sees the step [t_prev, t] (and may read the dense output over it
+ * with stepper_dky); it can end the advance with an error.
+ * With native_loop, an advance is the integrator's own call to t_end (CVODE's CV_NORMAL),
+ * never stepping past t_stop, which may lie beyond t_end: the state at t_end is then its
+ * interpolation, and the first step is sized for the first target, as in SUNDIALS. Such a
+ * stepper may also integrate backward (t_end, t_stop < t).
  */
 #ifndef CORE_STEPPER_H
 #define CORE_STEPPER_H
@@ -48,6 +53,10 @@ typedef struct {
     int erk_table;    /* STEP_ERK: an ARKODE_ERKTableID, or one of the STEPPER_ERK_* above */
     long max_steps;   /* internal steps per advance */
     long max_rhs;     /* right-hand-side evaluations per advance (0: 20 per step allowed) */
+    int native_loop;  /* advances are the integrator's own loop to t_end (see above); no on_step */
+    int n_vector;     /* the integrator's vector length, >= n (0: n). The entries from n on stay
+                       * zero with unit absolute tolerance: CVODE's error norm is an RMS over the
+                       * vector, so this gives the step control of a problem of that length */
 } StepperConfig;
 
 typedef enum {
@@ -68,15 +77,25 @@ double *stepper_y(Stepper *s);
 int stepper_start(Stepper *s, double t, double rtol, const double *atol);
 /* Integrate to t_end (>= the current time), stepping no further than t_stop (>= t_end): with
  * t_stop > t_end stepper_y(t_end) comes from the internal step that passed it. On
- * STEPPER_ROOT, which[i] != 0 for the crossing root functions (which may be NULL). */
+ * STEPPER_ROOT, which[i] != 0 for the crossing root functions (which may be NULL).
+ * native_loop: t_end and t_stop on either side of the current time, t_stop not before t_end. */
 StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t_reached,
                               int *which);
+/* From now until the next stepper_start, all advances together evaluate the right-hand side
+ * at most max_rhs times (instead of max_rhs per target): the work limit of a stage that takes
+ * several advances (a table of outputs). */
+void stepper_limit(Stepper *s, long max_rhs);
 /* The k-th derivative of the dense output at t within the last internal step. */
 int stepper_dky(Stepper *s, double t, int k, double *out);
-/* Why the last call failed ("" if it did not), and whether a work limit was the cause. */
+/* Why the last call failed ("" if it did not), whether a work limit was the cause (0, or
+ * which: right-hand-side evaluations or internal steps), and the integrator's flag (< 0 for
+ * a failure: CV_* or ARK_*). */
+enum { STEPPER_LIMIT_RHS = 1, STEPPER_LIMIT_STEPS = 2 };
 const char *stepper_message(const Stepper *s);
 int stepper_work_limit(const Stepper *s);
-/* Right-hand-side evaluations and internal steps of the last advance (for the benchmark). */
+int stepper_flag(const Stepper *s);
+/* Right-hand-side evaluations since the last stepper_start (the advances since, with
+ * stepper_limit: the work of the stage) and internal steps (for the benchmark). */
 void stepper_counts(const Stepper *s, long *rhs_evals, long *steps);
 
 #endif

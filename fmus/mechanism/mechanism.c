@@ -1,4 +1,5 @@
-/* The mechanism on double, plus parameters, status texts and the zero-dynamics centre. */
+/* The mechanism on double, plus parameters, status texts, the domain margins and the
+ * zero-dynamics centre: the five-bar's implementation of fmus/linkage/linkage.h. */
 #include "mechanism.h"
 
 #include <math.h>
@@ -6,14 +7,30 @@
 #define MREAL double
 #define MPOSE MechPose
 #define MDYN MechDynamics
-#define MZD MechZD
+#define MSTATE LinkageState
+#define MZD LinkageZD
 #define MF(name) mech_##name
+#define LF(name) lk_##name
 #define M_SQRT sqrt
 #define M_ATAN2 atan2
 #define M_RE(v) (v)
 #include "mechanism_kernel.h"
 
-const char *mech_status_text(MechStatus status) {
+static const LinkageCondition SINGULAR[2] = {
+    {"dyad A-C-D", "|sin q2|"},
+    {"dyad B-E-D", "|sin q4|"},
+};
+
+const LinkageInfo LINKAGE = {
+    .name = "five-bar linkage A-C-D-E-B",
+    .n_joints = MECH_N_JOINTS,
+    .n_margins = MECH_N_MARGINS,
+    .n_singular = 2,
+    .singular = SINGULAR,
+    .singular_min = MECH_SIN_MIN,
+};
+
+const char *lk_status_text(LinkageStatus status) {
     switch (status) {
     case MECH_OK: return "ok";
     case MECH_IK_DYAD1: return "end-effector out of reach of links 1-2 (inverse kinematics of dyad A-C-D failed)";
@@ -85,7 +102,7 @@ static double dist2(const double P[2], const double Q[2]) {
     return dx * dx + dy * dy;
 }
 
-void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]) {
+void lk_margins(const MechParams *p, const double chi[2], double *g) {
     /* closed form from the two distances |D - A| and |B - D|: no inverse kinematics */
     double rho1 = dist2(p->A, chi), rho2 = dist2(chi, p->B);
     double sq2 = dyad_sin(rho1, p->l[0], p->l[1]);
@@ -96,36 +113,44 @@ void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARG
     g[3] = fabs(sq4) - MECH_SIN_MIN + (sq4 < 0.0 ? 2.0 * sq4 : 0.0);
 }
 
-MechStatus mech_margin_status(int index) {
+double lk_singular_margin(const MechParams *p, const double chi[2], int *which) {
+    double rho1 = dist2(p->A, chi), rho2 = dist2(chi, p->B);
+    double sq2 = dyad_sin(rho1, p->l[0], p->l[1]);
+    double sq4 = dyad_sin(rho2, p->l[2], p->l[3]);
+    if (which) *which = sq2 <= sq4 ? 0 : 1;
+    return fmin(sq2, sq4);
+}
+
+LinkageStatus lk_margin_status(int index) {
     static const MechStatus STATUS[MECH_N_MARGINS] = {MECH_IK_DYAD1, MECH_IK_DYAD2,
                                                       MECH_SINGULAR_Q2, MECH_SINGULAR_Q4};
     return (index >= 0 && index < MECH_N_MARGINS) ? STATUS[index] : MECH_OK;
 }
 
-double mech_total_mass(const MechParams *p) {
+double lk_mass(const MechParams *p) {
     return p->m[0] + p->m[1] + p->m[2] + p->m[3];
 }
 
 /* gamma and d gamma / dx at x, the latter by complex step */
-static MechStatus gamma_and_slope(const MechParams *p, double x, double ry, MechZD *zd,
+static MechStatus gamma_and_slope(const MechParams *p, double x, double ry, LinkageZD *zd,
                                   double *gamma, double *slope) {
-    MechZDCS cs;
-    MechStatus st = mechcs_zd(p, x + I * MECH_CS_STEP, ry, &cs);
+    LinkageZDCS cs;
+    MechStatus st = lkcs_zd(p, x + I * LINKAGE_CS_STEP, ry, &cs);
     if (st != MECH_OK) return st;
     zd->alpha = creal(cs.alpha);
     zd->beta = creal(cs.beta);
     zd->gamma = creal(cs.gamma);
     *gamma = creal(cs.gamma);
-    *slope = cimag(cs.gamma) / MECH_CS_STEP;
+    *slope = cimag(cs.gamma) / LINKAGE_CS_STEP;
     return MECH_OK;
 }
 
-MechStatus mech_center(const MechParams *p, double x_guess, double ry, double *x0,
-                       double *Omega) {
-    MechZD zd;
+LinkageStatus lk_center(const MechParams *p, double x_guess, double ry, double *x0,
+                        double *Omega) {
+    LinkageZD zd;
     double gamma, slope, x = x_guess;
     if (p->k_b == 0.0 && p->k_t == 0.0) {
-        MechStatus st = mech_zd(p, x_guess, ry, &zd);
+        MechStatus st = lk_zd(p, x_guess, ry, &zd);
         *x0 = x_guess;
         *Omega = 0.0;
         return st;

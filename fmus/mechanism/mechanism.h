@@ -1,4 +1,5 @@
-/* The five-bar case study (A-C-D-E-B, end-effector D) in minimal coordinates chi = (x, y).
+/* The five-bar case study (A-C-D-E-B, end-effector D) in minimal coordinates chi = (x, y):
+ * one implementation of the linkage interface (fmus/linkage/linkage.h).
  *
  * Pure functions on a parameter struct: no globals, no allocation, so any number of FMU
  * instances can share them. The equations are those of the project README ("Model"):
@@ -6,32 +7,39 @@
  * and on q4 (k_t), the minimal form M_chi chi_dd + n_chi + G_chi = B_chi u, its
  * input-output linearisation and the zero dynamics alpha xdd + beta xd^2 + gamma = 0.
  *
- * Every routine exists twice, generated from mechanism_kernel.h: on double (mech_*) and on
- * double complex (mechcs_*), the latter for complex-step derivatives with respect to the
- * configuration (exact to rounding, used for Omega and the controller's transverse terms).
+ * Every routine exists twice, generated from mechanism_kernel.h: on double (mech_*, lk_*)
+ * and on double complex (mechcs_*, lkcs_*), the latter for complex-step derivatives with
+ * respect to the configuration (exact to rounding, used for Omega and the controller's
+ * transverse terms). The lk_* functions are the interface; mech_* give the five-bar's own
+ * pose (link angles, joints C and E, J_theta) and rates, for the tests (mechanism_probe).
  */
 #ifndef MECHANISM_H
 #define MECHANISM_H
 
 #include <complex.h>
 
+#include "../linkage/linkage.h"
+
 /* Below this |sin q2| or |sin q4| a dyad is treated as singular: the minimal form is left. */
 #define MECH_SIN_MIN 0.02
-#define MECH_PI 3.14159265358979323846
+#define MECH_PI LINKAGE_PI
+#define MECH_N_JOINTS 4
+#define MECH_N_MARGINS 4
 
-typedef enum {
-    MECH_OK = 0,
-    MECH_IK_DYAD1,    /* |D - A| not reachable by links 1 and 2 */
-    MECH_IK_DYAD2,    /* |B - D| not reachable by links 3 and 4 */
-    MECH_SINGULAR_Q2, /* |sin q2| < MECH_SIN_MIN: dyad A-C-D near a dead point */
-    MECH_SINGULAR_Q4, /* |sin q4| < MECH_SIN_MIN: dyad B-E-D near a dead point */
-    MECH_ALPHA_ZERO,  /* alpha = 0, i.e. g_y = 0: the input cannot act on y */
-    MECH_NO_EQUILIBRIUM /* Newton found no x0 with gamma(x0) = 0 near the guess */
-} MechStatus;
+/* The conditions, as LinkageStatus codes of their class (linkage.h). */
+typedef LinkageStatus MechStatus;
+enum {
+    MECH_OK = LINKAGE_OK,
+    MECH_IK_DYAD1 = LINKAGE_UNREACHABLE,      /* |D - A| not reachable by links 1 and 2 */
+    MECH_IK_DYAD2 = LINKAGE_UNREACHABLE + 1,  /* |B - D| not reachable by links 3 and 4 */
+    MECH_SINGULAR_Q2 = LINKAGE_DEAD_POINT,    /* |sin q2| < MECH_SIN_MIN: dyad A-C-D near a dead point */
+    MECH_SINGULAR_Q4 = LINKAGE_DEAD_POINT + 1, /* |sin q4| < MECH_SIN_MIN: dyad B-E-D near a dead point */
+    MECH_ALPHA_ZERO = LINKAGE_ALPHA_ZERO,     /* alpha = 0, i.e. g_y = 0: the input cannot act on y */
+    MECH_NO_EQUILIBRIUM = LINKAGE_NO_EQUILIBRIUM /* Newton found no x0 with gamma(x0) = 0 near the guess */
+};
 
-const char *mech_status_text(MechStatus status);
-
-typedef struct {
+typedef struct LinkageParams MechParams;
+struct LinkageParams {
     /* geometry and inertia (links 3 and 4 given at depth delta_ref) */
     double A[2], B[2];
     double l[4];
@@ -46,13 +54,25 @@ typedef struct {
     double c[4][4]; /* M_th[j][k] = c[j][k] cos(th_j - th_k) */
     double cos_theta4_rest, sin_theta4_rest, cos_q4_rest, sin_q4_rest;
     double inv_l[4]; /* 1 / l */
-} MechParams;
+};
 
 /* SPEC defaults: Table 1 of the paper, the calibrated pivots and rest angles. */
 void mech_params_default(MechParams *p);
 /* Recompute m, Jc and c after changing any field above. */
 void mech_params_update(MechParams *p);
-double mech_total_mass(const MechParams *p);
+
+/* The interface (linkage.h) as the five-bar implements it:
+ *   lk_margins   MECH_N_MARGINS margins: sin q2, sin q4 up to sign (negative when a dyad
+ *                cannot reach: the inverse kinematics fails) and |sin q2| - MECH_SIN_MIN,
+ *                |sin q4| - MECH_SIN_MIN (dead points, negative beyond reach too), in closed
+ *                form from the distances |D - A| and |B - D|
+ *   lk_singular_margin   min(sin q2, sin q4) (the first two margins): which = 0 dyad A-C-D,
+ *                1 dyad B-E-D
+ *   lk_state     mech_pose and mech_dynamics; q = (q1, q2, q3, q4)
+ *   lk_zd        the zero dynamics from the first column of M_chi, n_chi at chi_d = e1, G_chi
+ *                and B_chi directly (about three times cheaper than lk_state)
+ *   lk_center    Newton on gamma from x_guess; with no spring (k_b = k_t = 0) every x is
+ *                an equilibrium: x0 = x_guess, Omega = 0 */
 
 typedef struct {
     double th[4], q[4];
@@ -63,44 +83,21 @@ typedef struct {
     double sin_q2, sin_q4;
 } MechPose;
 
+/* The minimal form (the interface's LinkageState: q, M_chi, n_chi, G_chi, B_chi, f, g, the
+ * energies) and the five-bar's rates. */
 typedef struct {
-    double M[2][2];   /* M_chi */
-    double n[2];      /* n_chi = C_chi chi_d */
-    double G[2];      /* G_chi */
-    double Bc[2];     /* B_chi = grad_chi th1 */
-    double f[2], g[2];
+    LinkageState s;
     double thd[4];    /* absolute link rates */
     double omega_q[4];
-    double kinetic, potential;
 } MechDynamics;
-
-typedef struct {
-    double alpha, beta, gamma;
-    /* tau_0 on the zero dynamics = (tau_a xd^2 + tau_b) / alpha */
-    double tau_a, tau_b;
-} MechZD;
 
 /* Inverse kinematics; MECH_IK_* on failure, MECH_SINGULAR_* if a dyad is near singular
  * (the pose is then still filled). */
 MechStatus mech_pose(const MechParams *p, const double chi[2], MechPose *pose);
 void mech_dynamics(const MechParams *p, const MechPose *pose, const double chid[2],
                    MechDynamics *dyn);
-/* Distances to the border of the domain N at chi, positive inside, continuous across it
- * (CVODE root functions): sin q2, sin q4 up to sign (negative when a dyad cannot reach:
- * the inverse kinematics fails) and |sin q2| - MECH_SIN_MIN, |sin q4| - MECH_SIN_MIN (dead
- * points, negative beyond reach too). */
-#define MECH_N_MARGINS 4
-void mech_margins(const MechParams *p, const double chi[2], double g[MECH_N_MARGINS]);
-/* Which condition a margin index stands for. */
-MechStatus mech_margin_status(int index);
-
 /* alpha alone (the input's authority on y, for the root function of g_y = 0). */
 MechStatus mech_alpha(const MechParams *p, double x, double ry, double *alpha);
-/* Zero dynamics of the virtual constraint y = ry, at x. */
-MechStatus mech_zd(const MechParams *p, double x, double ry, MechZD *zd);
-/* Omega = d/dx (gamma/alpha) at x0, where gamma(x0) = 0 is found by Newton from x_guess.
- * With no spring (k_b = k_t = 0) every x is an equilibrium: x0 = x_guess, Omega = 0. */
-MechStatus mech_center(const MechParams *p, double x_guess, double ry, double *x0, double *Omega);
 
 /* Complex-step versions: same equations, complex configuration and rates. */
 typedef struct {
@@ -113,22 +110,13 @@ typedef struct {
 } MechPoseCS;
 
 typedef struct {
-    double complex M[2][2], n[2], G[2], Bc[2], f[2], g[2];
+    LinkageStateCS s;
     double complex thd[4], omega_q[4];
-    double complex kinetic, potential;
 } MechDynamicsCS;
-
-typedef struct {
-    double complex alpha, beta, gamma, tau_a, tau_b;
-} MechZDCS;
 
 MechStatus mechcs_pose(const MechParams *p, const double complex chi[2], MechPoseCS *pose);
 void mechcs_dynamics(const MechParams *p, const MechPoseCS *pose, const double complex chid[2],
                      MechDynamicsCS *dyn);
-MechStatus mechcs_zd(const MechParams *p, double complex x, double ry, MechZDCS *zd);
 MechStatus mechcs_alpha(const MechParams *p, double complex x, double ry, double complex *alpha);
-
-/* Step used for complex-step derivatives: f'(x) = Im f(x + i h) / h. */
-#define MECH_CS_STEP 1e-30
 
 #endif

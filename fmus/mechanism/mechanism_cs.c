@@ -19,8 +19,10 @@ static double complex cs_sqrt(double complex z) {
 #define MREAL double complex
 #define MPOSE MechPoseCS
 #define MDYN MechDynamicsCS
-#define MZD MechZDCS
+#define MSTATE LinkageStateCS
+#define MZD LinkageZDCS
 #define MF(name) mechcs_##name
+#define LF(name) lkcs_##name
 #define M_SQRT cs_sqrt
 #define M_ATAN2 cs_atan2
 #define M_RE creal

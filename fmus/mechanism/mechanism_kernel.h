@@ -2,8 +2,9 @@
  *
  * Included by mechanism.c (MREAL = double) and mechanism_cs.c (MREAL = double complex, for
  * complex-step derivatives). The includer defines:
- *   MREAL, MPOSE, MDYN, MZD         scalar and struct types
- *   MF(name)                        the function name for this scalar type
+ *   MREAL, MPOSE, MDYN, MSTATE, MZD  scalar and struct types
+ *   MF(name)                        the five-bar's own function name for this scalar type
+ *   LF(name)                        the interface's (linkage.h) function name for it
  *   M_SQRT M_ATAN2 M_RE             the two elementary functions it needs, and the real part
  * Branch decisions (domain checks, angle wrapping) look at the real part only, so the
  * complex instantiation differentiates the same branch as the real one.
@@ -88,10 +89,13 @@ MechStatus MF(pose)(const MechParams *p, const MREAL chi[2], MPOSE *pose) {
     return MECH_OK;
 }
 
-void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], MDYN *dyn) {
+/* The minimal form at the pose and chi_d into dyn (all but q), with the link rates thd and the
+ * velocity-product terms omega_th (th_dd = J_th chi_dd + omega_th). */
+static void MF(minimal_form)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], MSTATE *dyn,
+                             MREAL thd[4], MREAL omega_th[4]) {
     const double *l = p->l;
     const MREAL *th = pose->th;
-    MREAL thd[4], omega_th[4], h[4], dV[4], Mth[4][4];
+    MREAL h[4], dV[4], Mth[4][4];
 
     for (int i = 0; i < 4; i++) thd[i] = pose->Jth[i][0] * chid[0] + pose->Jth[i][1] * chid[1];
 
@@ -145,21 +149,39 @@ void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], M
                 for (int k = 0; k < 4; k++) acc += pose->Jth[j][a] * Mth[j][k] * pose->Jth[k][b];
             dyn->M[a][b] = acc;
         }
-        dyn->Bc[a] = pose->Jth[0][a];
+        dyn->B[a] = pose->Jth[0][a];
     }
 
     MREAL Minv[2][2];
     MF(inv2)(dyn->M, Minv);
     for (int a = 0; a < 2; a++) {
         dyn->f[a] = -(Minv[a][0] * (dyn->n[0] + dyn->G[0]) + Minv[a][1] * (dyn->n[1] + dyn->G[1]));
-        dyn->g[a] = Minv[a][0] * dyn->Bc[0] + Minv[a][1] * dyn->Bc[1];
+        dyn->g[a] = Minv[a][0] * dyn->B[0] + Minv[a][1] * dyn->B[1];
     }
-    for (int i = 0; i < 4; i++) dyn->thd[i] = thd[i];
-    dyn->omega_q[0] = omega_th[0];
-    for (int i = 1; i < 4; i++) dyn->omega_q[i] = omega_th[i] - omega_th[i - 1];
     dyn->kinetic = kinetic;
     dyn->potential = 0.5 * p->k_b * wb * wb + 0.5 * p->k_t * wt * wt;
 }
+
+void MF(dynamics)(const MechParams *p, const MPOSE *pose, const MREAL chid[2], MDYN *dyn) {
+    MREAL omega_th[4];
+    MF(minimal_form)(p, pose, chid, &dyn->s, dyn->thd, omega_th);
+    for (int i = 0; i < 4; i++) dyn->s.q[i] = pose->q[i];
+    for (int i = 4; i < LINKAGE_MAX_JOINTS; i++) dyn->s.q[i] = 0.0;
+    dyn->omega_q[0] = omega_th[0];
+    for (int i = 1; i < 4; i++) dyn->omega_q[i] = omega_th[i] - omega_th[i - 1];
+}
+
+LinkageStatus LF(state)(const MechParams *p, const MREAL chi[2], const MREAL chid[2], MSTATE *s) {
+    MPOSE pose;
+    MREAL thd[4], omega_th[4];
+    LinkageStatus st = MF(pose)(p, chi, &pose);
+    if (LINKAGE_NO_POSE(st)) return st;
+    MF(minimal_form)(p, &pose, chid, s, thd, omega_th);
+    for (int i = 0; i < 4; i++) s->q[i] = pose.q[i];
+    for (int i = 4; i < LINKAGE_MAX_JOINTS; i++) s->q[i] = 0.0;
+    return st;
+}
+
 
 /* The dyad directions at chi and what the zero dynamics needs of the pose: J_th = d th / d chi
  * and sin q2, sin q4 (no angle: the springs below work on sines and cosines). */
@@ -191,7 +213,7 @@ static MechStatus MF(dyads)(const MechParams *p, const MREAL chi[2], MREAL c[4],
 /* The zero dynamics needs only the first column of M_chi, n_chi at chi_d = e1, G_chi and
  * B_chi: computed directly, about three times cheaper than mech_pose + mech_dynamics (the
  * same equations; the tests hold the two against each other and against SPEC). */
-MechStatus MF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
+LinkageStatus LF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
     const double *l = p->l;
     const MREAL chi[2] = {x, ry};
     MREAL c[4], s[4], Jth[4][2], sin_q2, sin_q4;

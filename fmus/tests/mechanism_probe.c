@@ -31,7 +31,7 @@ int main(int argc, char **argv) {
     const double chi[2] = {a[4], a[5]}, chid[2] = {a[6], a[7]};
     MechPose pose;
     MechDynamics dyn;
-    MechZD zd;
+    LinkageZD zd;
     double x0 = 0.0, Omega = 0.0, margins[MECH_N_MARGINS];
     MechStatus st = mech_pose(&p, chi, &pose);
     printf("{\"pose_status\": %d,\n", st);
@@ -42,23 +42,23 @@ int main(int argc, char **argv) {
         vec("C", pose.C, 2, ",");
         vec("E", pose.E, 2, ",");
         vec("J_theta", &pose.Jth[0][0], 8, ",");
-        vec("M_chi", &dyn.M[0][0], 4, ",");
-        vec("n_chi", dyn.n, 2, ",");
-        vec("G_chi", dyn.G, 2, ",");
-        vec("B_chi", dyn.Bc, 2, ",");
-        vec("f", dyn.f, 2, ",");
-        vec("g", dyn.g, 2, ",");
+        vec("M_chi", &dyn.s.M[0][0], 4, ",");
+        vec("n_chi", dyn.s.n, 2, ",");
+        vec("G_chi", dyn.s.G, 2, ",");
+        vec("B_chi", dyn.s.B, 2, ",");
+        vec("f", dyn.s.f, 2, ",");
+        vec("g", dyn.s.g, 2, ",");
         vec("omega_q", dyn.omega_q, 4, ",");
-        printf("\"kinetic\": %.17g, \"potential\": %.17g,\n", dyn.kinetic, dyn.potential);
-        st = mech_zd(&p, chi[0], chi[1], &zd);
+        printf("\"kinetic\": %.17g, \"potential\": %.17g,\n", dyn.s.kinetic, dyn.s.potential);
+        st = lk_zd(&p, chi[0], chi[1], &zd);
         printf("\"zd_status\": %d, \"alpha\": %.17g, \"beta\": %.17g, \"gamma\": %.17g,\n", st,
                zd.alpha, zd.beta, zd.gamma);
         printf("\"tau_a\": %.17g, \"tau_b\": %.17g,\n", zd.tau_a, zd.tau_b);
     }
-    mech_margins(&p, chi, margins);
+    lk_margins(&p, chi, margins);
     vec("margins", margins, MECH_N_MARGINS, ",");
-    st = mech_center(&p, -0.0125, chi[1], &x0, &Omega);
+    st = lk_center(&p, -0.0125, chi[1], &x0, &Omega);
     printf("\"center_status\": %d, \"x0\": %.17g, \"Omega\": %.17g,\n", st, x0, Omega);
-    printf("\"mass\": %.17g, \"m3\": %.17g, \"m4\": %.17g}\n", mech_total_mass(&p), p.m[2], p.m[3]);
+    printf("\"mass\": %.17g, \"m3\": %.17g, \"m4\": %.17g}\n", lk_mass(&p), p.m[2], p.m[3]);
     return 0;
 }

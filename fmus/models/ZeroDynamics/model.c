@@ -22,43 +22,45 @@
  */
 #include "../../core/chebyshev.h"
 #include "../../core/minimize1d.h"
-#include "../mechanism_params.h"
+#include "../../linkage/linkage.h"
+#include "linkage_vars.h"
 
 #include <stdio.h> /* arkode_butcher.h needs FILE */
 
 #include <arkode/arkode_butcher_erk.h>
 
 enum {
-    VR_X_C = VR_MECH_END, VR_AMPLITUDE, VR_T_R, VR_R_Y,
-    VR_Q_X, VR_Q_V, VR_R, VR_S_X, VR_S_V, VR_L_B, VR_L_T, VR_DELTA_MIN,
-    VR_ALPHA_MARGIN_MIN, VR_DYAD_MARGIN_MIN,
+    VR_X_C = VR_LINKAGE_END, VR_AMPLITUDE, VR_T_R, VR_R_Y,
+    VR_Q_X, VR_Q_V, VR_R, VR_S_X, VR_S_V,
+    VR_STRUCTURE_COST, /* the kernel's parameters of J2's structure cost */
+    VR_ALPHA_MARGIN_MIN = VR_STRUCTURE_COST + LINKAGE_N_STRUCTURE_COST, VR_DYAD_MARGIN_MIN,
     VR_X, VR_XDOT, VR_TAU, VR_R_X, VR_R_XDOT,
-    VR_ACCURACY, VR_ENERGY, VR_J1, VR_J2, VR_MASS, VR_M3, VR_M4, VR_OMEGA, VR_X0,
+    VR_ACCURACY, VR_ENERGY, VR_J1, VR_J2, VR_MASS,
+    VR_STRUCTURE_OUT, /* the kernel's structure outputs (link masses) */
+    VR_OMEGA = VR_STRUCTURE_OUT + LINKAGE_N_STRUCTURE_OUTPUTS, VR_X0,
     VR_TAU_PEAK, VR_ALPHA_MARGIN, VR_DYAD_MARGIN,
     N_VARS
 };
 
 #define ALPHA_MARGIN_DEFAULT 0.4 /* below it the costs at the default tolerance drift past 1e-6 (README) */
 
-static const VarInfo VARS[N_VARS] = {
-    MECH_PARAM_VARS(VAR_FIXED),
-    {"x_c", CAUS_PARAMETER, VAR_FIXED, -0.0125, -10, 10, "m", "centre of the reference stroke r_x"},
-    {"amplitude", CAUS_PARAMETER, VAR_FIXED, -0.011, -1, 1, "m",
+static const VarInfo VARS[] = {
+    LINKAGE_PARAM_VARS(VAR_FIXED),
+    {"x_c", CAUS_PARAMETER, VAR_FIXED, LINKAGE_TASK_X_C, -10, 10, "m", "centre of the reference stroke r_x"},
+    {"amplitude", CAUS_PARAMETER, VAR_FIXED, LINKAGE_TASK_AMPLITUDE, -1, 1, "m",
      "signed amplitude A of r_x = x_c + A cos(2 pi t / T_r) (negative: start at the left end)"},
-    {"T_r", CAUS_PARAMETER, VAR_FIXED, 0.4579, 1e-3, 1e3, "s", "period of the reference"},
-    {"r_y", CAUS_PARAMETER, VAR_FIXED, 0.175, -10, 10, "m", "constant reference height: the virtual constraint y = r_y"},
+    {"T_r", CAUS_PARAMETER, VAR_FIXED, LINKAGE_TASK_T_R, 1e-3, 1e3, "s", "period of the reference"},
+    {"r_y", CAUS_PARAMETER, VAR_FIXED, LINKAGE_TASK_R_Y, -10, 10, "m", "constant reference height: the virtual constraint y = r_y"},
     {"Q_x", CAUS_PARAMETER, VAR_FIXED, 100, 0, 1e12, "1/(m2.s)", "weight of the position error eps_1^2 in the running cost"},
     {"Q_v", CAUS_PARAMETER, VAR_FIXED, 100, 0, 1e12, "s/m2", "weight of the velocity error eps_2^2 in the running cost"},
     {"R", CAUS_PARAMETER, VAR_FIXED, 10, 0, 1e12, "1/(N2.m2.s)", "weight of the input energy in J1"},
     {"S_x", CAUS_PARAMETER, VAR_FIXED, 10, 0, 1e12, "1/m2", "terminal weight of eps_1(t)^2"},
     {"S_v", CAUS_PARAMETER, VAR_FIXED, 10, 0, 1e12, "s2/m2", "terminal weight of eps_2(t)^2"},
-    {"L_b", CAUS_PARAMETER, VAR_FIXED, 200, 0, 1e12, "1/m2", "mass penalty weight on (delta_b - delta_min)^2 in J2"},
-    {"L_t", CAUS_PARAMETER, VAR_FIXED, 200, 0, 1e12, "1/m2", "mass penalty weight on (delta_t - delta_min)^2 in J2"},
-    {"delta_min", CAUS_PARAMETER, VAR_FIXED, 0.01, 0, 1, "m", "depth at which the mass penalty of J2 vanishes"},
+    LINKAGE_STRUCTURE_COST_VARS,
     {"alpha_margin_min", CAUS_PARAMETER, VAR_FIXED, ALPHA_MARGIN_DEFAULT, 1e-3, 1, "",
      "reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this"},
-    {"dyad_margin_min", CAUS_PARAMETER, VAR_FIXED, MECH_SIN_MIN, MECH_SIN_MIN, 1, "",
-     "reject the design when |sin q2| or |sin q4| on the orbit falls below this (a dyad near its dead point)"},
+    {"dyad_margin_min", CAUS_PARAMETER, VAR_FIXED, LINKAGE_SINGULAR_MIN, LINKAGE_SINGULAR_MIN, 1, "",
+     "reject the design when " LINKAGE_SINGULAR_MIN_TEXT " on the orbit falls below this (" LINKAGE_SINGULAR_CAUSE ")"},
     {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "zero-dynamics position xbar"},
     {"xdot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "zero-dynamics velocity xbar'"},
     {"tau", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "feedforward torque tau_0 on the orbit (perfect tracking of y = r_y)"},
@@ -68,10 +70,9 @@ static const VarInfo VARS[N_VARS] = {
      "integral of eps' Q eps from 0 to t plus the terminal term eps(t)' S eps(t)"},
     {"energy", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N2.m2.s", "integral of tau^2 from 0 to t"},
     {"J1", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "", "accuracy + R energy (paper eq. 13 at t = T_r)"},
-    {"J2", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "", "J1 + delta' L delta, delta = (delta_b, delta_t) - delta_min (paper eq. 14)"},
-    {"mass", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "kg", "total moving mass m1 + m2 + m3 + m4"},
-    {"m3", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "kg", "mass of link 3 at depth delta_t"},
-    {"m4", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "kg", "mass of link 4 at depth delta_b"},
+    {"J2", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "", "J1 + " LINKAGE_STRUCTURE_COST_TEXT " (paper eq. 14)"},
+    {"mass", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "kg", "total moving mass " LINKAGE_MASS_TEXT},
+    LINKAGE_STRUCTURE_OUTPUT_VARS,
     {"Omega", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "1/s2",
      "d/dx (gamma/alpha) at x0: the zero dynamics has a centre at (x0, 0) if Omega > 0"},
     {"x0", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "equilibrium of the zero dynamics, gamma(x0) = 0"},
@@ -79,8 +80,9 @@ static const VarInfo VARS[N_VARS] = {
     {"alpha_margin", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
      "min |alpha| / max |alpha| over the x the orbit has swept from 0 to t (1: uniform, 0: g_y = 0)"},
     {"dyad_margin", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
-     "min(|sin q2|, |sin q4|) over the x the orbit has swept from 0 to t (0: a dyad at its dead point)"},
+     LINKAGE_SINGULAR_TEXT " over the x the orbit has swept from 0 to t (0: " LINKAGE_SINGULAR_ZERO ")"},
 };
+_Static_assert(sizeof VARS / sizeof VARS[0] == N_VARS - VR_FIRST, "VARS and the value references disagree");
 
 /* The model's own failure categories (CAT_MODEL + i), declared in <LogCategories>: the
  * pipeline tells a rejected design's cause by them, not by the message's words. */
@@ -105,7 +107,7 @@ typedef struct {
 } Extremes;
 
 typedef struct {
-    MechParams p;
+    LinkageParams p;
     double ry, t0, omega_r;   /* reference phase origin and 2 pi / T_r */
     double alpha_sign;        /* sign of alpha at the start: a change of sign leaves N */
     double x0, Omega;
@@ -120,21 +122,20 @@ typedef struct {
 /* ---------------------------------------------------------------- zero dynamics in x */
 
 /* The zero-dynamics terms at x: from the Chebyshev table where it holds, else directly. */
-static MechStatus zd_terms(const ZDData *d, double x, MechZD *zd) {
+static LinkageStatus zd_terms(const ZDData *d, double x, LinkageZD *zd) {
     if (d->table.n && x >= d->table.a && x <= d->table.b) {
         double v[5];
         cheb_eval(&d->table, x, v);
         zd->alpha = v[0], zd->beta = v[1], zd->gamma = v[2], zd->tau_a = v[3], zd->tau_b = v[4];
-        return MECH_OK;
+        return LINKAGE_OK;
     }
-    return mech_zd(&d->p, x, d->ry, zd);
+    return lk_zd(&d->p, x, d->ry, zd);
 }
 
 static int zd_vector(void *ctx, double x, double *out) {
     const ZDData *d = ctx;
-    MechZD zd;
-    MechStatus st = mech_zd(&d->p, x, d->ry, &zd);
-    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) return -1;
+    LinkageZD zd;
+    if (LINKAGE_NO_POSE(lk_zd(&d->p, x, d->ry, &zd))) return -1;
     out[0] = zd.alpha, out[1] = zd.beta, out[2] = zd.gamma, out[3] = zd.tau_a, out[4] = zd.tau_b;
     return 0;
 }
@@ -156,16 +157,13 @@ static void fit_table(ZDData *d, double x_s) {
 /* ---------------------------------------------------------------- margins in x */
 
 static double abs_alpha(const ZDData *d, double x) {
-    MechZD zd;
-    MechStatus st = zd_terms(d, x, &zd);
-    return (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2) ? 0.0 : fabs(zd.alpha);
+    LinkageZD zd;
+    return LINKAGE_NO_POSE(zd_terms(d, x, &zd)) ? 0.0 : fabs(zd.alpha);
 }
 
 static double dyad_at(const ZDData *d, double x) {
     const double chi[2] = {x, d->ry};
-    double g[MECH_N_MARGINS];
-    mech_margins(&d->p, chi, g);
-    return fmin(g[0], g[1]);
+    return lk_singular_margin(&d->p, chi, NULL);
 }
 
 static double f_alpha(void *ctx, double x) { return abs_alpha(ctx, x); }
@@ -250,14 +248,15 @@ static int check_margins(Instance *inst, ZDData *d) {
     update_extremes(d);
     const Extremes *e = &d->ext;
     if (e->dyad_min < v[VR_DYAD_MARGIN_MIN]) {
-        double chi[2] = {e->x_dyad_min, d->ry}, g[MECH_N_MARGINS];
-        mech_margins(&d->p, chi, g);
-        const char *dyad = g[0] <= g[1] ? "A-C-D" : "B-E-D", *q = g[0] <= g[1] ? "q2" : "q4";
+        const double chi[2] = {e->x_dyad_min, d->ry};
+        int which = 0;
+        lk_singular_margin(&d->p, chi, &which);
+        const LinkageCondition *c = &LINKAGE.singular[which];
         if (e->dyad_min <= 0.0)
             return inst_fail_as(inst, CAT_DEAD_POINT, "the orbit leaves the domain N at x = %.9g (y = r_y = %.9g): the "
-                             "end-effector is out of reach of dyad %s", e->x_dyad_min, d->ry, dyad);
-        return inst_fail_as(inst, CAT_DEAD_POINT, "dyad %s near its dead point at x = %.9g: |sin %s| = %.4g < "
-                         "dyad_margin_min = %g", dyad, e->x_dyad_min, q, e->dyad_min,
+                             "end-effector is out of reach of %s", e->x_dyad_min, d->ry, c->part);
+        return inst_fail_as(inst, CAT_DEAD_POINT, "%s near its dead point at x = %.9g: %s = %.4g < "
+                         "dyad_margin_min = %g", c->part, e->x_dyad_min, c->measure, e->dyad_min,
                          v[VR_DYAD_MARGIN_MIN]);
     }
     double margin = e->alpha_max > 0.0 ? e->alpha_min / e->alpha_max : 0.0;
@@ -273,18 +272,18 @@ static int check_margins(Instance *inst, ZDData *d) {
 
 /* The zero dynamics at x, failing only where it cannot be evaluated (the margins end a run
  * before the border of N; the integrator may try stages just beyond it). */
-static int zd_at(Instance *inst, const ZDData *d, double x, MechZD *zd) {
-    MechStatus st = zd_terms(d, x, zd);
-    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2)
+static int zd_at(Instance *inst, const ZDData *d, double x, LinkageZD *zd) {
+    LinkageStatus st = zd_terms(d, x, zd);
+    if (LINKAGE_NO_POSE(st))
         return inst_fail(inst, "the orbit leaves the domain N at x = %.9g, y = r_y = %.9g: %s", x,
-                         d->ry, mech_status_text(st));
+                         d->ry, lk_status_text(st));
     if (zd->alpha * d->alpha_sign <= 0.0)
         return inst_fail(inst, "alpha changes sign at x = %.9g (g_y = 0): the orbit leaves the "
                          "domain N", x);
     return MODEL_OK;
 }
 
-static double tau_of(const MechZD *zd, double xd) { return (zd->tau_a * xd * xd + zd->tau_b) / zd->alpha; }
+static double tau_of(const LinkageZD *zd, double xd) { return (zd->tau_a * xd * xd + zd->tau_b) / zd->alpha; }
 
 static void reference(const Instance *inst, const ZDData *d, double t, double *r, double *rd) {
     const double *v = inst_values(inst);
@@ -301,29 +300,29 @@ static void reset_stage_samples(ZDData *d) {
 static int initialize(Instance *inst, double t0, double *y0) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
-    MechZD zd;
-    mech_params_from_values(v, &d->p);
+    LinkageZD zd;
+    lk_params_from_values(v, &d->p);
     d->ry = v[VR_R_Y];
     d->t0 = t0;
-    d->omega_r = 2.0 * MECH_PI / v[VR_T_R];
+    d->omega_r = 2.0 * LINKAGE_PI / v[VR_T_R];
     y0[0] = v[VR_X_C] + v[VR_AMPLITUDE];
     y0[1] = 0.0;
     y0[2] = 0.0;
     y0[3] = 0.0;
-    MechStatus st = mech_zd(&d->p, y0[0], d->ry, &zd);
-    if (st != MECH_OK)
+    LinkageStatus st = lk_zd(&d->p, y0[0], d->ry, &zd);
+    if (st != LINKAGE_OK)
         return inst_fail(inst, "start (x, y) = (x_c + amplitude, r_y) = (%.9g, %.9g) is outside "
-                         "the domain N: %s", y0[0], d->ry, mech_status_text(st));
+                         "the domain N: %s", y0[0], d->ry, lk_status_text(st));
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
     d->stage_alpha_max = fabs(zd.alpha);
     d->tau_peak = fabs(tau_of(&zd, 0.0));
     d->x_lo = d->x_hi = y0[0];
     d->ext.lo = 1.0, d->ext.hi = 0.0; /* empty */
     reset_stage_samples(d);
-    st = mech_center(&d->p, v[VR_X_C], d->ry, &d->x0, &d->Omega);
-    if (st != MECH_OK)
+    st = lk_center(&d->p, v[VR_X_C], d->ry, &d->x0, &d->Omega);
+    if (st != LINKAGE_OK)
         return inst_fail(inst, "equilibrium of the zero dynamics near x_c = %.9g: %s", v[VR_X_C],
-                         mech_status_text(st));
+                         lk_status_text(st));
     fit_table(d, y0[0]);
     return MODEL_OK;
 }
@@ -331,7 +330,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
-    MechZD zd;
+    LinkageZD zd;
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_RECOVERABLE;
     double xd2 = y[1] * y[1];
     double tau = (zd.tau_a * xd2 + zd.tau_b) / zd.alpha;
@@ -357,10 +356,9 @@ typedef struct {
 static double neg_abs_tau(void *ctx, double t) {
     DenseCtx *c = ctx;
     double y[4];
-    MechZD zd;
+    LinkageZD zd;
     if (inst_dense(c->inst, t, y) != 0) return 0.0;
-    MechStatus st = zd_terms(c->d, y[0], &zd);
-    if (st == MECH_IK_DYAD1 || st == MECH_IK_DYAD2 || zd.alpha == 0.0) return 0.0;
+    if (LINKAGE_NO_POSE(zd_terms(c->d, y[0], &zd)) || zd.alpha == 0.0) return 0.0;
     return -fabs(tau_of(&zd, y[1]));
 }
 
@@ -376,7 +374,7 @@ static int on_step(Instance *inst, double t_prev, double t, const double *y) {
         /* well past a margin: stop now and say exactly where (the margins are exact) */
         if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     }
-    MechZD zd;
+    LinkageZD zd;
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     d->tau_peak = fmax(d->tau_peak, fabs(tau_of(&zd, y[1])));
     if (d->stage_tau_max >= TAU_REFINE * d->tau_peak) {
@@ -405,14 +403,13 @@ static int outputs(Instance *inst, double t, const double *y) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
     double *out = inst_out(inst);
-    MechZD zd;
+    LinkageZD zd;
     sweep(d, y[0]);
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     double r, rd;
     reference(inst, d, t, &r, &rd);
     double e1 = y[0] - r, e2 = y[1] - rd;
-    double db = v[VR_DELTA_B] - v[VR_DELTA_MIN], dt = v[VR_DELTA_T] - v[VR_DELTA_MIN];
     out[VR_X] = y[0];
     out[VR_XDOT] = y[1];
     out[VR_TAU] = tau_of(&zd, y[1]);
@@ -421,10 +418,9 @@ static int outputs(Instance *inst, double t, const double *y) {
     out[VR_ACCURACY] = y[2] + v[VR_S_X] * e1 * e1 + v[VR_S_V] * e2 * e2;
     out[VR_ENERGY] = y[3];
     out[VR_J1] = out[VR_ACCURACY] + v[VR_R] * y[3];
-    out[VR_J2] = out[VR_J1] + v[VR_L_B] * db * db + v[VR_L_T] * dt * dt;
-    out[VR_MASS] = mech_total_mass(&d->p);
-    out[VR_M3] = d->p.m[2];
-    out[VR_M4] = d->p.m[3];
+    out[VR_J2] = lk_structure_cost(out[VR_J1], v, v + VR_STRUCTURE_COST);
+    out[VR_MASS] = lk_mass(&d->p);
+    lk_structure_outputs(&d->p, out + VR_STRUCTURE_OUT);
     out[VR_OMEGA] = d->Omega;
     out[VR_X0] = d->x0;
     out[VR_TAU_PEAK] = fmax(d->tau_peak, fabs(out[VR_TAU]));
@@ -440,13 +436,13 @@ static int outputs(Instance *inst, double t, const double *y) {
 const ModelSpec MODEL = {
     .name = "ZeroDynamics",
     .token = "{9d4c7b36-2e58-4a0f-b1c3-6f8e2d5a7c02}",
-    .description = "Zero dynamics of the five-bar mechanism under the virtual constraint y = r_y "
+    .description = "Zero dynamics of the " LINKAGE_NAME " under the virtual constraint y = r_y "
                    "(alpha xdd + beta xd^2 + gamma = 0), from (x_c + amplitude, 0), with the "
                    "feedforward torque and the costs J1, J2 of Tilli et al. integrated inside "
                    "(ARKODE, explicit 8th-order Runge-Kutta pair). Ill-conditioned designs "
-                   "(alpha near zero or a dyad near its dead point on the orbit) are rejected.",
+                   "(alpha near zero or " LINKAGE_SINGULAR_CAUSE " on the orbit) are rejected.",
     .vars = VARS,
-    .n_vars = N_VARS,
+    .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
     .state_scale = SCALE,
     .method = ZD_METHOD,
@@ -456,8 +452,8 @@ const ModelSpec MODEL = {
 #endif
     .erk_table = ZD_TABLE,
     .data_size = sizeof(ZDData),
-    .default_stop = 0.4579,
-    .default_step = 0.4579 / 100,
+    .default_stop = LINKAGE_TASK_T_R,
+    .default_step = LINKAGE_TASK_T_R / 100,
     /* accuracy and energy to better than 1e-6 over the whole design box at this tolerance
      * (measured against the SciPy model: tests/test_zd_box_accuracy.py) */
     .default_tolerance = 2e-10,
