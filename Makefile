@@ -91,6 +91,7 @@ bench: fmus
 valgrind: fmus
 	bash tools/valgrind_check.sh
 	bash tools/valgrind_stabilizer.sh
+	bash tools/valgrind_mechanism.sh
 
 study-stiffness: fmus
 	$(PY) -m pipeline stiffness --config configs/stiffness.toml $(RESUME_FLAG)

@@ -18,3 +18,17 @@ def test_zero_dynamics_fmu_is_clean_under_valgrind():
     seconds, j1, status = run.stdout.split()[:3]
     # the run it checked is a real one: the last design's J1 (SPEC: 0.02051507143558639)
     assert abs(float(j1) - 0.02051507143558639) < 1e-6 * 0.0205 and status == "0"
+
+
+def test_mechanism_fmu_is_clean_under_valgrind():
+    """The plant, FMI 2 and FMI 3: its default experiment, a refused parameter, Reset, the
+    experiment again (the same rows), FreeInstance."""
+    run = subprocess.run(
+        ["bash", str(ROOT / "tools" / "valgrind_mechanism.sh")],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "no errors, no leaks" in run.stdout
+    assert "fmi2: 1001 rows" in run.stdout and "fmi3: 1001 rows" in run.stdout

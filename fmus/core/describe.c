@@ -41,7 +41,24 @@ static int unit_used(const char *name) {
     return 0;
 }
 
-static int check_units(void) {
+/* The table is one the core can describe: the core's time is the only independent
+ * variable, the names are unique (a kernel's parameters share the table with the model's
+ * own variables), and every unit is in UNITS. */
+static int check_table(void) {
+    for (int i = VR_FIRST; i < model_n_refs(); i++) {
+        if (model_var(i)->causality == CAUS_INDEPENDENT) {
+            fprintf(stderr, "describe: %s is declared independent: the core owns the independent "
+                    "variable (time, value reference %d)\n", model_var(i)->name, VR_TIME);
+            return 0;
+        }
+        for (int j = 0; j < i; j++) {
+            if (strcmp(model_var(i)->name, model_var(j)->name) == 0) {
+                fprintf(stderr, "describe: the name %s is used by value references %d and %d\n",
+                        model_var(i)->name, j, i);
+                return 0;
+            }
+        }
+    }
     for (int i = 0; i < model_n_refs(); i++) {
         const char *u = model_var(i)->unit;
         int found = u[0] == '\0';
@@ -224,7 +241,7 @@ static void html(void) {
 }
 
 int main(int argc, char **argv) {
-    if (argc != 2 || !check_units()) {
+    if (argc != 2 || !check_table()) {
         fprintf(stderr, "usage: describe 2|3|html\n");
         return 2;
     }
