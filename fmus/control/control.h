@@ -23,10 +23,14 @@ enum {
     CONTROL_N_CATEGORIES = 3
 };
 
-/* Every problem is integrated by CVODE Adams with fixed-point iteration, as a vector of
- * CONTROL_N_VECTOR entries (the largest problem, the monodromy matrix): the step control of
- * each problem is that of its first implementation, which shared one CVODE memory of that
- * length between them (stepper.h: n_vector). */
+/* Every problem (the orbit and the table of I: 2 states, a Riccati pass: 6, the monodromy
+ * matrix: 9) is integrated by CVODE Adams with fixed-point iteration, with SUNDIALS' own loop
+ * to each output time, as a vector of CONTROL_N_VECTOR entries: CVODE's error norm is an RMS
+ * over the vector, so this keeps the step control of the controller's first implementation,
+ * which shared one CVODE memory of that length between the problems, and with it its numbers
+ * bit for bit (stepper.h: n_vector). Each problem at its own length n would tighten its
+ * tolerance by sqrt(9 / n) and move the numbers (measured on four designs): T_q by up to
+ * 4e-12, the Floquet multipliers by 2e-9, P(s) by up to 3e-7 and u by 4e-9 relative. */
 #define CONTROL_N_VECTOR 9
 #define CONTROL_MAX_STEPS 50000L /* internal steps per integrator call */
 
