@@ -121,7 +121,6 @@ static const CategoryInfo CATEGORIES[CONTROL_N_CATEGORIES] = {
     {"controllerRange", "the measured state is outside the range the controller is built for"},
 };
 
-
 typedef struct {
     LinkageParams p;
     Orbit orbit;
