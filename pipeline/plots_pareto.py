@@ -186,33 +186,41 @@ def hypervolume_figure(
     reference: Sequence[float],
 ) -> list[Path]:
     """Hypervolume of the front against the evaluations spent (fixed reference point), each
-    phase of the search (NSGA-II, refinement rounds) in its own colour, and the front size."""
+    kind of phase in its own colour (NSGA-II's generations; the refinement's rounds, one
+    marker each), and the front size."""
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
     colors = plt.get_cmap("tab10")
-    names = list(dict.fromkeys(phases))
+    kinds = [p.split()[0] for p in phases]  # "refine 3" -> "refine"
+    names = list(dict.fromkeys(kinds))
+    labels = {"NSGA-II": "NSGA-II (per generation)", "refine": "refinement (per round)"}
+    start = len(evaluations) // 10
+    inset = None
+    if len(evaluations) - start >= 3:  # the slow late growth, invisible at full scale
+        inset = ax.inset_axes((0.38, 0.1, 0.57, 0.5))
     for n, name in enumerate(names):
-        idx = np.flatnonzero(np.array(phases) == name)
+        idx = np.flatnonzero(np.array(kinds) == name)
         lo = max(idx[0] - 1, 0)  # join the previous phase's last point
         sel = np.r_[lo, idx] if idx[0] > 0 else idx
-        ax.plot(evaluations[sel], hypervolume[sel], color=colors(n), lw=1.6, label=name)
-        ax2.plot(evaluations[sel], front_size[sel], color=colors(n), lw=1.6, label=name)
+        style = {"color": colors(n), "lw": 1.6, "marker": "o" if name == "refine" else None,
+                 "ms": 3}  # fmt: skip
+        ax.plot(evaluations[sel], hypervolume[sel], label=labels.get(name, name), **style)
+        ax2.plot(evaluations[sel], front_size[sel], label=labels.get(name, name), **style)
+        if inset is not None:
+            late = sel[sel >= start]
+            if len(late):
+                inset.plot(evaluations[late], hypervolume[late], **{**style, "lw": 1.2})
+    if inset is not None:
+        inset.set_title(f"from {evaluations[start]} evaluations", fontsize=8)
+        inset.tick_params(labelsize=7)
+        inset.grid(True, alpha=0.3)
     ax.set_xlabel("evaluations")
     ax.set_ylabel("hypervolume (scaled objectives)")
     ref = ", ".join(f"{v:g}" for v in reference)
     ax.set_title(f"Hypervolume, reference point ({ref})")
     ax.grid(True, alpha=0.3)
-    start = len(evaluations) // 10
-    if len(evaluations) - start >= 3:  # the slow late growth, invisible at full scale
-        inset = ax.inset_axes((0.38, 0.1, 0.57, 0.5))
-        for n, name in enumerate(names):
-            idx = np.flatnonzero((np.array(phases) == name) & (np.arange(len(phases)) >= start))
-            if len(idx):
-                inset.plot(evaluations[idx], hypervolume[idx], color=colors(n), lw=1.2)
-        inset.set_title(f"from {evaluations[start]} evaluations", fontsize=8)
-        inset.tick_params(labelsize=7)
-        inset.grid(True, alpha=0.3)
     if len(names) > 1:
         ax.legend(loc="upper left", fontsize=8)
+        ax2.legend(loc="upper left", fontsize=8)
     ax2.set_xlabel("evaluations")
     ax2.set_ylabel("designs on the front")
     ax2.set_title("Size of the nondominated archive")

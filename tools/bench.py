@@ -1,27 +1,45 @@
-"""`make bench`: the cost of one design evaluation of the ZeroDynamics FMU (one horizon T_r),
-four ways, and the pipeline's memory over many reset/evaluate cycles.
+"""`make bench`: what one ZeroDynamics design evaluation costs, today's integrator (ARKODE
+ERKStep, Prince-Dormand 8(7)) against the previous one (CVODE Adams: the same FMU built with
+-DZD_METHOD=STEP_CVODE_ADAMS into build/bench/cvode, rebuilt by make when stale), and what
+that makes of the Pareto study.
 
-  reused instance   pipeline.fmu.Instance.run: reset, set, initialise, one doStep, get
-  simulate_fmu      fmpy.simulate_fmu on the .fmu file per call (extract, load, instantiate)
-  SciPy solve_ivp   the independent Python model (tests/reference_model.py), same tolerance
-  raw C loop        the same FMI calls from C (fmus/tests/fmu_loop.c): the floor
+  1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, both
+                   builds: the FMU's default design, the 1000 random designs of
+                   tests/data/zd_box_reference.json, and both builds' worst relative errors
+                   against its SciPy references (rtol 1e-12) on the designs both accept
+  2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, both
+                   builds on the fork pool of 2 (tools/bench_pareto.py)
+  3. study         `make pareto` as shipped (NSGA-II 100 x 100, 9 refinement rounds, the
+                   re-verification, the criticality, the figures) with today's FMU
+  4. ways          one design four ways with today's FMU: the reused instance
+                   (pipeline.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
+                   fmpy.simulate_fmu per call, the SciPy model (tests/reference_model.py);
+                   the resident memory over 10 000 reset/evaluate cycles
 
-Medians of repeated batches on a shared machine: compare the ratios. Results go to
-results/bench/bench.json.
+  .venv/bin/python tools/bench.py [--quick]
+
+--quick: 50 random designs, NSGA-II 100 x 20, no study, fewer repeats: a smoke test. Medians
+of repeated runs on a shared machine: compare the ratios. Results go to
+results/bench/bench.json (and results/bench/pareto.json).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
+import math
+import re
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
-import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import fmpy
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
@@ -29,19 +47,257 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_model as rm  # noqa: E402
 
-from pipeline.fmu import FMU  # noqa: E402
+from pipeline.fmu import FMU, extracted  # noqa: E402
 from pipeline.io import provenance, write_json_atomic  # noqa: E402
-from pipeline.paths import FMU_DIR, RESULTS, fmu_path  # noqa: E402
-from tools.bench_pareto import main as bench_pareto  # noqa: E402
+from pipeline.paths import CONFIGS, FMU_DIR, RESULTS, fmu_path  # noqa: E402
+from pipeline.studies import pareto  # noqa: E402
+from pipeline.toml_write import value as toml_value  # noqa: E402
+from tools import bench_pareto  # noqa: E402
 
 T_R = 0.4579
+TOLERANCE = float(pareto.load(CONFIGS / "pareto.toml")["problem"]["tolerance"])  # 2e-10
+BOX = ROOT / "tests" / "data" / "zd_box_reference.json"
+NAMES = ("k_b", "k_t", "delta_b", "delta_t")
+OUTPUTS = ("accuracy", "energy", "J1", "tau_peak", "alpha_margin", "dyad_margin")  # zd_designs
+COMPARED = ("accuracy", "energy", "J1", "tau_peak")
+# tests/test_zd_box_accuracy.py: relative error |v - ref| / |ref| <= 1e-6 (energy: or
+# |v - ref| <= 1e-12), tau_peak within 1e-6 relative
+REL, ENERGY_ABS = 1e-6, 1e-12
+TARGETS: dict[str, tuple[str, float]] = {
+    "default_design_us": ("<=", 100.0),
+    "random_median_us": ("<=", 150.0),
+    "ratio_default": (">=", 3.0),
+    "ratio_random_median": (">=", 3.0),
+    "nsga2_ratio": (">=", bench_pareto.TARGET_RATIO),
+    "study_evaluations": ("<=", 60_000.0),
+    "study_search_s": ("<=", 20.0),
+}
+
+
+def verdict(name: str, value: float) -> str:
+    op, goal = TARGETS[name]
+    ok = value <= goal if op == "<=" else value >= goal
+    return f"{op} {goal:g}  {'PASS' if ok else 'MISS'}"
+
+
+# ----------------------------------------------------------------------------- 1. integrators
+
+
+def zd_designs(
+    unzip_dir: Path, designs: Sequence[Sequence[float]], repeats: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(median seconds, status, outputs) per design from the raw C driver at TOLERANCE. The
+    driver is the main build's for both builds: only the shared object differs."""
+    text = "".join(" ".join(repr(float(v)) for v in d) + "\n" for d in designs)
+    out = subprocess.run(
+        [str(FMU_DIR / "bin" / "zd_designs"), str(unzip_dir), str(repeats), repr(TOLERANCE)],
+        input=text,
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout.split("\n")
+    rows = [line.split() for line in out if line.strip()]
+    if len(rows) != len(designs):
+        raise RuntimeError(f"zd_designs answered {len(rows)} of {len(designs)} designs")
+    seconds = np.array([float(r[0]) for r in rows])
+    status = np.array([int(r[1]) for r in rows])
+    values = np.array([[float(x) for x in r[2:]] for r in rows])
+    return seconds, status, values
+
+
+def timed_rounds(
+    dirs: Mapping[str, Path], designs: Sequence[Sequence[float]], repeats: int, rounds: int
+) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """Per build: the median over rounds of each design's median time, the status and
+    outputs. The builds alternate round by round, so a burst of load on the shared machine
+    falls on both."""
+    times: dict[str, list[np.ndarray]] = {k: [] for k in dirs}
+    first: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for _ in range(rounds):
+        for name, d in dirs.items():
+            sec, status, values = zd_designs(d, designs, repeats)
+            times[name].append(sec)
+            if name not in first:
+                first[name] = (status, values)
+            elif not (
+                np.array_equal(first[name][0], status)
+                and np.array_equal(first[name][1], values, equal_nan=True)
+            ):
+                raise RuntimeError(f"{name}: the same designs gave other outputs in another round")
+    return {k: (np.median(np.array(times[k]), axis=0), *first[k]) for k in dirs}
+
+
+def accuracy_against(
+    rows: Sequence[Mapping[str, Any]], values: np.ndarray, both: np.ndarray
+) -> dict[str, Any]:
+    """Worst relative errors over the designs `both` builds accept (and that have a
+    reference), as tests/test_zd_box_accuracy.py defines them."""
+    worst = dict.fromkeys(COMPARED, 0.0)
+    energy_beyond_abs = 0.0  # the worst energy error the test's absolute floor does not cover
+    within = True
+    for row, v in zip((r for r, b in zip(rows, both, strict=True) if b), values[both], strict=True):
+        ref = row["ref"]
+        for name in COMPARED:
+            got = float(v[OUTPUTS.index(name)])
+            err = abs(got - ref[name])
+            rel = err / abs(ref[name]) if math.isfinite(got) else math.inf
+            worst[name] = max(worst[name], rel)
+            if name == "energy" and err > ENERGY_ABS:
+                energy_beyond_abs = max(energy_beyond_abs, rel)
+            within &= rel <= REL or (name == "energy" and err <= ENERGY_ABS)
+    return {
+        "worst_rel": worst,
+        "worst_rel_energy_where_abs_error_above_1e-12": energy_beyond_abs,
+        "within_test_bounds": bool(within),
+    }
+
+
+def integrators(quick: bool, cvode_fmu: Path) -> dict[str, Any]:
+    data = json.loads(BOX.read_text())
+    rows: list[dict[str, Any]] = data["designs"]
+    if quick:
+        rows = [r for r in rows if r["kind"] == "random"][:50]
+    random = np.array([r["kind"] == "random" for r in rows])
+    builds = {"today (ERK)": fmu_path("ZeroDynamics"), "previous (CVODE Adams)": cvode_fmu}
+    dirs = {k: extracted(p).unzip_dir for k, p in builds.items()}
+    today_fmu = extracted(builds["today (ERK)"])
+    default = [[today_fmu.parameters[n] for n in NAMES]]  # the model description's starts
+
+    repeats, rounds = (101, 3) if quick else (201, 5)
+    print(
+        f"\n1. ZeroDynamics raw C loop (zd_designs), tolerance {TOLERANCE:g}: default design "
+        f"{default[0]}, {int(random.sum())} random box designs ...",
+        flush=True,
+    )
+    at_default = timed_rounds(dirs, default, repeats, rounds)
+    box = timed_rounds(dirs, [r["p"] for r in rows], 5, 3)
+
+    has_ref = np.array([r["ref"] is not None for r in rows])
+    both = has_ref & np.logical_and.reduce([box[k][1] == 0 for k in dirs])
+    table_accepts = np.array([r["fmu"]["accepted"] for r in rows])
+    per_build: dict[str, Any] = {}
+    for name in dirs:
+        sec, status, values = box[name]
+        r_sec = sec[random]
+        accepted = status == 0
+        per_build[name] = {
+            "fmu": str(builds[name]),
+            "default_design_s": float(at_default[name][0][0]),
+            "default_design_accepted": bool(at_default[name][1][0] == 0),
+            "random_median_s": float(np.median(r_sec)),
+            "random_p90_s": float(np.quantile(r_sec, 0.9)),
+            "random_mean_s": float(np.mean(r_sec)),
+            "designs_evaluated": len(rows),  # the accuracy's: every table design (quick: 50)
+            "designs_timed": int(random.sum()),  # the timings': the random ones
+            "rejected": int(np.sum(~accepted)),
+            "verdicts_unlike_the_table": int(np.sum(accepted != table_accepts)),
+            "accepted_without_reference": int(np.sum(accepted & ~has_ref)),
+            **accuracy_against(rows, values, both),
+        }
+    same = np.array_equal(*(box[k][2] for k in dirs), equal_nan=True)
+    if same:  # two builds with bitwise the same costs: the variant is not the other integrator
+        print("WARNING: both builds give bitwise the same outputs: is ZD_METHOD still honoured?")
+    t, p = per_build["today (ERK)"], per_build["previous (CVODE Adams)"]
+    ratios = {
+        "default": p["default_design_s"] / t["default_design_s"],
+        "random_median": p["random_median_s"] / t["random_median_s"],
+        "random_p90": p["random_p90_s"] / t["random_p90_s"],
+    }
+
+    print(f"{'per design, us':30s} {'today':>9s} {'previous':>9s} {'ratio':>6s}")
+    for label, key, rkey in (
+        ("default design", "default_design_s", "default"),
+        ("random: median", "random_median_s", "random_median"),
+        ("random: 90th percentile", "random_p90_s", "random_p90"),
+    ):
+        print(f"{label:30s} {1e6 * t[key]:9.1f} {1e6 * p[key]:9.1f} {ratios[rkey]:6.2f}")
+    for label, key, value in (
+        ("today at the default design", "default_design_us", 1e6 * t["default_design_s"]),
+        ("today, random median", "random_median_us", 1e6 * t["random_median_s"]),
+        ("previous/today, default", "ratio_default", ratios["default"]),
+        ("previous/today, random median", "ratio_random_median", ratios["random_median"]),
+    ):
+        print(f"  {label:30s} {value:8.2f}  {verdict(key, value)}")
+    print(
+        f"worst relative error vs SciPy (rtol 1e-12) over the {int(both.sum())} designs both "
+        "accept:"
+    )
+    print(f"{'':24s} " + " ".join(f"{n:>9s}" for n in COMPARED) + "  within test bounds")
+    for name, b in per_build.items():
+        errs = " ".join(f"{b['worst_rel'][n]:9.1e}" for n in COMPARED)
+        print(f"{name:24s} {errs}  {b['within_test_bounds']}")
+    print(
+        "rejected / verdicts unlike the table: "
+        + "; ".join(
+            f"{n} {b['rejected']} / {b['verdicts_unlike_the_table']}" for n, b in per_build.items()
+        )
+    )
+    return {
+        "tolerance": TOLERANCE,
+        "default_design": dict(zip(NAMES, default[0], strict=True)),
+        "repeats": {"default": [rounds, repeats], "box": [3, 5]},
+        "timing": "per design: median over rounds of the driver's median over repeats",
+        "accuracy_reference": data["reference"],
+        "designs_compared": int(both.sum()),
+        "bitwise_same_outputs": bool(same),
+        "builds": per_build,
+        "ratio_previous_vs_today": ratios,
+    }
+
+
+# ----------------------------------------------------------------------------- 3. study
+
+
+def default_study() -> dict[str, Any]:
+    """`make pareto` as shipped, into a temporary folder, progress off."""
+    print("\n3. the default Pareto study (make pareto as shipped) ...", flush=True)
+    with tempfile.TemporaryDirectory(prefix="bench-pareto-") as tmp:
+        text = (CONFIGS / "pareto.toml").read_text()
+        for key, new in (("output", toml_value(str(Path(tmp) / "pareto"))), ("progress", "false")):
+            text, n = re.subn(rf"^{key} = .*$", f"{key} = {new}", text, count=1, flags=re.M)
+            if n != 1:
+                raise RuntimeError(f"configs/pareto.toml has no top-level {key} line")
+        config = Path(tmp) / "pareto.toml"
+        config.write_text(text)
+        start = time.perf_counter()
+        summary = pareto.run(config)
+        wall = time.perf_counter() - start
+    result = {
+        "evaluations": summary["evaluations"],
+        "generations": summary["generations"],
+        "front_size": summary["front_size"],
+        "hypervolume": summary["hypervolume"]["final"],
+        "optimization_time_s": summary["optimization_time_s"],
+        "verification_time_s": summary["verification"]["time_s"],
+        "criticality_time_s": summary["criticality"].get("time_s", math.nan),
+        "wall_time_s": summary["wall_time_s"],
+        "wall_time_with_setup_s": wall,
+        "evaluated_on": summary["evaluated_on"],
+    }
+    n = result["evaluations"]
+    print(f"{'evaluations':28s} {n:9d}  {verdict('study_evaluations', n)}")
+    print(
+        f"{'search (NSGA-II + refine) s':28s} {result['optimization_time_s']:9.1f}  "
+        f"{verdict('study_search_s', result['optimization_time_s'])}"
+    )
+    print(f"{'re-verification s':28s} {result['verification_time_s']:9.1f}")
+    print(f"{'criticality s':28s} {result['criticality_time_s']:9.1f}")
+    print(f"{'whole study (summary) s':28s} {result['wall_time_s']:9.1f}")
+    print(
+        f"front of {result['front_size']} designs, hypervolume {result['hypervolume']:.6g}, "
+        f"{result['evaluated_on']}"
+    )
+    return result
+
+
+# ----------------------------------------------------------------------------- 4. four ways
 
 
 def designs(n: int) -> list[tuple[float, float]]:
     return [(0.1 + 0.5 * (i % 97) / 97, 0.3 * (i % 13) / 13) for i in range(n)]
 
 
-def per_call(fn: Callable[[float, float], object], n: int, batches: int = 5) -> float:
+def per_call(fn: Callable[[float, float], object], n: int, batches: int) -> float:
     """Median over batches of the mean seconds per call."""
     times = []
     for _ in range(batches):
@@ -52,16 +308,14 @@ def per_call(fn: Callable[[float, float], object], n: int, batches: int = 5) -> 
     return statistics.median(times)
 
 
-def raw_c(fmu_file: Path, n: int, batches: int = 5) -> float:
+def raw_c(fmu: FMU, n: int, batches: int) -> float:
     exe = FMU_DIR / "bin" / "fmu_loop"
-    with tempfile.TemporaryDirectory() as tmp:
-        zipfile.ZipFile(fmu_file).extractall(tmp)
-        runs = []
-        for _ in range(batches):
-            out = subprocess.run(
-                [str(exe), tmp, str(n)], check=True, capture_output=True, text=True
-            ).stdout.split()
-            runs.append(float(out[0]))
+    runs = []
+    for _ in range(batches):
+        out = subprocess.run(
+            [str(exe), str(fmu.unzip_dir), str(n)], check=True, capture_output=True, text=True
+        ).stdout.split()
+        runs.append(float(out[0]))
     return statistics.median(runs)
 
 
@@ -70,13 +324,13 @@ def rss_kib() -> int:
         return int(f.read().split()[1]) * 4
 
 
-def main() -> None:
+def evaluation_ways(quick: bool) -> dict[str, Any]:
     path = fmu_path("ZeroDynamics")
-    fmu = FMU(path)
+    fmu = extracted(path)
     inst = fmu.instantiate()
 
     def reused(kb: float, kt: float) -> float:
-        return inst.run({"k_b": kb, "k_t": kt}, T_R, ["J1"])[0]
+        return inst.run({"k_b": kb, "k_t": kt}, T_R, ["J1"], tolerance=TOLERANCE)[0]
 
     def simulate(kb: float, kt: float) -> float:
         res = fmpy.simulate_fmu(
@@ -85,33 +339,36 @@ def main() -> None:
             stop_time=T_R,
             output_interval=T_R,
             output=["J1"],
-            relative_tolerance=1e-10,
+            relative_tolerance=TOLERANCE,
         )
         return res["J1"][-1]
 
     def scipy(kb: float, kt: float) -> float:
         return rm.simulate_zero_dynamics(rm.Design(kb, kt))["J1"]
 
+    print("\n4. one design four ways (today's FMU) ...", flush=True)
     # the same numbers whichever way: a benchmark of a wrong answer is worthless
     checks = [(reused(kb, kt), simulate(kb, kt), scipy(kb, kt)) for kb, kt in designs(3)]
     agree = max(
         abs(a - b) / abs(b) for row in checks for a, b in ((row[0], row[1]), (row[0], row[2]))
     )
-
-    print("timing (median of 5 batches) ...", flush=True)
+    b = 3 if quick else 5
+    k = 5 if quick else 1  # fewer calls per batch in the smoke test
     t = {
-        "reused_instance": per_call(reused, 400),
-        "simulate_fmu_per_call": per_call(simulate, 20),
-        "scipy_solve_ivp": per_call(scipy, 3),
-        "raw_c_loop": raw_c(path, 2000),
+        "reused_instance": per_call(reused, 400 // k, b),
+        "simulate_fmu_per_call": per_call(simulate, 20 // k, b),
+        "scipy_solve_ivp": per_call(scipy, 3 // min(k, 3), b),
+        "raw_c_loop": raw_c(fmu, 2000 // k, b),
     }
-    cycles = designs(10_000)  # made before the first reading: only the FMU's memory counts
+    n_cycles = 1000 if quick else 10_000
+    cycles = designs(n_cycles)  # made before the first reading: only the FMU's memory counts
     for kb, kt in cycles[:500]:
         reused(kb, kt)
     before = rss_kib()
     for kb, kt in cycles:
         reused(kb, kt)
     growth = rss_kib() - before
+    inst.close()
 
     ratios = {
         "reused_vs_raw_c": t["reused_instance"] / t["raw_c_loop"],
@@ -123,30 +380,91 @@ def main() -> None:
         "simulate_fmu_vs_reused": (">=", 20.0),
         "scipy_vs_reused": (">=", 10.0),
     }
-    print(f"\n{'way to evaluate one design':28s} {'ms':>9s}")
+    print(f"{'way to evaluate one design':28s} {'ms':>9s}")
     for name, sec in t.items():
         print(f"{name:28s} {1e3 * sec:9.3f}")
-    print(f"\n{'ratio':28s} {'value':>9s}  target")
+    print(f"{'ratio':28s} {'value':>9s}  target")
     for name, value in ratios.items():
         op, goal = targets[name]
         ok = value <= goal if op == "<=" else value >= goal
-        print(f"{name:28s} {value:9.2f}  {op} {goal:g}  {'ok' if ok else 'MISSED'}")
-    print(f"\nresident memory growth over 10000 reset/evaluate cycles: {growth} KiB")
+        print(f"{name:28s} {value:9.2f}  {op} {goal:g}  {'PASS' if ok else 'MISS'}")
+    print(f"resident memory growth over {n_cycles} reset/evaluate cycles: {growth} KiB")
     print(f"largest relative difference of J1 between the three implementations: {agree:.1e}")
-    write_json_atomic(
-        RESULTS / "bench" / "bench.json",
+    return {
+        "seconds_per_evaluation": t,
+        "ratios": ratios,
+        "targets": {k: f"{op} {g}" for k, (op, g) in targets.items()},
+        "rss_growth_kib": growth,
+        "reset_cycles": n_cycles,
+        "J1_agreement_rel": agree,
+    }
+
+
+# ----------------------------------------------------------------------------- main
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="small sizes: a smoke test")
+    args = parser.parse_args(argv)
+    started = time.perf_counter()
+    cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
+
+    result: dict[str, Any] = {"quick": args.quick}
+    result["integrators"] = integrators(args.quick, cvode_fmu)
+    print("\n2. NSGA-II alone on the fork pool of 2, today vs previous ...", end="", flush=True)
+    nsga2 = bench_pareto.compare(20 if args.quick else bench_pareto.N_GEN)
+    result["nsga2"] = nsga2
+    write_json_atomic(RESULTS / "bench" / "pareto.json", nsga2)  # where the README points
+    if not args.quick:
+        result["study"] = default_study()
+    result["evaluation_ways"] = evaluation_ways(args.quick)
+
+    i = result["integrators"]
+    t = i["builds"]["today (ERK)"]
+    lines = [
+        ("today, default design [us]", 1e6 * t["default_design_s"], "default_design_us"),
+        ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
+        ("previous/today, default", i["ratio_previous_vs_today"]["default"], "ratio_default"),
+        (
+            "previous/today, random median",
+            i["ratio_previous_vs_today"]["random_median"],
+            "ratio_random_median",
+        ),
+        ("NSGA-II previous/today (pool)", nsga2["ratio_cvode_vs_today_pool"], "nsga2_ratio"),
+    ]
+    if "study" in result:
+        s = result["study"]
+        lines += [
+            ("study evaluations", s["evaluations"], "study_evaluations"),
+            ("study search [s]", s["optimization_time_s"], "study_search_s"),
+        ]
+    print(f"\ntargets{' (quick run: small sizes)' if args.quick else ''}:")
+    for label, value, key in lines:
+        shown = f"{value:10d}" if isinstance(value, int) else f"{value:10.2f}"
+        print(f"  {label:32s} {shown}  {verdict(key, value)}")
+    result["targets"] = {
+        key: {
+            "value": value,
+            "target": " ".join(map(str, TARGETS[key])),
+            "met": verdict(key, value).endswith("PASS"),
+        }
+        for _, value, key in lines
+    }
+    result["bench_time_s"] = time.perf_counter() - started
+    result["provenance"] = provenance(
+        {},
         {
-            "seconds_per_evaluation": t,
-            "ratios": ratios,
-            "targets": {k: f"{op} {g}" for k, (op, g) in targets.items()},
-            "rss_growth_kib_10000_cycles": growth,
-            "J1_agreement_rel": agree,
-            "provenance": provenance({}, {"ZeroDynamics": fmu}),
+            "ZeroDynamics": extracted(fmu_path("ZeroDynamics")),
+            "ZeroDynamics (CVODE Adams)": extracted(cvode_fmu),
         },
     )
-    inst.close()
+    out = RESULTS / "bench" / "bench.json"
+    write_json_atomic(out, result)
+    print(f"wrote {out} ({result['bench_time_s']:.0f} s)")
+    if not nsga2["identical_fronts_today"]:
+        raise SystemExit("the fronts of today's FMU differ between serial and pool")
 
 
 if __name__ == "__main__":
     main()
-    bench_pareto()

@@ -1,17 +1,28 @@
-"""The Pareto study's speed: NSGA-II with the default config (population 100 x 200
-generations = 20 000 evaluations) through the ZeroDynamics FMU, serial and on the local fork
-pool (2 workers), and optionally (--dask) on a Dask LocalCluster of 2 workers.
+"""The Pareto study's NSGA-II alone, end to end, with today's ZeroDynamics FMU (ARKODE ERK,
+Prince-Dormand 8(7)) and with the previous integrator's (CVODE Adams, built here into
+build/bench/cvode with -DZD_METHOD=STEP_CVODE_ADAMS, everything else equal).
 
-For each way: the wall time of the whole run (NSGA-II, the archive, the hypervolume), the
-evaluations per second of the run and of the evaluations alone, and the parallel speed-up.
-The fronts must be identical whichever way (a benchmark of a wrong answer is worthless).
-Target: 20 000 evaluations in under 30 s on this 2-core machine. Results go to
-results/bench/pareto.json. `make bench` runs it after tools/bench.py's own benchmark.
+The run is configs/pareto.toml with termination n_gen = 200 (population 100: 20 000
+evaluations) and no refinement rounds. For each way: the wall time of the whole run (the
+pool's start, NSGA-II, the archive, the hypervolume), the evaluations per second of the run
+and of the evaluations alone. Today's FMU runs serially and on the fork pool of 2 workers,
+whose fronts must be identical (a benchmark of a wrong answer is worthless); the CVODE
+variant runs on the pool. Target: the CVODE variant's pool run >= 2x today's. Optionally
+(--dask) today's FMU on a Dask LocalCluster of 2 workers too.
+
+  .venv/bin/python tools/bench_pareto.py [--n-gen N] [--no-serial] [--dask]
+
+Results go to results/bench/pareto.json; tools/bench.py (`make bench`) calls `compare` and
+puts the same numbers into results/bench/bench.json.
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
+import os
+import shutil
+import subprocess
 import sys
 import time
 from collections.abc import Sequence
@@ -24,13 +35,54 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pipeline.evaluate import Backend, DaskBackend, Evaluation, Evaluator  # noqa: E402
-from pipeline.fmu import FMU  # noqa: E402
+from pipeline.fmu import extracted  # noqa: E402
 from pipeline.io import provenance, write_json_atomic  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS, fmu_path  # noqa: E402
+from pipeline.problem import Problem  # noqa: E402
+from pipeline.search.nsga2 import FrontTracker, max_generations, optimize  # noqa: E402
 from pipeline.studies import _common as c  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 
-TARGET_S = 30.0
+N_GEN = 200
+WORKERS = 2
+TARGET_RATIO = 2.0  # CVODE variant / today, pool of 2, whole run
+VARIANT_DIR = ROOT / "build" / "bench" / "cvode"
+VARIANT_CFLAGS = "-O2 -DZD_METHOD=STEP_CVODE_ADAMS"
+
+
+def cvode_variant() -> Path:
+    """The ZeroDynamics FMU with the previous integrator, (re)built by make when missing or
+    older than its sources. Objects go to OUT/obj, so the main build's are never touched."""
+    fmu = VARIANT_DIR / "fmi2" / "ZeroDynamics.fmu"
+    # make does not see a change of flags: a folder built with other ones starts over
+    stamp = VARIANT_DIR / "cflags"
+    if not stamp.is_file() or stamp.read_text() != VARIANT_CFLAGS:
+        shutil.rmtree(VARIANT_DIR, ignore_errors=True)
+    sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
+    # CFLAGS from the environment: on make's command line it would replace the Makefile's
+    # `CFLAGS += -std=c11 -Wall ... -fPIC` instead of being appended to
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    env["CFLAGS"] = VARIANT_CFLAGS
+    cmd = [
+        shutil.which("make") or "make",
+        "-s",
+        "-C",
+        str(ROOT / "fmus"),
+        f"PYTHON={sys.executable}",  # fmpy: the build simulates the reference result
+        f"SUNDIALS_DIR={sundials}",
+        "WINDOWS=0",
+        "MACOS=0",
+        f"OUT={VARIANT_DIR}",
+        str(fmu),
+    ]
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(
+            f"building the CVODE variant failed:\n  CFLAGS='{VARIANT_CFLAGS}' {' '.join(cmd)}\n"
+            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
+    stamp.write_text(VARIANT_CFLAGS)
+    return fmu
 
 
 class TimedEvaluator(Evaluator):
@@ -46,23 +98,63 @@ class TimedEvaluator(Evaluator):
             self.eval_time_s += time.perf_counter() - start
 
 
-def one_run(config: dict[str, Any], workers: int, backend: Backend | None) -> dict[str, Any]:
-    config = {**config, "workers": workers}
-    ev = TimedEvaluator(
-        fmu_path("ZeroDynamics"),
-        pareto.NAMES,
-        c.model_parameters(config["model"]),
-        tolerance=config["model"]["tolerance"],
+def study_config(n_gen: int, fmu: Path) -> dict[str, Any]:
+    """configs/pareto.toml as NSGA-II alone for n_gen generations, on the given FMU."""
+    config = copy.deepcopy(pareto.load(CONFIGS / "pareto.toml"))
+    config["termination"]["n_gen"] = n_gen
+    config["refine"]["rounds"] = 0
+    config["problem"]["fmu"] = str(fmu)  # a path: Problem.from_config takes it as is
+    config["progress"] = False
+    return config
+
+
+def timed_evaluator(problem: Problem, workers: int, outputs: Sequence[str]) -> TimedEvaluator:
+    """What Problem.evaluator builds, with the timing."""
+    return TimedEvaluator(
+        problem.fmu.path,
+        problem.names,
+        problem.fixed,
+        stop_time=problem.horizon,
+        tolerance=problem.tolerance,
         workers=workers,
+        outputs=outputs,
+        rule=problem.rule,
     )
-    with ev:  # the wall time includes starting the pool
-        start = time.perf_counter()
-        state = pareto.optimize(config, ev, pareto.new_state(config), backend=backend)
-        wall = time.perf_counter() - start
+
+
+def one_run(config: dict[str, Any], workers: int, backend: Backend | None = None) -> dict[str, Any]:
+    """NSGA-II as pipeline.studies.pareto.run runs it, without refinement or checks."""
+    problem = c.problem_of(config)  # extracts the FMU (once per process and path)
+    columns = pareto.columns_of(problem, config)
+    start = time.perf_counter()
+    tracker = FrontTracker(
+        problem,
+        columns,
+        config["hypervolume"]["reference"],
+        config["search"]["penalty"],
+        config["search"]["rejected_violation"],
+    )
+    state = pareto.new_state(config, problem)
+    # the study's chunking: Dask tasks of dask.batch_size designs, else chunk_size
+    chunk = config["dask"]["batch_size"] if isinstance(backend, DaskBackend) else None
+    chunk = chunk or config["chunk_size"] or None
+    with timed_evaluator(problem, workers, columns[len(problem.names) :]) as ev:
+        state = optimize(  # the wall time includes starting and closing the pool
+            state,
+            ev,
+            tracker,
+            progress=False,
+            total_generations=max_generations(config["nsga2"], config["termination"]),
+            backend=backend,
+            chunk_size=chunk,
+        )
+    wall = time.perf_counter() - start
     n = state.counts.evaluations
     return {
+        "fmu": str(problem.fmu.path),
         "workers": workers if backend is None else backend.workers,
         "evaluations": n,
+        "infeasible": state.counts.infeasible,
         "generations": state.generation,
         "wall_time_s": wall,
         "evaluations_per_s": n / wall,
@@ -70,62 +162,95 @@ def one_run(config: dict[str, Any], workers: int, backend: Backend | None) -> di
         "evaluations_per_s_evaluating": n / ev.eval_time_s,
         "nsga2_and_bookkeeping_s": wall - ev.eval_time_s,
         "front_size": len(state.archive.rows),
-        "hypervolume": state.hypervolume[-1],
+        "hypervolume": state.history.hypervolume[-1],
         "front": state.archive.rows,
     }
 
 
-def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--dask", action="store_true", help="also a Dask LocalCluster (2 workers)")
-    args = parser.parse_args(argv if argv is not None else [])
-    config = pareto.load(CONFIGS / "pareto.toml")
-    config["progress"] = False
-    s, t = config["nsga2"], config["termination"]
+def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> dict[str, Any]:
+    """Today's FMU (serial, pool, optionally Dask) and the CVODE variant (pool); prints a
+    table and returns the numbers."""
+    today_fmu, cvode_fmu = fmu_path("ZeroDynamics"), cvode_variant()
+    config = study_config(n_gen, today_fmu)
+    s = config["nsga2"]
     print(
-        f"\nPareto study: NSGA-II population {s['pop_size']} x {t['n_gen']} generations",
+        f"\nPareto study, NSGA-II alone: population {s['pop_size']} x {n_gen} generations, "
+        f"tolerance {config['problem']['tolerance']:g}",
         flush=True,
     )
-    runs = {"serial": one_run(config, 1, None), "pool": one_run(config, 2, None)}
-    if args.dask:
-        backend = DaskBackend("local", local_workers=2)
+    runs: dict[str, dict[str, Any]] = {}
+    if serial:
+        runs["today serial"] = one_run(config, 1)
+    runs["today pool"] = one_run(config, WORKERS)
+    if dask:
+        backend = DaskBackend("local", local_workers=WORKERS)
         try:
-            runs["dask"] = one_run(config, 2, backend)
+            runs["today dask"] = one_run(config, WORKERS, backend)
         finally:
             backend.close()
-    same = all(np.array_equal(r["front"], runs["serial"]["front"]) for r in runs.values())
-    speedup = runs["serial"]["wall_time_s"] / runs["pool"]["wall_time_s"]
-    eval_speedup = runs["serial"]["evaluation_time_s"] / runs["pool"]["evaluation_time_s"]
+    runs["cvode pool"] = one_run(study_config(n_gen, cvode_fmu), WORKERS)
 
-    print(f"{'way':8s} {'evals':>7s} {'wall s':>8s} {'evals/s':>9s} {'evals/s (eval only)':>20s}")
+    today = [r for k, r in runs.items() if k.startswith("today")]
+    same = all(np.array_equal(r["front"], today[0]["front"], equal_nan=True) for r in today)
+    ratio = runs["cvode pool"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
+    eval_ratio = runs["cvode pool"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+
+    print(
+        f"{'way':13s} {'evals':>6s} {'wall s':>7s} {'evals/s':>8s} {'eval-only/s':>11s} "
+        f"{'front':>6s} {'hypervolume':>12s}"
+    )
     for name, r in runs.items():
         print(
-            f"{name:8s} {r['evaluations']:7d} {r['wall_time_s']:8.2f} "
-            f"{r['evaluations_per_s']:9.0f} {r['evaluations_per_s_evaluating']:20.0f}"
+            f"{name:13s} {r['evaluations']:6d} {r['wall_time_s']:7.2f} "
+            f"{r['evaluations_per_s']:8.0f} {r['evaluations_per_s_evaluating']:11.0f} "
+            f"{r['front_size']:6d} {r['hypervolume']:12.6g}"
         )
-    best = min(r["wall_time_s"] for r in runs.values())
-    print(
-        f"parallel speed-up (pool of 2 vs serial): {speedup:.2f} for the run, "
-        f"{eval_speedup:.2f} for the evaluations alone"
-    )
-    print(
-        f"20 000 evaluations: fastest {best:.1f} s, target < {TARGET_S:g} s: "
-        f"{'ok' if best < TARGET_S else 'MISSED'}; identical fronts: {same}"
-    )
-    result = {
+    result: dict[str, Any] = {
+        "n_gen": n_gen,
+        "pop_size": s["pop_size"],
         "runs": {k: {n: v for n, v in r.items() if n != "front"} for k, r in runs.items()},
-        "speedup_pool_vs_serial": speedup,
-        "speedup_pool_vs_serial_evaluations": eval_speedup,
-        "target_s": TARGET_S,
-        "target_met": bool(runs["pool"]["wall_time_s"] < TARGET_S),
-        "identical_fronts": bool(same),
-        "provenance": provenance(config, {"ZeroDynamics": FMU(fmu_path("ZeroDynamics"))}),
+        "ratio_cvode_vs_today_pool": ratio,
+        "ratio_cvode_vs_today_pool_evaluations": eval_ratio,
+        "target_ratio": f">= {TARGET_RATIO:g}",
+        "target_met": bool(ratio >= TARGET_RATIO),
+        "identical_fronts_today": bool(same),
     }
+    if serial:
+        result["speedup_pool_vs_serial"] = (
+            runs["today serial"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
+        )
+        result["speedup_pool_vs_serial_evaluations"] = (
+            runs["today serial"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+        )
+        print(
+            f"pool of {WORKERS} vs serial (today): {result['speedup_pool_vs_serial']:.2f}x the "
+            f"run, {result['speedup_pool_vs_serial_evaluations']:.2f}x the evaluations alone"
+        )
+    print(
+        f"previous (CVODE) / today (ERK), pool of {WORKERS}: {ratio:.2f}x the run "
+        f"({eval_ratio:.2f}x the evaluations alone), target >= {TARGET_RATIO:g}x: "
+        f"{'PASS' if ratio >= TARGET_RATIO else 'MISS'}; identical fronts of today's FMU "
+        f"across {', '.join(k.split()[1] for k in runs if k.startswith('today'))}: {same}"
+    )
+    result["provenance"] = provenance(
+        config,
+        {"ZeroDynamics": extracted(today_fmu), "ZeroDynamics (CVODE Adams)": extracted(cvode_fmu)},
+    )
+    return result
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, Any]:
+    parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    parser.add_argument("--n-gen", type=int, default=N_GEN, help="generations (default 200)")
+    parser.add_argument("--no-serial", action="store_true", help="skip today's serial run")
+    parser.add_argument("--dask", action="store_true", help="also a Dask LocalCluster (2 workers)")
+    args = parser.parse_args(argv)
+    result = compare(args.n_gen, serial=not args.no_serial, dask=args.dask)
     write_json_atomic(RESULTS / "bench" / "pareto.json", result)
-    if not same:
-        raise SystemExit("the fronts differ between the ways of evaluating")
+    if not result["identical_fronts_today"]:
+        raise SystemExit("the fronts of today's FMU differ between the ways of evaluating")
     return result
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

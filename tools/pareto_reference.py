@@ -113,33 +113,11 @@ def compare_default(
     return got
 
 
-def spread(values: list[float]) -> dict[str, float]:
-    v = np.array(values, dtype=float)
-    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
-            "min": float(v.min()), "max": float(v.max())}  # fmt: skip
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
-    parser.add_argument("--pop", type=int, default=200)
-    parser.add_argument("--gens", type=int, default=200)
-    parser.add_argument("--rounds", type=int, default=12)
-    parser.add_argument("--inside", type=int, default=200)
-    parser.add_argument("--stored", type=int, default=8000, help="designs kept in tests/data")
-    parser.add_argument("--keep", type=Path, help="a previous full front to merge in too")
-    parser.add_argument(
-        "--merge-only", action="store_true", help="merge the seeds' fronts already in results/"
-    )
-    parser.add_argument("--default-seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
-    args = parser.parse_args()
-    base = tomllib.loads((CONFIGS / "pareto.toml").read_text())
-    problem = _common.problem_of(pareto.load(CONFIGS / "pareto.toml"))
+def make_reference(
+    args: argparse.Namespace, base: dict[str, Any], problem: Any, keep: list[str]
+) -> tuple[dict[str, Any], np.ndarray, float]:
+    """Merge the seeds' fronts, write the full front, the stored sample and its summary."""
     n_var, n_obj = len(problem.names), len(problem.objectives)
-    keep = [*problem.names, *problem.objectives]
-    OUT.mkdir(parents=True, exist_ok=True)
-    start = time.perf_counter()
-
     merged, runs = build_reference(args, base, keep)
     merged = merged[indicators.nondominated(merged[:, n_var : n_var + n_obj])]
     f_ref = merged[:, n_var : n_var + n_obj]
@@ -150,9 +128,7 @@ def main() -> None:
         f"generations, {args.rounds} refinement rounds of {args.inside} inner weights)"
         + (f" and of {args.keep.name}" if args.keep is not None else "")
     )
-    write_csv_atomic(
-        OUT / "front_full.csv", dict(zip(keep, merged.T, strict=True)), [f"{how}"]
-    )
+    write_csv_atomic(OUT / "front_full.csv", dict(zip(keep, merged.T, strict=True)), [how])
     # stored: the extremes and a seeded sample (for IGD+ and epsilon); the hypervolume is the
     # whole front's, kept as a number
     rng = np.random.default_rng(0)
@@ -184,14 +160,52 @@ def main() -> None:
     write_json_atomic(DATA_SUMMARY, reference)
     print(f"wrote {DATA} ({len(stored)} of {len(merged)} designs) and {DATA_SUMMARY}")
 
+    return reference, stored, hv_full
+
+
+def spread(values: list[float]) -> dict[str, float]:
+    v = np.array(values, dtype=float)
+    return {"mean": float(v.mean()), "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+            "min": float(v.min()), "max": float(v.max())}  # fmt: skip
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3])
+    parser.add_argument("--pop", type=int, default=200)
+    parser.add_argument("--gens", type=int, default=200)
+    parser.add_argument("--rounds", type=int, default=12)
+    parser.add_argument("--inside", type=int, default=200)
+    parser.add_argument("--stored", type=int, default=8000, help="designs kept in tests/data")
+    parser.add_argument("--keep", type=Path, help="a previous full front to merge in too")
+    parser.add_argument(
+        "--merge-only", action="store_true", help="merge the seeds' fronts already in results/"
+    )
+    parser.add_argument(
+        "--compare-only", action="store_true", help="only the default seeds, against tests/data"
+    )
+    parser.add_argument("--default-seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
+    args = parser.parse_args()
+    base = tomllib.loads((CONFIGS / "pareto.toml").read_text())
+    problem = _common.problem_of(pareto.load(CONFIGS / "pareto.toml"))
+    n_var, n_obj = len(problem.names), len(problem.objectives)
+    keep = [*problem.names, *problem.objectives]
+    OUT.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+
+    if args.compare_only:  # the stored reference as it is
+        reference = json.loads(DATA_SUMMARY.read_text())
+        stored = read_front(DATA, keep)
+        hv_full = reference["hypervolume"]
+    else:
+        reference, stored, hv_full = make_reference(args, base, problem, keep)
+
     result: dict[str, Any] = {"reference": reference, "default_seeds": {}}
     for seed in args.default_seeds:
         # IGD+ and epsilon against the stored sample (as the test does), the ratio against
         # the whole front's hypervolume
         f_sample = stored[:, n_var : n_var + n_obj]
-        result["default_seeds"][str(seed)] = compare_default(
-            seed, base, problem, f_sample, hv_full
-        )
+        result["default_seeds"][str(seed)] = compare_default(seed, base, problem, f_sample, hv_full)
         print(seed, result["default_seeds"][str(seed)])
     if args.default_seeds:
         per = list(result["default_seeds"].values())

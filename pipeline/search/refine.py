@@ -32,6 +32,9 @@ from threadpoolctl import threadpool_limits
 from ..evaluate import Backend, Evaluation, EvaluatorSpec, evaluate_one
 
 REJECTED = 4.0  # normalized objective a design the FMU cannot run is given (the front: [0, 1])
+# the solves towards a corner of the front (one objective) get this many times the budget:
+# the corners are what the population reaches last, and one point each
+EXTREME_BUDGET = 3
 
 
 @dataclass(frozen=True)
@@ -206,8 +209,9 @@ def tasks_for_round(
     settings: dict[str, Any],
     seeds: Sequence[Sequence[float]] = (),
 ) -> list[LocalTask]:
-    """One task per weight vector, started from the archive design best for it (and one per
-    seed design, with the weights it is best for)."""
+    """One task per weight vector, started from the archive design best for it, and from each
+    seed design one towards each corner and one to the middle of the front (weights[:n_obj]
+    must be the corners, as weight_vectors gives them)."""
     z_min = archive_scaled.min(axis=0)
     z_span = np.maximum(archive_scaled.max(axis=0) - z_min, 1e-12)
     s = (archive_scaled - z_min) / z_span
@@ -222,8 +226,10 @@ def tasks_for_round(
         pick = next((i for i in order[:5] if i not in used), order[0])
         used.add(int(pick))
         starts.append((w, archive_x[pick]))
-    for x in seeds:
-        starts.append((np.full(len(objectives), 1.0 / len(objectives)), np.asarray(x, float)))
+    n_obj = len(objectives)
+    for x in seeds:  # each seed towards every corner of the front, and its middle
+        for w in (*weights[:n_obj], np.full(n_obj, 1.0 / n_obj)):
+            starts.append((w, np.asarray(x, float)))
     return [
         LocalTask(
             spec=spec,
@@ -236,12 +242,16 @@ def tasks_for_round(
             weights=tuple(float(v) for v in w),
             x0=tuple(float(v) for v in np.clip(x, lo, hi)),
             rho=settings["rho"],
-            maxiter=settings["maxiter"],
-            max_evals=settings["max_evals_per_solve"],
+            maxiter=settings["maxiter"] * (EXTREME_BUDGET if _extreme(w) else 1),
+            max_evals=settings["max_evals_per_solve"] * (EXTREME_BUDGET if _extreme(w) else 1),
             fd_step=settings["fd_step"],
         )
         for w, x in starts
     ]
+
+
+def _extreme(w: np.ndarray) -> bool:
+    return bool(np.max(w) > 0.99)
 
 
 def run_tasks(tasks: list[LocalTask], backend: Backend) -> list[Evaluation]:
