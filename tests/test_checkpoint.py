@@ -72,6 +72,7 @@ def save(path: Path, state: pareto.State, config: dict) -> None:
 def config(**termination) -> dict:
     c = pareto.load(CONFIGS / "pareto.toml")
     c["nsga2"]["pop_size"] = 24
+    c["nsga2"]["snap_prob"] = 0.0  # the runs these tests know (where the front stalls)
     c["termination"].update({"n_gen": 40, **termination})
     return c
 

@@ -196,9 +196,14 @@ def test_hypervolume_never_decreases_and_matches_an_independent_count(local_run)
     def scaled(f):
         return np.where(log_scale > 0, np.log1p(f / np.where(log_scale > 0, log_scale, 1)), f)
 
+    # front.csv: the archive less what the re-verification dropped
     f = front[OBJ].to_numpy()
-    assert hv3d(scaled(f), scaled(ref)) == pytest.approx(hv[-1], rel=1e-9)
-    assert hv3d(f, ref) == pytest.approx(raw[-1], rel=1e-9)
+    assert hv3d(scaled(f), scaled(ref)) == pytest.approx(s["hypervolume"]["exported"], rel=1e-9)
+    assert hv3d(f, ref) == pytest.approx(s["hypervolume"]["exported_raw"], rel=1e-9)
+    assert s["hypervolume"]["exported"] <= hv[-1] * (1 + 1e-12)
+    if s["verification"]["dropped"] == 0:
+        assert s["hypervolume"]["exported"] == pytest.approx(hv[-1], rel=1e-12)
+        assert s["hypervolume"]["exported_raw"] == pytest.approx(raw[-1], rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- resume

@@ -77,8 +77,9 @@ def test_rows_are_nondominated_in_four_objectives_and_reproduce(run):
 
 
 def test_the_four_objective_hypervolume(run):
-    """The history never decreases, and its last value is pymoo's hypervolume of front.csv
-    in the config's scaled space (log(1 + f/s) per objective)."""
+    """The history never decreases; pymoo's hypervolume of front.csv in the config's scaled
+    space (log(1 + f/s) per objective) is the summary's exported one, at most the archive's
+    (the re-verification drops designs whose tau_peak is not resolved to 1e-6)."""
     s, front = run["summary"], run["front"]
     hv = np.array(s["hypervolume"]["history"])
     assert np.all(np.diff(hv) >= 0) and hv[-1] > 0
@@ -88,5 +89,8 @@ def test_the_four_objective_hypervolume(run):
         return np.where(scale > 0, np.log1p(f / np.where(scale > 0, scale, 1.0)), f)
 
     ref = scaled(np.array(run["config"]["hypervolume"]["reference"]))
-    assert HV(ref_point=ref)(scaled(front[OBJ].to_numpy())) == pytest.approx(hv[-1], rel=1e-9)
+    exported = HV(ref_point=ref)(scaled(front[OBJ].to_numpy()))
+    assert exported == pytest.approx(s["hypervolume"]["exported"], rel=1e-12)
+    assert exported <= hv[-1] * (1 + 1e-12)
+    assert s["verification"]["dropped"] < 0.1 * s["verification"]["designs"]
     assert len(s["reference_designs"]) == 2 and s["reference_designs"]["J2"]["feasible"]

@@ -84,8 +84,8 @@ def test_default_front_reaches_the_best_known_front(default_run, reference):
         problem.scaled,
         reference_hypervolume=meta["hypervolume"],
     )
-    # the study's own hypervolume is the same number, computed on the archive
-    assert got["hypervolume"] == pytest.approx(s["hypervolume"]["final"], rel=1e-9)
+    # the study's own hypervolume of front.csv is the same number
+    assert got["hypervolume"] == pytest.approx(s["hypervolume"]["exported"], rel=1e-9)
     assert got["hypervolume_ratio"] >= HV_RATIO_MIN, got
     assert front["accuracy"].min() <= (1 + ACCURACY_MARGIN) * meta["best"]["accuracy"]
     assert front["mass"].min() <= (1 + MASS_MARGIN) * meta["best"]["mass"]  # measured 1e-6

@@ -122,7 +122,9 @@ def test_verify_measures_the_error_and_drops_what_it_cannot_confirm(problem):
     np.testing.assert_allclose(checked.error, verify.relative_error(f, np.array(tight)), rtol=0)
     assert not checked.keep[0] and checked.error[0] == pytest.approx(1e-4, rel=1e-3)
     assert np.all(checked.keep[1:]) and np.all(checked.error[1:] < 1e-6)
-    assert checked.reasons == {"error above 1e-06 (objectives not resolved)": 1}
+    assert checked.reasons == {
+        "error above 1e-06 in accuracy (not resolved at the study tolerance)": 1
+    }
 
 
 def _at(ev, x, tolerance):

@@ -49,10 +49,15 @@ class Verification:
         }
 
 
-def relative_error(f: np.ndarray, f_tight: np.ndarray) -> np.ndarray:
-    """Worst error over the objectives (rows: designs), as the module docstring defines it."""
+def relative_errors(f: np.ndarray, f_tight: np.ndarray) -> np.ndarray:
+    """The error of each objective (rows: designs), as the module docstring defines it."""
     err = np.abs(f - f_tight) / np.maximum(np.abs(f_tight), FLOOR)
-    return np.where(np.all(np.isfinite(f_tight), axis=1), np.max(err, axis=1), math.inf)
+    return np.where(np.isfinite(f_tight), err, math.inf)
+
+
+def relative_error(f: np.ndarray, f_tight: np.ndarray) -> np.ndarray:
+    """Worst error over the objectives (rows: designs)."""
+    return np.max(relative_errors(f, f_tight), axis=1)
 
 
 def verify(
@@ -77,7 +82,8 @@ def verify(
         [[e.values.get(o, math.nan) if e.ran else math.nan for o in objectives] for e in results],
         dtype=float,
     ).reshape(len(results), len(objectives))
-    error = relative_error(f, f_tight)
+    errors = relative_errors(f, f_tight)
+    error = np.max(errors, axis=1)
     reasons: dict[str, int] = {}
     keep = np.ones(len(results), dtype=bool)
     for i, e in enumerate(results):
@@ -87,7 +93,8 @@ def verify(
         elif not e.feasible:
             why = f"infeasible at tolerance {tolerance:g}: {e.kind or e.reason}"
         elif not error[i] <= max_error:
-            why = f"error above {max_error:g} (objectives not resolved)"
+            worst = objectives[int(np.argmax(errors[i]))]
+            why = f"error above {max_error:g} in {worst} (not resolved at the study tolerance)"
         if why:
             keep[i] = False
             reasons[why] = reasons.get(why, 0) + 1

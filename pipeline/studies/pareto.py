@@ -580,6 +580,9 @@ def run(
             "reference_point": config["hypervolume"]["reference"],
             "space": "scaled: log(1 + f/s) per objective (problem.log_scale)",
             "final": h.hypervolume[-1] if h.hypervolume else 0.0,
+            # of front.csv: the archive less the designs the re-verification dropped
+            "exported": float(tracker.hv(problem.scaled(front))) if len(front) else 0.0,
+            "exported_raw": float(tracker.hv_raw(front)) if len(front) else 0.0,
             "raw_final": h.hypervolume_raw[-1] if h.hypervolume_raw else 0.0,
             "history": h.hypervolume,
             "raw_history": h.hypervolume_raw,
