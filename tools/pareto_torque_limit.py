@@ -79,6 +79,7 @@ def main() -> None:
         ax.set_xscale("log")
         if y == "energy":
             ax.set_yscale("symlog", linthresh=1e-6, linscale=0.5)
+            ax.set_ylim(bottom=0.0)
         ax.set_xlabel("accuracy [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
