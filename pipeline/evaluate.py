@@ -151,6 +151,15 @@ def evaluate_batch(spec: EvaluatorSpec, designs: Sequence[Sequence[float]]) -> l
     return [evaluate_one(spec, d) for d in designs]
 
 
+def evaluate_on(
+    backend: Backend, spec: EvaluatorSpec, points: Sequence[Sequence[float]]
+) -> list[Evaluation]:
+    """`points` evaluated on `backend` in order, a few batches per worker (no counting)."""
+    size = max(1, math.ceil(len(points) / (4 * max(backend.workers, 1))))
+    batches = backend.map_batches(partial(evaluate_batch, spec), chunks(points, size))
+    return [e for batch in batches for e in batch]
+
+
 def trajectory(spec: EvaluatorSpec, design: Sequence[float], n_steps: int) -> dict[str, np.ndarray]:
     """x, xdot, tau, r_x, r_xdot (and time) at n_steps + 1 points of [0, T_r], and the errors
     eps1 = x - r_x, eps2 = xdot - r_xdot of the paper's cost."""

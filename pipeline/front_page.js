@@ -28,7 +28,7 @@
     if (typeof v !== "number") return String(v);
     if (!Number.isFinite(v) || v === 0) return String(v);
     const a = Math.abs(v);
-    return a >= 1e5 || a < 1e-3 ? v.toExponential(4) : String(Number(v.toPrecision(6)));
+    return a >= 1e5 || a < 1e-3 ? v.toExponential(5) : String(Number(v.toPrecision(6)));
   }
   // the shortest text that reads back as the same double (exponent below 1e-4)
   function full(v) {

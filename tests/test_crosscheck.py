@@ -9,8 +9,9 @@ from pathlib import Path
 
 import pytest
 
+from pipeline import runner
 from pipeline.paths import CONFIGS
-from pipeline.studies import _common, crosscheck
+from pipeline.studies import crosscheck
 
 
 def config(tmp_path: Path, output: str | None = None, **tolerances: float) -> Path:
@@ -29,7 +30,7 @@ def config(tmp_path: Path, output: str | None = None, **tolerances: float) -> Pa
 
 def test_crosscheck_passes_and_writes_the_table(tmp_path, capsys, monkeypatch):
     # a relative output is in the results folder (SYNERGY_RESULTS), as for the other studies
-    monkeypatch.setattr(_common, "RESULTS", tmp_path / "results")
+    monkeypatch.setattr(runner, "RESULTS", tmp_path / "results")
     crosscheck.run(config(tmp_path, output="cc"))
     printed = capsys.readouterr().out
     assert "tool" in printed and "max deviation" in printed and "pass/fail" in printed

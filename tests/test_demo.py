@@ -4,8 +4,9 @@ import json
 
 import pytest
 
+from pipeline import runner
 from pipeline.config import ConfigError
-from pipeline.studies import _common, demo
+from pipeline.studies import demo
 
 
 def write(tmp_path, text: str):
@@ -33,10 +34,10 @@ def test_demo_writes_the_orbit_and_its_costs(tmp_path, spec):
 
 def test_a_relative_output_is_in_the_results_folder(tmp_path, monkeypatch):
     """As for the other studies: relative to SYNERGY_RESULTS (results/ by default)."""
-    monkeypatch.setattr(_common, "RESULTS", tmp_path / "elsewhere")
+    monkeypatch.setattr(runner, "RESULTS", tmp_path / "elsewhere")
     demo.run(write(tmp_path, f'output = "my_demo"\nstudies = []\n{DESIGN}'))
     summary = json.loads((tmp_path / "elsewhere" / "my_demo" / "summary.json").read_text())
-    assert summary["files"] == ["orbit.png", "orbit.pdf", "orbit.csv"]
+    assert summary["files"] == ["orbit.png", "orbit.pdf", "orbit.csv", "summary.json"]
 
 
 @pytest.mark.parametrize(

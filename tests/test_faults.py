@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_pareto import EVALS, POP, read_front, reduced, write_config
+from test_pareto import GENS, NSGA_EVALS, POP, read_front, reduced, write_config
 
 from pipeline import cli
 from pipeline import evaluate as evaluate_module
@@ -55,7 +55,8 @@ def assert_same_study(out: Path, summary: dict, undisturbed: dict) -> None:
     pd.testing.assert_frame_equal(read_front(out), undisturbed["front"], check_exact=True)
     ref = undisturbed["summary"]
     assert summary["hypervolume"]["history"] == ref["hypervolume"]["history"]
-    assert summary["evaluations"] == ref["evaluations"] == EVALS  # none counted twice
+    assert summary["evaluations"] == ref["evaluations"]  # none counted twice
+    assert summary["hypervolume"]["evaluations_history"][GENS - 1] == NSGA_EVALS
     assert summary["infeasible_reasons"] == ref["infeasible_reasons"]
 
 
@@ -295,7 +296,7 @@ def test_pool_study_stops_clearly_when_workers_keep_dying_and_resumes_to_the_fro
     summary = pareto.run(path, resume=True)
     assert summary["session"]["resumed_at_generation"] == 8
     assert summary["session"]["sessions"] == 2  # the failed CLI session saved nothing
-    assert summary["session"]["evaluations"] == EVALS - 8 * POP
+    assert summary["session"]["evaluations"] == undisturbed["summary"]["evaluations"] - 8 * POP
     assert_same_study(out, summary, undisturbed)
 
 

@@ -47,12 +47,15 @@ LOAD_LIMIT_S = 15.0  # page load to all four views drawn; measured 1.5-3 s here
 
 
 def small_pareto_config(path: Path, out: Path) -> Path:
-    """configs/pareto.toml with population 30, 8 generations, serial, no checkpoint."""
+    """configs/pareto.toml with population 30, 8 generations, no refinement, serial, no
+    checkpoint."""
     config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
     config.update(output=str(out), progress=False, workers=1)
     config["nsga2"]["pop_size"] = 30
     config["termination"]["n_gen"] = 8
     config["checkpoint"]["every"] = 0
+    config["refine"]["rounds"] = 0  # NSGA-II alone: a front of a few dozen designs
+    config["criticality"]["enabled"] = False
     return toml_write.write(path, config)
 
 

@@ -22,13 +22,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from functools import partial
 
 import numpy as np
 from scipy.optimize import nnls
 from threadpoolctl import threadpool_limits
 
-from ..evaluate import Backend, EvaluatorSpec, chunks, evaluate_batch
+from .. import evaluate
+from ..evaluate import Backend, EvaluatorSpec
 
 
 def probes(u: np.ndarray, h: float, scheme: str = "central") -> tuple[np.ndarray, np.ndarray]:
@@ -129,11 +129,7 @@ def of_front(
     pts, off = probes(u, step, scheme)
     m, n = u.shape
     flat = (lo + pts.reshape(-1, n) * span).tolist()
-    size = max(1, math.ceil(len(flat) / (4 * max(backend.workers, 1))))
-    results = [
-        e for batch in backend.map_batches(partial(evaluate_batch, spec), chunks(flat, size))
-        for e in batch
-    ]  # fmt: skip
+    results = evaluate.evaluate_on(backend, spec, flat)
     raw = np.array(
         [[e.values.get(o, math.nan) if e.feasible else math.nan for o in objectives]
          for e in results],

@@ -19,11 +19,11 @@ import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from functools import partial
 
 import numpy as np
 
-from ..evaluate import Backend, Evaluation, EvaluatorSpec, chunks, evaluate_batch
+from .. import evaluate
+from ..evaluate import Backend, Evaluation, EvaluatorSpec
 
 FLOOR = 1e-6
 
@@ -73,11 +73,7 @@ def verify(
     """Evaluate `designs` (rows) at `tolerance` and compare their objectives with `f`."""
     tight = dataclasses.replace(spec, tolerance=tolerance)
     points = [tuple(float(v) for v in x) for x in designs]
-    size = max(1, math.ceil(len(points) / (4 * max(backend.workers, 1))))
-    results: list[Evaluation] = [
-        e for batch in backend.map_batches(partial(evaluate_batch, tight), chunks(points, size))
-        for e in batch
-    ]  # fmt: skip
+    results: list[Evaluation] = evaluate.evaluate_on(backend, tight, points)
     f_tight = np.array(
         [[e.values.get(o, math.nan) if e.ran else math.nan for o in objectives] for e in results],
         dtype=float,

@@ -12,7 +12,6 @@ import math
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,9 +25,9 @@ from tqdm import tqdm
 
 from ..config import boolean, integer, number, string
 from ..evaluate import Evaluation, Evaluator
-from ..paths import RESULTS
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
+from ..runner import output_dir as output_dir  # noqa: F401  (the studies' name for it)
 
 # ----------------------------------------------------------------------------- config tables
 
@@ -73,11 +72,6 @@ COMMON_SCHEMA = {
 def problem_of(config: Mapping[str, Any]) -> Problem:
     """The config's [problem], checked against its FMU (ConfigError names the key)."""
     return Problem.from_config(config["problem"])
-
-
-def output_dir(config: Mapping[str, Any]) -> Path:
-    out = Path(config["output"])
-    return out if out.is_absolute() else RESULTS / out
 
 
 # ----------------------------------------------------------------------------- objectives

@@ -32,11 +32,10 @@ from ..closed_loop import PLANT_START, closed_loop_system
 from ..config import integer, load_config, number, string, vector
 from ..ecos import max_relative_deviation
 from ..fmu import FMU
-from ..io import provenance, write_json_atomic
 from ..modelica import FMU_COMPARISONS, FmuComparison
 from ..paths import ROOT, fmu_path
+from ..runner import StudyRun
 from ..system import Master, System, component
-from ._common import output_dir
 
 SCHEMA = {
     "output": string("crosscheck", doc="results folder (relative to results/ or absolute)"),
@@ -266,7 +265,8 @@ def table(rows: list[Row]) -> str:
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load_config(config_path, SCHEMA)
-    out = output_dir(config)
+    run = StudyRun("crosscheck", config, resume)
+    out = run.out
     rows = [_row(*c) for c in comparisons(config)]
     print(table(rows))
     names = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
@@ -276,13 +276,15 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         for v in (2, 3)
         if fmu_path(n, v).is_file()
     }
-    summary = {
-        "deviation": "max over the signals of max_t |a - b| / max_t |a|",
-        "rows": [{**asdict(r), "verdict": r.verdict} for r in rows],
-        "all_passed": all(r.passed is not False for r in rows),
-        "provenance": provenance(config, fmus),
-    }
-    write_json_atomic(out / "summary.json", summary)
+    for name, fmu in fmus.items():
+        run.uses(name, fmu)
+    summary = run.finish(
+        {
+            "deviation": "max over the signals of max_t |a - b| / max_t |a|",
+            "rows": [{**asdict(r), "verdict": r.verdict} for r in rows],
+            "all_passed": all(r.passed is not False for r in rows),
+        }
+    )
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}/summary.json")
     if not summary["all_passed"]:
         raise SystemExit(1)

@@ -10,10 +10,9 @@ from pathlib import Path
 
 from ..config import integer, load_config, number, string, strings
 from ..evaluate import Evaluator
-from ..io import provenance, write_csv_atomic, write_json_atomic
 from ..paths import CONFIGS, ROOT, fmu_path
 from ..plots import orbit_figure
-from ._common import output_dir
+from ..runner import StudyRun, output_dir
 
 STUDIES = ("stiffness", "geometry", "pareto", "stabilize", "crosscheck")
 
@@ -40,26 +39,28 @@ def _shown(path: Path) -> str:
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA)
-    out = output_dir(config)
+    run = StudyRun("demo", config, resume)
     design = config["design"]
-    started = time.perf_counter()
-    with Evaluator(
+    with run.phase("orbit"), Evaluator(
         fmu_path("ZeroDynamics"), list(design), tolerance=config["simulation"]["tolerance"]
     ) as ev:
+        run.uses("ZeroDynamics", ev.fmu)
         result = ev(design)
         if not result.feasible:
             raise SystemExit(f"the design {design} is infeasible: {result.reason}")
         traj = ev.trajectory(design, config["simulation"]["samples"])
         fmu = ev.fmu
-    wall = time.perf_counter() - started
 
     label = ", ".join(f"{k} = {v:.6g}" for k, v in design.items())
-    figures = orbit_figure(
-        out / "orbit",
-        [("design", traj)],
-        f"{label}: J1 = {result.J1:.6g}, Omega = {result.Omega:.5g} 1/s²",
-    )
-    write_csv_atomic(out / "orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
+    with run.phase("figures"):
+        run.add_files(
+            orbit_figure(
+                run.path("orbit"),
+                [("design", traj)],
+                f"{label}: J1 = {result.J1:.6g}, Omega = {result.Omega:.5g} 1/s²",
+            )
+        )
+    run.write_csv("orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
     summary = {
         "design": design,
         "evaluation": result.as_dict(),
@@ -71,15 +72,12 @@ def run(config_path: Path, resume: bool = False) -> None:
             "tau_peak": float(abs(traj["tau"]).max()),
             "end_state": [float(traj["x"][-1]), float(traj["xdot"][-1])],
         },
-        "wall_time_s": wall,
-        "files": [p.name for p in figures] + ["orbit.csv"],
         "studies": {},
-        "provenance": provenance(config, {"ZeroDynamics": fmu}),
     }
-    write_json_atomic(out / "summary.json", summary)
+    run.finish(summary)
     print(
         f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
-        f"wrote {_shown(out)}/summary.json, orbit.png"
+        f"wrote {_shown(run.out)}/summary.json, orbit.png"
     )
 
     # the main job grows with the studies: each on its own default config, in order
@@ -93,4 +91,4 @@ def run(config_path: Path, resume: bool = False) -> None:
             "wall_time_s": time.perf_counter() - t,
             "summary": _shown(study_out / "summary.json"),
         }
-        write_json_atomic(out / "summary.json", summary)
+        run.finish(summary)  # after each study: a stopped demo keeps what it ran

@@ -9,7 +9,6 @@ against the reference) and summary.json.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -19,7 +18,7 @@ import numpy as np
 from .. import plots
 from ..config import ConfigError, integer, load_config, number_table, texts
 from ..evaluate import Evaluation, Evaluator
-from ..io import provenance, write_json_atomic, write_npz_atomic
+from ..runner import StudyRun
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -73,61 +72,53 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
     """
     config = load(config_path)
-    t_start = time.perf_counter()
-    out = c.output_dir(config)
-    out.mkdir(parents=True, exist_ok=True)
+    run = StudyRun("geometry", config, resume)
     problem = c.problem_of(config)
     names = problem.names
     penalty, pso_cfg = config["problem"]["penalty"], config["pso"]
     problems: dict[str, Any] = {}
     orbits: dict[str, dict[str, np.ndarray]] = {}
-    phases: dict[str, float] = {}
 
     with problem.evaluator(config["workers"]) as ev:
+        run.uses(problem.fmu.name, ev.fmu)
         for cost in problem.objectives:
-            t = time.perf_counter()
-            true_cost = c.Objective(problem, cost, penalty)
-            barrier_cost = c.Objective(
-                problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
-            )
-            ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], f"GA {cost}")
-            c.polish(ga, ev, true_cost, config["polish"])
-            pso = c.run_search("PSO", ev, barrier_cost, pso_cfg, config["progress"], f"PSO {cost}")
-            c.polish(pso, ev, true_cost, config["polish"])
-            best = min((ga, pso), key=lambda r: r.polished_f)
-            optimum = ev(best.polished_x)
-            report = design_report(ev, optimum, names, config["masses"])
-            problems[cost] = {
-                "optimum": report | {"found_by": best.algorithm},
-                "ga": ga.as_dict(),
-                "pso": pso.as_dict(),
-                "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
-                "distance_ga_pso_polished": float(
-                    np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
-                ),
-            }
-            orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-            write_npz_atomic(out / f"orbit_{cost}.npz", orbits[cost])
-            phases[cost] = time.perf_counter() - t
+            with run.phase(cost):
+                true_cost = c.Objective(problem, cost, penalty)
+                barrier_cost = c.Objective(
+                    problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
+                )
+                progress = config["progress"]
+                ga = c.run_search("GA", ev, true_cost, config["ga"], progress, f"GA {cost}")
+                c.polish(ga, ev, true_cost, config["polish"])
+                pso = c.run_search("PSO", ev, barrier_cost, pso_cfg, progress, f"PSO {cost}")
+                c.polish(pso, ev, true_cost, config["polish"])
+                best = min((ga, pso), key=lambda r: r.polished_f)
+                optimum = ev(best.polished_x)
+                report = design_report(ev, optimum, names, config["masses"])
+                problems[cost] = {
+                    "optimum": report | {"found_by": best.algorithm},
+                    "ga": ga.as_dict(),
+                    "pso": pso.as_dict(),
+                    "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
+                    "distance_ga_pso_polished": float(
+                        np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
+                    ),
+                }
+                orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
+                run.write_npz(f"orbit_{cost}.npz", orbits[cost])
         summary: dict[str, Any] = {
-            **c.summary_header(
-                "geometry", problem, ev, config, phases, time.perf_counter() - t_start
-            ),
+            **c.summary_header("geometry", problem, ev, config, run.phase_times, run.elapsed()),
             **problems,
         }
-        fmu = ev.fmu
 
-    t = time.perf_counter()
-    figures = plots.orbit_figure(
-        out / "fig5_geometry_orbits",
-        [(f"{cost} design", orbits[cost]) for cost in reversed(problem.objectives)],
-        title=_title(summary, problem.objectives),
-    )
-    summary["phase_times_s"]["figures"] = time.perf_counter() - t
-    summary["wall_time_s"] = time.perf_counter() - t_start
-    summary["figures"] = [p.name for p in figures]
-    summary["provenance"] = provenance(config, {problem.fmu.name: fmu})
-    write_json_atomic(out / "summary.json", summary)
+    with run.phase("figures"):
+        figures = plots.orbit_figure(
+            run.path("fig5_geometry_orbits"),
+            [(f"{cost} design", orbits[cost]) for cost in reversed(problem.objectives)],
+            title=_title(summary, problem.objectives),
+        )
+    summary["figures"] = run.add_files(figures)
+    run.finish(summary)
     for cost in problem.objectives:
         o = summary[cost]["optimum"]
         p = ", ".join(f"{v:.6g}" for v in o["p"].values())
@@ -142,7 +133,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         )
     print(
         f"geometry: {summary['evaluations']} evaluations ({summary['infeasible']} infeasible), "
-        f"{summary['wall_time_s']:.1f} s -> {out}"
+        f"{summary['wall_time_s']:.1f} s -> {run.out}"
     )
     return summary
 

@@ -50,9 +50,10 @@ from ..config import (
 )
 from ..evaluate import Backend, DaskBackend, Evaluator
 from ..front_page import write_front_page
-from ..io import config_hash, provenance, write_csv_atomic, write_json_atomic
+from ..io import config_hash
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
+from ..runner import StudyRun
 from ..search import criticality, decision, refine, verify
 from ..search.archive import Archive
 from ..search.nsga2 import (
@@ -435,10 +436,8 @@ def run(
     config = load(config_path)
     problem = c.problem_of(config)
     columns = columns_of(problem, config)
-    t_start = time.perf_counter()
-    out = c.output_dir(config)
-    out.mkdir(parents=True, exist_ok=True)
-    ckpt = out / config["checkpoint"]["file"]
+    run = StudyRun("pareto", config, resume)
+    out, ckpt = run.out, run.checkpoint_path
     tracker = FrontTracker(
         problem,
         columns,
@@ -448,7 +447,7 @@ def run(
     )
     identity = checkpoint_identity(config, problem)
     state: State | None = None
-    if resume:
+    if run.resume:
         if ckpt.is_file():
             state = load_checkpoint(ckpt, config, problem)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
@@ -470,7 +469,11 @@ def run(
     chunk = config["dask"]["batch_size"] if isinstance(backend, DaskBackend) else None
     chunk = chunk or config["chunk_size"] or None
     try:
-        with problem.evaluator(config["workers"], outputs=columns[len(problem.names) :]) as ev:
+        with (
+            problem.evaluator(config["workers"], outputs=columns[len(problem.names) :]) as ev,
+            run.phase("evaluations"),
+        ):
+            run.uses(problem.fmu.name, ev.fmu)
             state = optimize(
                 state,
                 ev,
@@ -499,7 +502,6 @@ def run(
                 else None,
             )
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
-            fmu = ev.fmu
             order = state.archive.order()
             rows, checks, check_summary = check_front(
                 state.archive.rows[order], problem, ev, config, backend or ev.backend()
@@ -513,9 +515,9 @@ def run(
         where = f"fork pool ({config['workers']} workers)" if config["workers"] != 1 else "serial"
 
     subset = np.flatnonzero(np.isin(order[checks["kept"]], population_front(state)))
-    prov = provenance(config, {problem.fmu.name: fmu})
-    write_csv_atomic(
-        out / "front.csv",
+    prov = run.provenance()
+    run.write_csv(
+        "front.csv",
         {**dict(zip(columns, rows.T, strict=True)), **checks["columns"]},
         csv_header(problem, config, state, prov, len(rows), check_summary),
     )
@@ -548,20 +550,20 @@ def run(
     )
     picks["log_scale"] = list(problem.log_scale)
     picks["reference_designs"] = reference
-    write_json_atomic(out / "picks.json", picks)
-    write_front_page(
-        out / "front.csv",
-        out / "picks.json",
-        out / "front.html",
-        objectives=problem.objectives,
-        design_variables=problem.names,
-    )
-
-    files: list[Path] = []
-    if len(rows) < 2:
-        print("fewer than two feasible designs on the front: no figures", file=sys.stderr)
-    else:
-        files = _figures(out, problem, state, front, reference, picks, config)
+    run.write_json("picks.json", picks)
+    with run.phase("figures"):
+        page = write_front_page(
+            out / "front.csv",
+            out / "picks.json",
+            out / "front.html",
+            objectives=problem.objectives,
+            design_variables=problem.names,
+        )
+        run.add_files([page])
+        if len(rows) < 2:
+            print("fewer than two feasible designs on the front: no figures", file=sys.stderr)
+        else:
+            run.add_files(_figures(out, problem, state, front, reference, picks, config))
 
     session_evals = state.counts.evaluations - evals_before
     session_time = state.optimization_time_s - time_before
@@ -596,7 +598,6 @@ def run(
         "reference_designs": reference,
         "dominance_margin_setting": config["reference_designs"]["margin"],
         "picks": {"knees": len(picks["knees"]), "file": "picks.json"},
-        "wall_time_s": time.perf_counter() - t_start,
         "optimization_time_s": state.optimization_time_s,
         "session": {
             "resumed_at_generation": resumed_at,
@@ -606,10 +607,8 @@ def run(
             "evaluations_per_s": session_evals / session_time if session_time > 0 else None,
         },
         "evaluated_on": where,
-        "files": ["front.csv", "picks.json", "front.html", *(p.name for p in files)],
-        "provenance": prov,
     }
-    write_json_atomic(out / "summary.json", summary)
+    run.finish(summary)
     margins = "; ".join(
         f"{n} design: closest margin {r['closest_margin']:+.3e}" for n, r in reference.items()
     )

@@ -20,7 +20,6 @@ the missing variable and what the FMU has. The plant runs with its own parameter
 from __future__ import annotations
 
 import math
-import time
 from pathlib import Path
 from typing import Any
 
@@ -37,11 +36,11 @@ from ..closed_loop import (
 )
 from ..config import ConfigError, boolean, integer, load_config, number, string, vector
 from ..fmu import FMU
-from ..io import provenance, write_csv_atomic, write_json_atomic
+from ..io import write_csv_atomic
 from ..paths import ROOT, fmu_path
 from ..plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
+from ..runner import StudyRun
 from ..system import InvalidSystem
-from ._common import output_dir
 
 
 def _design_schema(label: str, k_b: float, k_t: float, db: float, dt: float) -> dict[str, Any]:
@@ -207,7 +206,8 @@ def _series_csv(path: Path, r: ClosedLoopResult, header: list[str]) -> None:
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA, _check)
-    out = output_dir(config)
+    run = StudyRun("stabilize", config, resume)
+    out = run.out
     sim, rob, ctrl = config["simulation"], config["robustness"], config["controller"]
     loop = ClosedLoop(fmu_file(config, "plant"), fmu_file(config, "controller"))
     fmus = {
@@ -215,7 +215,8 @@ def run(config_path: Path, resume: bool = False) -> None:
         "controller": loop.controller_fmu,
         "ZeroDynamics": FMU(fmu_path("ZeroDynamics")),
     }
-    started = time.perf_counter()
+    for role, fmu in fmus.items():
+        run.uses(role, fmu)
     summary: dict[str, Any] = {
         "fmus": {role: str(fmus[role].path) for role in FMU_KEYS},
         "designs": {},
@@ -362,8 +363,6 @@ def run(config_path: Path, resume: bool = False) -> None:
             f"{s['robustness']['worst_max_d_last_period']:.3g}"
         )
     loop.close()
-    summary["wall_time_s"] = time.perf_counter() - started
-    summary["files"] = files + ["summary.json"]
-    summary["provenance"] = provenance(config, fmus)
-    write_json_atomic(out / "summary.json", summary)
+    run.add_files(files)
+    run.finish(summary)
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}/summary.json")

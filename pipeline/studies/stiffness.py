@@ -12,7 +12,6 @@
 from __future__ import annotations
 
 import math
-import time
 import warnings
 from pathlib import Path
 from typing import Any
@@ -25,8 +24,8 @@ from tqdm import tqdm
 from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
-from ..io import provenance, write_json_atomic, write_npz_atomic
 from ..problem import Problem
+from ..runner import StudyRun
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -190,64 +189,55 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
     """
     config = load(config_path)
-    t_start = time.perf_counter()
-    out = c.output_dir(config)
-    out.mkdir(parents=True, exist_ok=True)
+    run = StudyRun("stiffness", config, resume)
     problem = c.problem_of(config)
     names, cost = problem.names, problem.objectives[0]
     box = problem.bounds.tolist()
     penalty, pso = config["problem"]["penalty"], config["pso"]
     true_cost = c.Objective(problem, cost, penalty)
     barrier_cost = c.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
-    phases: dict[str, float] = {}
 
     with problem.evaluator(config["workers"]) as ev:
-        # 1. cost map and its local minima
-        t = time.perf_counter()
-        cmap = cost_map(ev, problem, config)
-        write_npz_atomic(out / "map.npz", cmap)
-        kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
-        minima = c.grid_local_minima(jmap, cmap["feasible"])
-        i, j = np.unravel_index(np.argmin(np.where(cmap["feasible"], jmap, np.inf)), jmap.shape)
-        grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
-        map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
-        phases["map"] = time.perf_counter() - t
+        run.uses(problem.fmu.name, ev.fmu)
+        with run.phase("map"):  # 1. cost map and its local minima
+            cmap = cost_map(ev, problem, config)
+            run.write_npz("map.npz", cmap)
+            kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
+            minima = c.grid_local_minima(jmap, cmap["feasible"])
+            flat = np.argmin(np.where(cmap["feasible"], jmap, np.inf))
+            i, j = np.unravel_index(flat, jmap.shape)
+            grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
+            map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
 
-        # 2. global searches, each polished on the true cost J1
-        t = time.perf_counter()
-        ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
-        c.polish(ga, ev, true_cost, config["polish"])
-        pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
-        c.polish(pso_run, ev, true_cost, config["polish"])
-        phases["global"] = time.perf_counter() - t
+        with run.phase("global"):  # 2. global searches, each polished on the true cost J1
+            ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
+            c.polish(ga, ev, true_cost, config["polish"])
+            pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
+            c.polish(pso_run, ev, true_cost, config["polish"])
         best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
 
-        # 3. the interior-point local solver from (0.8, 0.8)
-        t = time.perf_counter()
-        local = trust_constr(ev, true_cost, config)
-        steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
-        local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
-        ki = int(np.argmin(np.abs(kb - local["x"][0])))
-        kj = int(np.argmin(np.abs(kt - local["x"][1])))
-        local["nearest_grid_node"] = [float(kb[ki]), float(kt[kj])]
-        local["nearest_grid_node_is_grid_local_minimum"] = bool(
-            any((m == (ki, kj)).all() for m in minima)
-        )
-        local["cost_ratio_to_global"] = local["J1"] / optimum.values[cost]
-        local["distance_to_global"] = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
-        phases["local"] = time.perf_counter() - t
+        with run.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
+            local = trust_constr(ev, true_cost, config)
+            steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
+            local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
+            ki = int(np.argmin(np.abs(kb - local["x"][0])))
+            kj = int(np.argmin(np.abs(kt - local["x"][1])))
+            local["nearest_grid_node"] = [float(kb[ki]), float(kt[kj])]
+            local["nearest_grid_node_is_grid_local_minimum"] = bool(
+                any((m == (ki, kj)).all() for m in minima)
+            )
+            local["cost_ratio_to_global"] = local["J1"] / optimum.values[cost]
+            dist = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
+            local["distance_to_global"] = dist
 
-        # 4. the optimal orbit
-        t = time.perf_counter()
-        traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-        write_npz_atomic(out / "orbit.npz", traj)
-        phases["orbit"] = time.perf_counter() - t
-        wall = time.perf_counter() - t_start
+        with run.phase("orbit"):  # 4. the optimal orbit
+            traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
+            run.write_npz("orbit.npz", traj)
+        wall = run.elapsed()
 
         summary: dict[str, Any] = {
-            **c.summary_header("stiffness", problem, ev, config, phases, wall),
-            "wall_time_s": wall,
+            **c.summary_header("stiffness", problem, ev, config, run.phase_times, wall),
             "optimum": c.evaluation_summary(optimum, names) | {"found_by": best.algorithm},
             "ga": ga.as_dict(),
             "pso": pso_run.as_dict(),
@@ -270,28 +260,25 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             "orbit": {"file": "orbit.npz", "p": list(optimum.design)},
         }
 
-    # figures (not part of the timed computation above)
-    t = time.perf_counter()
-    figures = []
-    figures += plots.cost_map_figure(
-        out / "fig3_cost_map",
-        kb,
-        kt,
-        np.where(cmap["feasible"], jmap, np.nan),
-        optimum=list(optimum.design),
-        path=np.array(local["path"]),
-        zoom=config["map"]["zoom"],
-        local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
-    )
-    figures += plots.orbit_figure(
-        out / "fig4_orbit", [("J1 optimum", traj)], title=_orbit_title(optimum, names, cost)
-    )
-    summary["phase_times_s"]["figures"] = time.perf_counter() - t
-    summary["wall_time_s"] = time.perf_counter() - t_start
-    summary["figures"] = [p.name for p in figures]
-    summary["provenance"] = provenance(config, {problem.fmu.name: ev.fmu})
-    write_json_atomic(out / "summary.json", summary)
-    _report(summary, out)
+    with run.phase("figures"):  # not part of the timed computation above
+        figures = plots.cost_map_figure(
+            run.path("fig3_cost_map"),
+            kb,
+            kt,
+            np.where(cmap["feasible"], jmap, np.nan),
+            optimum=list(optimum.design),
+            path=np.array(local["path"]),
+            zoom=config["map"]["zoom"],
+            local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
+        )
+        figures += plots.orbit_figure(
+            run.path("fig4_orbit"),
+            [("J1 optimum", traj)],
+            title=_orbit_title(optimum, names, cost),
+        )
+    summary["figures"] = run.add_files(figures)
+    run.finish(summary)
+    _report(summary, run.out)
     return summary
 
 
