@@ -6,8 +6,9 @@ LocalCluster gives the same front as the local pool, config errors name their ke
 reduced run already reaches the J2 design's region.
 
 The reduced run: population 60, 30 generations (1800 evaluations), then 2 refinement rounds
-of 10 inner weights, seed 1, the default config otherwise. The default run (100 x 100 and 8
-rounds) is `make pareto`; tests/test_pareto_reference.py holds it to the best-known front.
+of 10 inner weights, seed 1, the default config otherwise. The default run (100 x 40 and 12
+rounds within 60 000 evaluations) is `make pareto`; tests/test_pareto_reference.py holds it
+to the best-known front.
 """
 
 from __future__ import annotations
@@ -390,8 +391,9 @@ def test_cli_reports_a_config_error_with_exit_code_2(tmp_path, capsys):
 
 def test_default_config_is_valid_and_is_the_full_run():
     config = pareto.load(CONFIGS / "pareto.toml")
-    assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 100
-    assert config["refine"]["rounds"] == 9 and config["nsga2"]["snap_prob"] == 0.1
+    assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 40
+    assert config["refine"]["rounds"] == 12 and config["nsga2"]["snap_prob"] == 0.1
+    assert config["refine"]["max_evaluations"] == 60_000
     assert config["reference_designs"]["margin"] == 0.01
 
 

@@ -5,7 +5,7 @@ its extremes and a seeded sample, for IGD+ and the additive epsilon).
 
 Issue 10's targets: hypervolume >= 0.998 of the best-known, best accuracy within 2 %, best
 mass within 0.1 %, at most 60 000 evaluations. All but the first are met; the hypervolume
-ratio is 0.9961 for seed 1 (0.9954-0.9961 over seeds 1-5, results/pareto_reference), so the
+ratio is 0.9967 for seed 1 (0.9955-0.9967 over seeds 1-5, results/pareto_reference), so the
 test holds it at 0.995: a regression shows, the missed target stays visible in the README.
 Only the criticality probes are switched off here (they do not change the front).
 """
@@ -26,7 +26,7 @@ from pipeline.search import indicators
 from pipeline.studies import _common, pareto
 
 DATA = Path(__file__).parent / "data"
-HV_RATIO_MIN = 0.995  # measured 0.9961 (target 0.998, not met)
+HV_RATIO_MIN = 0.995  # measured 0.9967 (target 0.998, not met)
 ACCURACY_MARGIN = 0.02
 MASS_MARGIN = 0.001
 MAX_EVALUATIONS = 60_000
@@ -90,7 +90,7 @@ def test_default_front_reaches_the_best_known_front(default_run, reference):
     assert front["accuracy"].min() <= (1 + ACCURACY_MARGIN) * meta["best"]["accuracy"]
     assert front["mass"].min() <= (1 + MASS_MARGIN) * meta["best"]["mass"]  # measured 1e-6
     # IGD+ and the additive epsilon, normalized by the reference's ideal and nadir: measured
-    # 1.5e-3 and 0.015 (seeds 1-5: up to 1.7e-3 and 0.020); a regression shows as a jump
+    # 1.6e-3 and 0.019 (seeds 1-5: up to 1.8e-3 and 0.024); a regression shows as a jump
     assert got["igd_plus"] < 2.5e-3 and got["additive_epsilon"] < 0.03, got
 
 

@@ -129,3 +129,38 @@ def test_verify_measures_the_error_and_drops_what_it_cannot_confirm(problem):
 
 def _at(ev, x, tolerance):
     return evaluate_batch(dataclasses.replace(ev.spec, tolerance=tolerance), x.tolist())
+
+
+def _state_after(rounds: dict, evaluations: int):
+    """What budgeted_inside reads of a study's state."""
+    from types import SimpleNamespace
+
+    return SimpleNamespace(
+        refine_summary=rounds, counts=SimpleNamespace(evaluations=evaluations)
+    )
+
+
+def test_the_evaluation_budget_trims_the_last_round_and_then_stops():
+    """refine.max_evaluations: a round costs what the costliest one before cost per solve,
+    plus 10 % (before the first, half a solve's budget); the inside weights are cut to fit,
+    and when not even the extremes and edges fit, the round is not run (-1)."""
+    r = {"inside": 80, "max_evals_per_solve": 120, "max_evaluations": 60_000}
+    n_tasks = 92  # 3 extremes + 9 edge points + 80 inside
+    done = {"round 1": {"solves": 100, "evaluations": 5000}, "round 2": {"solves": 92,
+            "evaluations": 5520}}  # fmt: skip
+    expected = 1.1 * 60.0  # round 2's 60 per solve
+    # plenty left: the full round
+    assert pareto.budgeted_inside(_state_after(done, 40_000), r, n_tasks) == 80
+    # 3000 left: floor(3000 / 66) = 45 solves, 12 of them extremes and edges
+    left = 3000
+    assert pareto.budgeted_inside(_state_after(done, 60_000 - left), r, n_tasks) == (
+        int(left // expected) - 12
+    )
+    # less than 12 solves' worth: not run
+    assert pareto.budgeted_inside(_state_after(done, 60_000 - 700), r, n_tasks) == -1
+    # before any round: half of max_evals_per_solve per solve
+    assert pareto.budgeted_inside(_state_after({}, 60_000 - 6000), r, n_tasks) == 80
+    assert pareto.budgeted_inside(_state_after({}, 60_000 - 3000), r, n_tasks) == 50 - 12
+    # a round that was not run does not count
+    skipped = {**done, "round 3": {"solves": 0, "evaluations": 0, "not_run": "budget"}}
+    assert pareto.budgeted_inside(_state_after(skipped, 40_000), r, n_tasks) == 80

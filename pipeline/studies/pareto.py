@@ -92,13 +92,13 @@ SCHEMA: dict[str, Any] = {
         "snap_width": number(0.02, min=0.0, max=0.5, doc="near a bound: this part of the range"),
     },
     "termination": {
-        "n_gen": integer(100, min=1, doc="generations (the first is the initial population)"),
+        "n_gen": integer(40, min=1, doc="generations (the first is the initial population)"),
         "n_eval": integer(0, min=0, doc="also stop after this many evaluations (0: no limit)"),
         "ftol": number(0.0, min=0.0, doc="> 0: also stop when the front stalls (pymoo ftol)"),
         "period": integer(50, min=1, doc="generations the ftol criterion looks back"),
     },
     "refine": {
-        "rounds": integer(9, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
+        "rounds": integer(12, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
         "inside": integer(80, min=0, doc="weight vectors inside the simplex per round"),
         "edge_points": integer(3, min=0, doc="weight vectors per pair of objectives"),
         "rho": number(1e-2, min=0.0, doc="augmentation of the Chebyshev scalarization"),
@@ -107,6 +107,9 @@ SCHEMA: dict[str, Any] = {
         "fd_step": number(1e-6, min=1e-12, max=0.1, doc="forward-difference step (box = 1)"),
         "seed": integer(1, min=0, doc="of the weight vectors inside the simplex"),
         "from_reference_designs": boolean(True, doc="round 1 also starts from them"),
+        "max_evaluations": integer(
+            0, min=0, doc="the study's evaluation budget the rounds stay within (0: none)"
+        ),
     },
     "verify": {
         "tolerance_factor": number(
@@ -282,21 +285,37 @@ def refine_front(
     ) as bar:  # fmt: skip
         while state.refine_rounds < r["rounds"] and len(state.archive.rows) > 0:
             start = time.perf_counter()
-            weights = refine.weight_vectors(
-                len(problem.objectives), r["inside"], r["edge_points"], r["seed"],
-                state.refine_rounds,
-            )  # fmt: skip
-            tasks = refine.tasks_for_round(
-                ev.spec,
-                problem.objectives,
-                problem.log_scale,
-                problem.bounds,
-                state.archive.X,
-                problem.scaled(state.archive.F),
-                weights,
-                r,
-                seeds if r["from_reference_designs"] and state.refine_rounds == 0 else (),
-            )
+
+            def round_tasks(inside: int) -> list[refine.LocalTask]:
+                weights = refine.weight_vectors(
+                    len(problem.objectives), inside, r["edge_points"], r["seed"],
+                    state.refine_rounds,
+                )  # fmt: skip
+                return refine.tasks_for_round(
+                    ev.spec,
+                    problem.objectives,
+                    problem.log_scale,
+                    problem.bounds,
+                    state.archive.X,
+                    problem.scaled(state.archive.F),
+                    weights,
+                    r,
+                    seeds if r["from_reference_designs"] and state.refine_rounds == 0 else (),
+                )
+
+            tasks = round_tasks(r["inside"])
+            if r["max_evaluations"]:
+                inside = budgeted_inside(state, r, len(tasks))
+                if inside < 0:  # recorded as a round not run, with the reason
+                    state.refine_summary[f"round {state.refine_rounds + 1}"] = {
+                        "solves": 0,
+                        "evaluations": 0,
+                        "not_run": "its expected evaluations would pass refine.max_evaluations "
+                        f"= {r['max_evaluations']}",
+                    }
+                    break
+                if inside < r["inside"]:
+                    tasks = round_tasks(inside)
             results = refine.run_tasks(tasks, backend)
             state.refine_rounds += 1
             tracker.record(state, results, f"refine {state.refine_rounds}")
@@ -313,6 +332,25 @@ def refine_front(
                 front=len(state.archive.rows),
                 hv=f"{state.history.hypervolume[-1]:.5g}",
             )
+
+
+def budgeted_inside(state: State, r: Mapping[str, Any], n_tasks: int) -> int:
+    """How many inside weight vectors the next round can have within r["max_evaluations"]
+    (the study's evaluations so far included), expecting each solve to cost what one cost
+    in the rounds before (the most of any round, plus 10 %; before the first round, half a
+    solve's budget); -1 when not even the round's extremes and edges fit. Deterministic, so
+    a resumed study makes the same choice."""
+    per_solve = [
+        v["evaluations"] / v["solves"]
+        for k, v in state.refine_summary.items()
+        if k.startswith("round") and v["solves"]
+    ]
+    expected = 1.1 * max(per_solve) if per_solve else 0.5 * r["max_evals_per_solve"]
+    fits = math.floor((r["max_evaluations"] - state.counts.evaluations) / expected)
+    fixed = n_tasks - r["inside"]  # extremes, edges and the seed designs' solves
+    if fits < fixed:
+        return -1
+    return min(r["inside"], fits - fixed)
 
 
 # ----------------------------------------------------------------------------- checks
@@ -490,6 +528,7 @@ def run(
             )
             if config["checkpoint"]["every"]:
                 save_checkpoint(ckpt, state, identity)  # the finished state: --resume reports
+                run.add_files([ckpt])
             refine_front(
                 state,
                 problem,
