@@ -42,6 +42,7 @@ from pathlib import Path
 from typing import Any, Protocol, TypeVar
 
 import numpy as np
+from tqdm import tqdm
 
 from .failures import words
 from .fmu import FMUError, extracted, process_instance
@@ -151,13 +152,30 @@ def evaluate_batch(spec: EvaluatorSpec, designs: Sequence[Sequence[float]]) -> l
     return [evaluate_one(spec, d) for d in designs]
 
 
+PROGRESS_SLICES = 20  # progress updates of a long evaluate_on (each waits for its slowest batch)
+
+
 def evaluate_on(
-    backend: Backend, spec: EvaluatorSpec, points: Sequence[Sequence[float]]
+    backend: Backend,
+    spec: EvaluatorSpec,
+    points: Sequence[Sequence[float]],
+    progress: str = "",
 ) -> list[Evaluation]:
-    """`points` evaluated on `backend` in order, a few batches per worker (no counting)."""
-    size = max(1, math.ceil(len(points) / (4 * max(backend.workers, 1))))
-    batches = backend.map_batches(partial(evaluate_batch, spec), chunks(points, size))
-    return [e for batch in batches for e in batch]
+    """`points` evaluated on `backend` in order, a few batches per worker (no counting).
+
+    With a `progress` label, in PROGRESS_SLICES slices with a progress bar (and an estimate
+    of the time left) after each; every point is evaluated on a reset instance, so the
+    numbers do not depend on how the points are sliced or batched."""
+    slices = PROGRESS_SLICES if progress and len(points) >= PROGRESS_SLICES else 1
+    per_slice = math.ceil(len(points) / slices)
+    out: list[Evaluation] = []
+    with tqdm(total=len(points), desc=progress, unit="design", disable=slices == 1) as bar:
+        for part in chunks(points, per_slice) if points else []:
+            size = max(1, math.ceil(len(part) / (4 * max(backend.workers, 1))))
+            batches = backend.map_batches(partial(evaluate_batch, spec), chunks(part, size))
+            out += [e for batch in batches for e in batch]
+            bar.update(len(part))
+    return out
 
 
 def trajectory(spec: EvaluatorSpec, design: Sequence[float], n_steps: int) -> dict[str, np.ndarray]:

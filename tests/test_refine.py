@@ -164,3 +164,19 @@ def test_the_evaluation_budget_trims_the_last_round_and_then_stops():
     # a round that was not run does not count
     skipped = {**done, "round 3": {"solves": 0, "evaluations": 0, "not_run": "budget"}}
     assert pareto.budgeted_inside(_state_after(skipped, 40_000), r, n_tasks) == 80
+
+
+def test_evaluate_on_gives_the_same_numbers_in_slices_with_a_progress_bar(problem):
+    """The re-verification and the criticality probes show progress by evaluating in slices:
+    the same evaluations, in the same order, bitwise, as in one go."""
+    from pipeline.evaluate import PROGRESS_SLICES, evaluate_on
+
+    rng = np.random.default_rng(3)
+    lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]
+    points = (lo + rng.random((PROGRESS_SLICES + 7, len(lo))) * (hi - lo)).tolist()
+    with problem.evaluator(1, outputs=problem.objectives) as ev:
+        whole = evaluate_on(SerialBackend(), ev.spec, points)
+        sliced = evaluate_on(SerialBackend(), ev.spec, points, progress="test")
+    assert [e.design for e in sliced] == [e.design for e in whole]
+    assert [e.values for e in sliced] == [e.values for e in whole]
+    assert [e.reason for e in sliced] == [e.reason for e in whole]

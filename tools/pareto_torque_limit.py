@@ -79,7 +79,8 @@ def main() -> None:
         ax.set_xscale("log")
         if y == "energy":
             ax.set_yscale("symlog", linthresh=1e-6, linscale=0.5)
-            ax.set_ylim(bottom=0.0)
+            top = max(free[y].max(), limited[y].max())
+            ax.set_ylim(bottom=0.0, top=2.0 * top)  # symlog's autoscale clips the top point
         ax.set_xlabel("accuracy [-]")
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)

@@ -120,6 +120,7 @@ def of_front(
     step: float,
     scheme: str,
     backend: Backend,
+    progress: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """c(x) and lambda for each front design (rows of `designs`, raw objectives `f`), with
     the probes evaluated on `backend`; NaN where a probe did not run (a design against the
@@ -129,7 +130,7 @@ def of_front(
     pts, off = probes(u, step, scheme)
     m, n = u.shape
     flat = (lo + pts.reshape(-1, n) * span).tolist()
-    results = evaluate.evaluate_on(backend, spec, flat)
+    results = evaluate.evaluate_on(backend, spec, flat, "criticality probes" if progress else "")
     raw = np.array(
         [[e.values.get(o, math.nan) if e.feasible else math.nan for o in objectives]
          for e in results],

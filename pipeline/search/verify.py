@@ -69,11 +69,14 @@ def verify(
     tolerance: float,
     max_error: float,
     backend: Backend,
+    progress: bool = False,
 ) -> Verification:
     """Evaluate `designs` (rows) at `tolerance` and compare their objectives with `f`."""
     tight = dataclasses.replace(spec, tolerance=tolerance)
     points = [tuple(float(v) for v in x) for x in designs]
-    results: list[Evaluation] = evaluate.evaluate_on(backend, tight, points)
+    results: list[Evaluation] = evaluate.evaluate_on(
+        backend, tight, points, "re-verification" if progress else ""
+    )
     f_tight = np.array(
         [[e.values.get(o, math.nan) if e.ran else math.nan for o in objectives] for e in results],
         dtype=float,

@@ -374,7 +374,7 @@ def check_front(
     started = time.perf_counter()
     checked = verify.verify(
         ev.spec, x, f, problem.objectives, tolerance=base / v["tolerance_factor"],
-        max_error=v["max_error"], backend=backend,
+        max_error=v["max_error"], backend=backend, progress=config["progress"],
     )  # fmt: skip
     verification = checked.summary(v["max_error"])
     verification["time_s"] = time.perf_counter() - started
@@ -388,6 +388,7 @@ def check_front(
         measure, lam = criticality.of_front(
             ev.spec, x[kept], f[kept], problem.bounds, problem.objectives, problem.scaled,
             step=crit["step"], scheme=crit["scheme"], backend=backend,
+            progress=config["progress"],
         )  # fmt: skip
         columns["criticality"] = measure
         finite = measure[np.isfinite(measure)]
