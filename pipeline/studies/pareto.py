@@ -1,12 +1,16 @@
 """Study 3: the Pareto front of the config's [problem] (the paper's case: accuracy, input
-energy and mass over p = (k_b, k_t, delta_b, delta_t)), by pymoo NSGA-II (`make pareto`).
+energy and mass over p = (k_b, k_t, delta_b, delta_t)), `make pareto`.
 
 The paper scalarizes its goals into J2 with hand-picked weights; this study keeps them apart.
-Each design goes through the problem's FMU; NSGA-II minimizes the objectives (in the
-problem's scaled space, log(1 + f/s)) with the problem's constraints as inequality
-constraints. A design the FMU rejects is infeasible, its reason counted. The front is the
-nondominated set of every feasible design evaluated (pipeline/search/archive.py), so its
-hypervolume (fixed reference point, in the scaled space) never decreases.
+Each design goes through the problem's FMU. pymoo NSGA-II finds the front's shape (in the
+problem's scaled space, log(1 + f/s), the problem's constraints as inequality constraints),
+then rounds of scalarized local solves refine it (pipeline/search/refine.py), within an
+evaluation budget; before export every front design is re-verified at a tighter tolerance
+(search/verify.py) and its Pareto criticality measured (search/criticality.py). A design the
+FMU rejects is infeasible, its reason counted. The front is the nondominated set of every
+feasible design evaluated (pipeline/search/archive.py), so its hypervolume (fixed reference
+point, in the scaled space) never decreases. What is reported besides the arrays (front.csv's
+provenance lines, the reference designs, the figures) is in _pareto_report.py.
 
 The whole state (the algorithm's population, random generator and counters, the archive,
 the counts, the histories) is saved atomically every `checkpoint.every` generations as a
@@ -36,7 +40,6 @@ import numpy as np
 from tqdm import tqdm
 
 from .. import checkpoint as checkpoints
-from .. import plots_pareto
 from ..config import (
     ConfigError,
     boolean,
@@ -66,6 +69,8 @@ from ..search.nsga2 import (
     population_front,
 )
 from . import _common as c
+from ._pareto_report import csv_header, reference_designs_report
+from ._pareto_report import figures as _figures  # a name the tests can replace
 
 # config tables that do not change the numbers: how and where it runs, how often it saves
 NOT_IN_SEARCH_HASH = ("output", "workers", "progress", "chunk_size", "dask", "checkpoint")
@@ -415,56 +420,6 @@ def check_front(
 # ----------------------------------------------------------------------------- the study
 
 
-def _accuracy_line(v: Mapping[str, Any]) -> str:
-    return (
-        f"accuracy: every design re-evaluated at tolerance {v['tolerance']:.3g} (search: "
-        f"{v['search_tolerance']:.3g}); estimated_error = {v['error_definition']}: median "
-        f"{v['error_median']:.2g}, worst {v['error_worst']:.2g}; {v['dropped']} designs above "
-        f"{v['max_error_allowed']:g} or failing there were dropped"
-    )
-
-
-def _criticality_line(c: Mapping[str, Any]) -> str:
-    if not c["enabled"]:
-        return "criticality: not computed (criticality.enabled = false)"
-    return (
-        f"criticality: {c['definition']} ({c['scheme']} differences, step {c['step']:g}): "
-        f"median {c['median']:.2g}, worst {c['worst']:.2g}"
-    )
-
-
-def csv_header(
-    problem: Problem,
-    config: Mapping[str, Any],
-    state: State,
-    prov: Mapping[str, Any],
-    n_rows: int,
-    checks: Mapping[str, Any],
-) -> list[str]:
-    versions = ", ".join(f"{k} {v}" for k, v in prov["packages"].items() if v)
-    units = {n: v.unit or "-" for n, v in problem.fmu.variables.items()}
-    cols = columns_of(problem, config)
-    fixed = ", ".join(f"{k} = {v:g}" for k, v in problem.fixed.items())
-    return [
-        f"Pareto front of ({', '.join(problem.objectives)}) over "
-        f"({', '.join(problem.names)}), pymoo NSGA-II through the {problem.fmu.name} FMU",
-        f"{n_rows} designs: the nondominated set of all feasible evaluations, sorted by "
-        f"{problem.objectives[0]}",
-        f"constraints: {', '.join(str(x) for x in problem.constraints) or 'none'}; "
-        f"fixed: {fixed or 'none'}; horizon {problem.horizon:g} s",
-        f"seed = {config['nsga2']['seed']}, population = {config['nsga2']['pop_size']}, "
-        f"generations = {state.generation}, evaluations = {state.counts.evaluations} "
-        f"(infeasible {state.counts.infeasible})",
-        _accuracy_line(checks["verification"]),
-        _criticality_line(checks["criticality"]),
-        f"packages: {versions}",
-        f"{problem.fmu.name} FMU SHA-256 = {prov['fmu_sha256'][problem.fmu.name]}",
-        f"config hash = {prov['config_hash']}, git commit = {prov['git_commit']}",
-        f"date = {prov['date']}",
-        "units: " + "; ".join(f"{n} [{units.get(n, '-')}]" for n in cols),
-    ]
-
-
 def run(
     config_path: Path,
     resume: bool = False,
@@ -559,27 +514,14 @@ def run(
     run.write_csv(
         "front.csv",
         {**dict(zip(columns, rows.T, strict=True)), **checks["columns"]},
-        csv_header(problem, config, state, prov, len(rows), check_summary),
+        csv_header(problem, columns, config, state, prov, len(rows), check_summary),
     )
 
     n_var, n_obj = len(problem.names), len(problem.objectives)
     front = rows[:, n_var : n_var + n_obj]
-    reference: dict[str, Any] = {}
-    for name, e in refs.items():
-        target = problem.objective_values(e)
-        margin, i = decision.dominance_margin(front, target) if e.feasible else (math.inf, -1)
-        reference[name] = {
-            "p": dict(zip(problem.names, e.design, strict=True)),
-            "feasible": e.feasible,
-            "reason": e.reason,
-            "objectives": dict(zip(problem.objectives, target.tolist(), strict=True)),
-            "outputs": {k: float(v) for k, v in e.values.items()},
-            "closest_margin": margin,
-            "closest_front_design": decision.row_dict(rows[i], columns, problem.names)
-            if i >= 0
-            else None,
-            "within_margin": bool(margin <= config["reference_designs"]["margin"]),
-        }
+    reference = reference_designs_report(
+        refs, rows, front, columns, problem, config["reference_designs"]["margin"]
+    )
     picks = decision.picks(
         rows,
         problem.scaled(front),
@@ -659,43 +601,3 @@ def run(
         file=sys.stderr,
     )
     return summary
-
-
-def _figures(
-    out: Path,
-    problem: Problem,
-    state: State,
-    front: np.ndarray,
-    reference: Mapping[str, Any],
-    picks: Mapping[str, Any],
-    config: Mapping[str, Any],
-) -> list[Path]:
-    """The 3-D front, its projections and the hypervolume history."""
-    axes = plots_pareto.Axes.of(problem)
-    refs = {
-        n: np.array(list(r["objectives"].values())) for n, r in reference.items() if r["feasible"]
-    }
-    points = _pick_points(picks, problem.objectives)
-    files = plots_pareto.front_3d_figure(out / "front_3d", front, axes, refs, points)
-    files += plots_pareto.projections_figure(out / "front_projections", front, axes, refs, points)
-    h = state.history
-    files += plots_pareto.hypervolume_figure(
-        out / "hypervolume",
-        np.array(h.evaluations),
-        np.array(h.hypervolume),
-        np.array(h.front_size),
-        h.phase,
-        config["hypervolume"]["reference"],
-    )
-    return files
-
-
-def _pick_points(picks: Mapping[str, Any], objectives: tuple[str, ...]) -> dict[str, np.ndarray]:
-    pts: dict[str, np.ndarray] = {}
-    if picks["knees"]:
-        pts["knee points"] = np.array([[k[o] for o in objectives] for k in picks["knees"]])
-    if picks["pseudo_weights"]:
-        d = picks["pseudo_weights"]["design"]
-        w = ", ".join(f"{v:.2g}" for v in picks["pseudo_weights"]["requested"])
-        pts[f"pseudo-weights ({w})"] = np.array([[d[o] for o in objectives]])
-    return pts
