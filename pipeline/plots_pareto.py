@@ -165,11 +165,12 @@ def _projection(
         front[:, i], front[:, j], c=color, cmap="viridis", norm=norm, s=6, rasterized=True
     )
     fig.colorbar(sc, ax=ax, label=axes.short[k], extend=extend)
-    for n, setter in ((i, ax.set_xscale), (j, ax.set_yscale)):
+    for n, setter, limit in ((i, ax.set_xscale, ax.set_xlim), (j, ax.set_yscale, ax.set_ylim)):
         v = front[:, n]
         if _logarithmic(v):
-            if v.min() < _floor(v):
-                setter("symlog", linthresh=_floor(v), linscale=0.5)
+            if v.min() < _floor(v):  # a linear decade from 0 to the floor, then log
+                setter("symlog", linthresh=_floor(v), linscale=1.0)
+                limit(-0.5 * _floor(v), 2.0 * v.max())  # values are >= 0: no negative half
             else:
                 setter("log")
     ax.set_xlabel(axes.labels[i])
