@@ -6,9 +6,9 @@ opens a `StudyRun`, which owns
 * the output folder: the config's `output`, relative to the results folder (`results/` or
   `$SYNERGY_RESULTS`) unless absolute, created on entry;
 * the clock: `wall_time_s` from entry, and `phase_times_s` from `with run.phase("name"):`;
-* the files: every write goes through `write_json` / `write_csv` / `write_npz` /
-  `write_bytes` (atomic, with the mode the umask gives: pipeline/io.py) or is registered with
-  `add_files` (figures, pages written by their own modules), and the summary lists them;
+* the files: every write goes through `write_json` / `write_csv` / `write_npz` (atomic,
+  with the mode the umask gives: pipeline/io.py) or is registered with `add_files`
+  (figures, pages written by their own modules), and the summary lists them;
 * provenance: the FMUs a study used (`uses`), the config, its hash, the code and packages;
 * resume: `resume` (the CLI's `--resume`) and `checkpoint_path`, the checkpoint file of
   the config's [checkpoint] table in the output folder, for the studies that keep one.
@@ -28,7 +28,6 @@ import numpy as np
 
 from .io import (
     provenance,
-    write_bytes_atomic,
     write_csv_atomic,
     write_json_atomic,
     write_npz_atomic,
@@ -102,11 +101,6 @@ class StudyRun:
 
     def write_npz(self, name: str, arrays: Mapping[str, np.ndarray]) -> Path:
         write_npz_atomic(self.path(name), arrays)
-        self.add_files([name])
-        return self.path(name)
-
-    def write_bytes(self, name: str, data: bytes) -> Path:
-        write_bytes_atomic(self.path(name), data)
         self.add_files([name])
         return self.path(name)
 

@@ -39,7 +39,7 @@ from pipeline.fmu import extracted  # noqa: E402
 from pipeline.io import provenance, write_json_atomic  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS, fmu_path  # noqa: E402
 from pipeline.problem import Problem  # noqa: E402
-from pipeline.search.nsga2 import FrontTracker, max_generations, optimize  # noqa: E402
+from pipeline.search.nsga2 import max_generations, optimize  # noqa: E402
 from pipeline.studies import _common as c  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 
@@ -127,13 +127,7 @@ def one_run(config: dict[str, Any], workers: int, backend: Backend | None = None
     problem = c.problem_of(config)  # extracts the FMU (once per process and path)
     columns = pareto.columns_of(problem, config)
     start = time.perf_counter()
-    tracker = FrontTracker(
-        problem,
-        columns,
-        config["hypervolume"]["reference"],
-        config["search"]["penalty"],
-        config["search"]["rejected_violation"],
-    )
+    tracker = pareto.front_tracker(problem, config)
     state = pareto.new_state(config, problem)
     # the study's chunking: Dask tasks of dask.batch_size designs, else chunk_size
     chunk = config["dask"]["batch_size"] if isinstance(backend, DaskBackend) else None

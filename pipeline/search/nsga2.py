@@ -67,6 +67,15 @@ class State:
     version: int = CHECKPOINT_VERSION
 
 
+def progress_postfix(state: State) -> dict[str, Any]:
+    """What a search's progress bar shows after a generation or a refinement round."""
+    return {
+        "evals": str(state.counts.evaluations),
+        "front": len(state.archive.rows),
+        "hv": f"{state.history.hypervolume[-1]:.5g}",
+    }
+
+
 def make_termination(t: Mapping[str, Any]) -> Termination:
     n_eval = t["n_eval"] if t["n_eval"] > 0 else math.inf
     if t["ftol"] > 0.0:
@@ -227,11 +236,7 @@ def optimize(
             if checkpoint is not None and every and state.generation % every == 0:
                 checkpoint(state)
             bar.update(1)
-            bar.set_postfix(
-                evals=str(state.counts.evaluations),
-                front=len(state.archive.rows),
-                hv=f"{state.history.hypervolume[-1]:.5g}",
-            )
+            bar.set_postfix(progress_postfix(state))
             if on_generation is not None:
                 on_generation(state)
     return state

@@ -27,7 +27,6 @@ from ..config import boolean, integer, number, string
 from ..evaluate import Evaluation, Evaluator
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
-from ..runner import output_dir as output_dir  # noqa: F401  (the studies' name for it)
 
 # ----------------------------------------------------------------------------- config tables
 

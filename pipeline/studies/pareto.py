@@ -67,6 +67,7 @@ from ..search.nsga2 import (
     new_algorithm,
     optimize,
     population_front,
+    progress_postfix,
 )
 from . import _common as c
 from ._pareto_report import csv_header, reference_designs_report
@@ -211,6 +212,17 @@ def columns_of(problem: Problem, config: Mapping[str, Any]) -> tuple[str, ...]:
     return (*problem.names, *problem.objectives, *(n for n in extra if n not in problem.objectives))
 
 
+def front_tracker(problem: Problem, config: Mapping[str, Any]) -> FrontTracker:
+    """The archive rows and hypervolume bookkeeping of the config's study."""
+    return FrontTracker(
+        problem,
+        columns_of(problem, config),
+        config["hypervolume"]["reference"],
+        config["search"]["penalty"],
+        config["search"]["rejected_violation"],
+    )
+
+
 # ----------------------------------------------------------------------------- checkpoints
 
 
@@ -332,11 +344,7 @@ def refine_front(
             if checkpoint is not None:
                 checkpoint(state)
             bar.update(1)
-            bar.set_postfix(
-                evals=str(state.counts.evaluations),
-                front=len(state.archive.rows),
-                hv=f"{state.history.hypervolume[-1]:.5g}",
-            )
+            bar.set_postfix(progress_postfix(state))
 
 
 def budgeted_inside(state: State, r: Mapping[str, Any], n_tasks: int) -> int:
@@ -432,13 +440,7 @@ def run(
     columns = columns_of(problem, config)
     run = StudyRun("pareto", config, resume)
     out, ckpt = run.out, run.checkpoint_path
-    tracker = FrontTracker(
-        problem,
-        columns,
-        config["hypervolume"]["reference"],
-        config["search"]["penalty"],
-        config["search"]["rejected_violation"],
-    )
+    tracker = front_tracker(problem, config)
     identity = checkpoint_identity(config, problem)
     state: State | None = None
     if run.resume:
