@@ -9,7 +9,7 @@ that makes of the Pareto study.
                    against its SciPy references (rtol 1e-12) on the designs both accept
   2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, both
                    builds on the fork pool of 2 (tools/bench_pareto.py)
-  3. study         `make pareto` as shipped (NSGA-II 100 x 100, 9 refinement rounds, the
+  3. study         `make pareto` as shipped (configs/pareto.toml: NSGA-II, the refinement, the
                    re-verification, the criticality, the figures) with today's FMU
   4. ways          one design four ways with today's FMU: the reused instance
                    (pipeline.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),

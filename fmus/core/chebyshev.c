@@ -5,29 +5,37 @@
 #define N CHEB_DEGREE
 #define PI 3.14159265358979323846
 
-/* Clenshaw's recurrence for all functions side by side, two per vector register (a GCC and
- * Clang extension; CHEB_MAX_FUNCS is even and unused slots have zero coefficients). */
+/* The functions side by side, two per vector register (a GCC and Clang extension;
+ * CHEB_MAX_FUNCS is even and unused slots have zero coefficients). */
 typedef double Pair __attribute__((vector_size(16)));
 #define PAIRS (CHEB_MAX_FUNCS / 2)
 
+/* sum_j c_j T_j(u) with T_2m = 2 T_m^2 - 1 and T_2m+1 = 2 T_m T_m+1 - u: the loops unrolled,
+ * each T_j is a few products away from u, so the evaluation is bound by throughput, not by
+ * the latency of a recurrence. The sums run from the small high-order terms down, in two
+ * chains (even and odd j) per pair of functions. */
 static void eval_all(const ChebTable *t, double u, double *out) {
     _Static_assert(PAIRS == 3, "eval_all keeps three pairs in registers");
-    const Pair u2 = {2.0 * u, 2.0 * u}, zero = {0.0, 0.0};
-    Pair a0 = zero, a1 = zero, a2 = zero, b0 = zero, b1 = zero, b2 = zero, v;
-    for (int j = N; j >= 1; j--) {
-        const double *c = t->coef[j];
-        v = u2 * a0 - b0 + (Pair){c[0], c[1]}, b0 = a0, a0 = v;
-        v = u2 * a1 - b1 + (Pair){c[2], c[3]}, b1 = a1, a1 = v;
-        v = u2 * a2 - b2 + (Pair){c[4], c[5]}, b2 = a2, a2 = v;
+    double T[N + 1];
+    T[0] = 1.0, T[1] = u;
+#pragma GCC unroll 32
+    for (int j = 2; j <= N; j++)
+        T[j] = (j % 2 == 0) ? 2.0 * T[j / 2] * T[j / 2] - 1.0 : 2.0 * T[j / 2] * T[j / 2 + 1] - u;
+    const Pair zero = {0.0, 0.0};
+    Pair e0 = zero, e1 = zero, e2 = zero, o0 = zero, o1 = zero, o2 = zero;
+    _Static_assert(N % 2 == 0, "the sums pair T_j with T_j-1 from j = N down");
+#pragma GCC unroll 16
+    for (int j = N; j >= 2; j -= 2) {
+        const double *c = t->coef[j], *d = t->coef[j - 1];
+        const Pair te = {T[j], T[j]}, to = {T[j - 1], T[j - 1]};
+        e0 += te * (Pair){c[0], c[1]}, e1 += te * (Pair){c[2], c[3]}, e2 += te * (Pair){c[4], c[5]};
+        o0 += to * (Pair){d[0], d[1]}, o1 += to * (Pair){d[2], d[3]}, o2 += to * (Pair){d[4], d[5]};
     }
-    const Pair uu = {u, u};
-    Pair r[PAIRS] = {uu * a0 - b0, uu * a1 - b1, uu * a2 - b2};
+    Pair r[PAIRS] = {e0 + o0, e1 + o1, e2 + o2};
     for (int i = 0; i < t->n; i++) out[i] = r[i / 2][i % 2] + t->coef[0][i];
 }
 
-void cheb_eval(const ChebTable *t, double x, double *out) {
-    eval_all(t, (2.0 * x - (t->a + t->b)) / (t->b - t->a), out);
-}
+void cheb_eval(const ChebTable *t, double x, double *out) { eval_all(t, (x - t->mid) * t->inv_half, out); }
 
 int cheb_fit(ChebTable *t, VectorFn f, void *ctx, int n, double a, double b) {
     double values[N + 1][CHEB_MAX_FUNCS], cosines[2 * N];
@@ -35,6 +43,7 @@ int cheb_fit(ChebTable *t, VectorFn f, void *ctx, int n, double a, double b) {
     t->max_error = INFINITY;
     if (n < 1 || n > CHEB_MAX_FUNCS || !(b > a)) return -1;
     t->a = a, t->b = b;
+    t->mid = 0.5 * (a + b), t->inv_half = 2.0 / (b - a);
     for (int m = 0; m < 2 * N; m++) cosines[m] = cos(PI * m / N);
     for (int i = 0; i < n; i++) t->scale[i] = 0.0;
     /* the N + 1 extrema of T_N, x_k = mid + half cos(pi k / N) */

@@ -6,6 +6,8 @@
  * is accepted only if it reproduces the functions to CHEB_REL_TOL of their largest value on
  * the interval: at the N + 1 nodes it is exact, between them it is checked at points where
  * an interpolant is least accurate; otherwise the caller keeps evaluating directly.
+ * Evaluation: T_0 .. T_N by the doubling formulas (a dependency chain of log2 N products,
+ * where Clenshaw's recurrence is a chain of N), then the sums, two functions at a time.
  * No allocation: the table lives in the caller's data.
  */
 #ifndef CORE_CHEBYSHEV_H
@@ -22,6 +24,7 @@ typedef int (*VectorFn)(void *ctx, double x, double *out);
 typedef struct {
     int n;                  /* functions; 0: no table */
     double a, b;            /* interval */
+    double mid, inv_half;   /* (a + b) / 2 and 2 / (b - a): u = (x - mid) inv_half */
     double scale[CHEB_MAX_FUNCS];                  /* max |f_i| over the nodes */
     double coef[CHEB_DEGREE + 1][CHEB_MAX_FUNCS];  /* coef[j][i]: T_j coefficient of f_i */
     double max_error;       /* largest relative error found by the check */

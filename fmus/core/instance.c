@@ -278,6 +278,7 @@ static int stepper_create(Instance *inst) {
         .n_roots = MODEL.n_roots,
         .max_order = MODEL.max_order,
         .erk_table = MODEL.erk_table,
+        .erk_safety = MODEL.erk_safety,
         .max_steps = MAX_INTERNAL_STEPS,
         .max_rhs = MAX_RHS_EVALS,
     };
@@ -294,6 +295,7 @@ static int stepper_create(Instance *inst) {
 static int stepper_restart(Instance *inst, double t) {
     double atol[64];
     for (int i = 0; i < MODEL.n_states && i < 64; i++) atol[i] = inst->tolerance * MODEL.state_scale[i];
+    stepper_first_step(inst->stepper, MODEL.first_step ? MODEL.first_step(inst) : 0.0);
     return stepper_start(inst->stepper, t, inst->tolerance, atol);
 }
 

@@ -71,6 +71,8 @@ typedef struct {
     StepMethod method;        /* the integrator (core/stepper.h) */
     int max_order;            /* CVODE's maximum order; 0 for its default (12 Adams, 5 BDF) */
     int erk_table;            /* STEP_ERK: the ARKODE Butcher table (an ARKODE_ERKTableID) */
+    double erk_safety;        /* STEP_ERK: 0 for ARKODE's step control, else the safety factor
+                               * of an I controller (StepperConfig.erk_safety) */
     size_t data_size;         /* bytes of model-private data per instance: zeroed once at
                                * instantiation, kept across Reset (initialize must set it up) */
     int feedthrough;          /* 1: outputs depend on the inputs directly, so GetReal after
@@ -81,6 +83,9 @@ typedef struct {
      * offending variable and the allowed range), fill the model data and the initial
      * state y0. */
     int (*initialize)(Instance *inst, double t0, double *y0);
+    /* STEP_ERK: the first internal step after initialize, from the model's own time scale
+     * (SUNDIALS' estimate is a first-order one). May be NULL: the integrator's estimate. */
+    double (*first_step)(Instance *inst);
     /* A tunable parameter or input changed between steps: refresh derived data.
      * May be NULL when nothing derived depends on them. */
     int (*retune)(Instance *inst);

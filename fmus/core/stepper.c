@@ -38,6 +38,9 @@ struct Stepper {
     long steps;         /* internal steps towards target: the work limits hold per target, also
                          * across the returns at roots on the way */
     double target;
+    double h0;          /* first step of a start (0: the integrator's estimate) */
+    int recoverable;    /* the last failure was a recoverable right-hand side (ERK retries) */
+    int retries;        /* ERK: shorter steps tried since the last accepted one */
     char message[256];
 };
 
@@ -85,10 +88,14 @@ static int rhs_adapter(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
     double *dy = N_VGetArrayPointer(ydot);
     for (int i = s->cfg.n; i < s->cfg.n_vector; i++) dy[i] = 0.0; /* the padding stays zero */
     int rc = s->cb.rhs(s->user, t, N_VGetArrayPointer(y), dy);
-    if (rc != STEPPER_CB_OK) return rc;
+    if (rc != STEPPER_CB_OK) {
+        s->recoverable = rc == STEPPER_CB_RECOVERABLE;
+        return rc;
+    }
     for (int i = 0; i < s->cfg.n; i++) {
         if (!isfinite(dy[i])) {
             set_message(s, "the derivative of state %d is not finite at t = %.9g", i, t);
+            s->recoverable = 1;
             return STEPPER_CB_RECOVERABLE;
         }
     }
@@ -98,6 +105,31 @@ static int rhs_adapter(sunrealtype t, N_Vector y, N_Vector ydot, void *user) {
 static int roots_adapter(sunrealtype t, N_Vector y, sunrealtype *g, void *user) {
     Stepper *s = user;
     return s->cb.roots(s->user, t, N_VGetArrayPointer(y), g) == STEPPER_CB_OK ? 0 : -1;
+}
+
+/* ---------------------------------------------------------------- small vectors */
+
+/* z = sum c[i] X[i] for the few states of an FMU: every Runge-Kutta stage is one. The serial
+ * vector's version reads and writes z once per term; this one keeps the sums in registers.
+ * The same products added in the same order: the same result, bit for bit. */
+static inline void combine(int nvec, const sunrealtype *c, N_Vector *X, sunrealtype *z, int n) {
+    sunrealtype acc[8] = {0.0};
+    for (int i = 0; i < nvec; i++) {
+        const sunrealtype *x = NV_DATA_S(X[i]), ci = c[i];
+        for (int j = 0; j < n; j++) acc[j] += ci * x[j];
+    }
+    for (int j = 0; j < n; j++) z[j] = acc[j];
+}
+
+#define COMBINE(n) case n: combine(nvec, c, X, z, n); return 0;
+
+static int linear_combination(int nvec, sunrealtype *c, N_Vector *X, N_Vector out) {
+    sunrealtype *z = NV_DATA_S(out);
+    if (nvec < 1) return -1;
+    switch (NV_LENGTH_S(out)) { /* a constant length per case: the loops unrolled */
+        COMBINE(1) COMBINE(2) COMBINE(3) COMBINE(4) COMBINE(5) COMBINE(6) COMBINE(7) COMBINE(8)
+        default: return N_VLinearCombination_Serial(nvec, c, X, out);
+    }
 }
 
 /* ---------------------------------------------------------------- life cycle */
@@ -128,6 +160,7 @@ Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callba
     /* one loop per linear combination of stages instead of a chain of axpys; the
      * integrators clone their work vectors from y */
     if (N_VEnableFusedOps_Serial(s->y, SUNTRUE) != 0) goto fail;
+    s->y->ops->nvlinearcombination = linear_combination;
     if (s->cfg.method == STEP_CVODE_ADAMS_FP) {
         s->nls = SUNNonlinSol_FixedPoint(s->y, 0, s->ctx);
         s->mem = CVodeCreate(CV_ADAMS, s->ctx);
@@ -204,6 +237,7 @@ static int start_erk(Stepper *s, double t) {
     if (s->initialised) {
         flag = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
         if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
+        if (flag == ARK_SUCCESS) flag = ERKStepSetInitStep(s->mem, s->h0);
         return flag;
     }
     s->mem = ERKStepCreate(rhs_adapter, t, s->y, s->ctx);
@@ -215,6 +249,13 @@ static int start_erk(Stepper *s, double t) {
     /* cubic Hermite dense output: degrees 4 and 5 cost two more right-hand sides at every
      * evaluation (root finding evaluates it after every step) */
     if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
+    if (flag == ARK_SUCCESS) flag = ERKStepSetInitStep(s->mem, s->h0);
+    if (flag == ARK_SUCCESS && s->cfg.erk_safety > 0.0) {
+        /* I controller (ARKODE's method 2), default exponents; no dead band */
+        flag = ERKStepSetAdaptivityMethod(s->mem, 2, 1, 0, NULL);
+        if (flag == ARK_SUCCESS) flag = ERKStepSetSafetyFactor(s->mem, s->cfg.erk_safety);
+        if (flag == ARK_SUCCESS) flag = ERKStepSetFixedStepBounds(s->mem, 1.0, 1.0);
+    }
     if (flag == ARK_SUCCESS && s->cfg.n_roots > 0) flag = ERKStepRootInit(s->mem, s->cfg.n_roots, roots_adapter);
     if (flag == ARK_SUCCESS && s->cfg.n_roots > 0) flag = ERKStepSetNoInactiveRootWarn(s->mem);
 #if SUNDIALS_VERSION_MAJOR < 7
@@ -239,10 +280,13 @@ int stepper_start(Stepper *s, double t, double rtol, const double *atol) {
     if (flag != 0) set_message(s, "the tolerances were refused (flag %d)", flag);
     s->t = s->t_done = s->t_begun = t;
     s->rhs_evals = 0;
+    s->retries = 0;
     s->stage_limit = 0;
     s->target = NAN;
     return flag;
 }
+
+void stepper_first_step(Stepper *s, double h0) { s->h0 = h0 > 0.0 ? h0 : 0.0; }
 
 void stepper_limit(Stepper *s, long max_rhs) {
     s->stage_limit = 1;
@@ -296,6 +340,29 @@ static int output_at(Stepper *s, double t_out, double *y) {
     if (flag < 0) return flag;
     memcpy(y, N_VGetArrayPointer(y0), sizeof(double) * (size_t)s->cfg.n);
     return 0;
+}
+
+/* ERKStep (SUNDIALS 6) ends the run at a recoverable right-hand-side failure (a stage outside
+ * the model's domain, e.g. from a first step too long), where CVODE would retry a shorter
+ * step. Do that: restart from the last accepted step, (t, y) as the failed call returns them
+ * (SUNDIALS' tn and yn), with a quarter of the step that failed; 0 if the caller should try
+ * again. */
+#define ERK_RETRIES 12 /* in a row: the step shrinks by 4^12 ~ 1.7e7 before the run fails */
+
+static int retry_shorter(Stepper *s, int flag, double t, double t_stop) {
+    if (is_cvode(s) || flag != ARK_UNREC_RHSFUNC_ERR || !s->recoverable ||
+        s->retries >= ERK_RETRIES)
+        return -1;
+    sunrealtype h = 0.0;
+    if (ERKStepGetCurrentStep(s->mem, &h) != ARK_SUCCESS || !(h > 0.0)) return -1;
+    s->retries++;
+    s->recoverable = 0;
+    s->message[0] = '\0';
+    int rc = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
+    if (rc == ARK_SUCCESS) rc = ERKStepSetInterpolantDegree(s->mem, 3);
+    if (rc == ARK_SUCCESS) rc = ERKStepSetInitStep(s->mem, 0.25 * h);
+    if (rc == ARK_SUCCESS) rc = ERKStepSetStopTime(s->mem, t_stop);
+    return rc;
 }
 
 /* Tell on_step about an internal step that ended after t_done (if one did). */
@@ -396,9 +463,17 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
             s->t = *t_reached = t_end;
             return STEPPER_REACHED;
         }
+        s->recoverable = 0;
         if (is_cvode(s)) flag = CVode(s->mem, t_stop, s->y, &t, one_step ? CV_ONE_STEP : CV_NORMAL);
         else flag = ERKStepEvolve(s->mem, t_stop, s->y, &t, one_step ? ARK_ONE_STEP : ARK_NORMAL);
-        if (flag < 0) break;
+        if (flag < 0) {
+            if (one_step && retry_shorter(s, flag, t, t_stop) == 0) {
+                flag = 0;
+                continue;
+            }
+            break;
+        }
+        s->retries = 0;
         s->t = t;
         if (one_step && report_step(s, t) != STEPPER_CB_OK) {
             *t_reached = t;

@@ -57,6 +57,9 @@ typedef struct {
     int n_vector;     /* the integrator's vector length, >= n (0: n). The entries from n on stay
                        * zero with unit absolute tolerance: CVODE's error norm is an RMS over the
                        * vector, so this gives the step control of a problem of that length */
+    double erk_safety; /* STEP_ERK: 0, ARKODE's default step control (PID); else an I controller
+                        * with this safety factor that adjusts h at every step (ARKODE's default
+                        * keeps h while the growth factor lies in [1, 1.5]) */
 } StepperConfig;
 
 typedef enum {
@@ -75,6 +78,8 @@ void stepper_free(Stepper *s);
 double *stepper_y(Stepper *s);
 /* (Re)start at t from stepper_y with relative tolerance rtol and absolute tolerances atol[n]. */
 int stepper_start(Stepper *s, double t, double rtol, const double *atol);
+/* The first internal step of the starts from now on (0: the integrator's own estimate). */
+void stepper_first_step(Stepper *s, double h0);
 /* Integrate to t_end (>= the current time), stepping no further than t_stop (>= t_end): with
  * t_stop > t_end stepper_y(t_end) comes from the internal step that passed it. On
  * STEPPER_ROOT, which[i] != 0 for the crossing root functions (which may be NULL).

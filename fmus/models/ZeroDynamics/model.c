@@ -147,8 +147,8 @@ static void fit_table(ZDData *d, double x_s) {
     d->table.n = 0;
     double swing = d->x0 - x_s;
     if (!(d->Omega > 0.0) || !(fabs(swing) > 1e-9)) return;
-    const double reach[3] = {2.5, 2.1, 1.6};
-    for (int i = 0; i < 3; i++) {
+    const double reach[2] = {2.1, 1.6}; /* 2.1: 99 % of the box's orbits sweep less */
+    for (int i = 0; i < 2; i++) {
         double lo = x_s - 0.05 * swing, hi = x_s + reach[i] * swing;
         if (cheb_fit(&d->table, zd_vector, d, 5, fmin(lo, hi), fmax(lo, hi)) == 0) return;
     }
@@ -327,6 +327,11 @@ static int initialize(Instance *inst, double t0, double *y0) {
     return MODEL_OK;
 }
 
+/* About the steps the 8th-order pair takes at the start (the turning point) at the study's
+ * tolerance; SUNDIALS' first-order estimate starts near 1e-13 s and needs ~15 steps to get
+ * there. A first step too long is only rejected and shortened. */
+static double first_step(Instance *inst) { return 4e-3 * inst_values(inst)[VR_T_R]; }
+
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
@@ -363,7 +368,8 @@ static double neg_abs_tau(void *ctx, double t) {
 }
 
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
-#define T_TOL 1e-12     /* s: Brent's tolerance in t */
+#define T_TOL 1e-9      /* s: Brent's tolerance in t (|tau| is flat at its maximum: 1e-9 s off it
+                         * changes |tau| by ~(1e-9 omega)^2 / 2, < 1e-12 for omega < 1e3 rad/s) */
 
 static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     ZDData *d = inst_data(inst);
@@ -404,7 +410,9 @@ static int outputs(Instance *inst, double t, const double *y) {
     ZDData *d = inst_data(inst);
     double *out = inst_out(inst);
     LinkageZD zd;
-    sweep(d, y[0]);
+    /* the margins over the x of the accepted steps and turning points only, not of this
+     * communication point (within them up to the dense output's error at a turning point):
+     * with a stop time the verdict does not depend on the communication points */
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     double r, rd;
@@ -451,6 +459,9 @@ const ModelSpec MODEL = {
 #define ZD_TABLE STEPPER_ERK_PD87
 #endif
     .erk_table = ZD_TABLE,
+    /* an I controller: over the box ~120 step attempts per design, 5 % rejected, against
+     * ~160 with ARKODE's default PID controller (safety 0.96 would reject 23 %) */
+    .erk_safety = 0.8,
     .data_size = sizeof(ZDData),
     .default_stop = LINKAGE_TASK_T_R,
     .default_step = LINKAGE_TASK_T_R / 100,
@@ -458,6 +469,7 @@ const ModelSpec MODEL = {
      * (measured against the SciPy model: tests/test_zd_box_accuracy.py) */
     .default_tolerance = 2e-10,
     .initialize = initialize,
+    .first_step = first_step,
     .retune = NULL,
     .rhs = rhs,
     .outputs = outputs,
