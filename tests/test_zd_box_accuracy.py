@@ -107,6 +107,19 @@ def test_verdicts_agree_with_the_table_and_rejections_are_few(runs):
     assert ill / (random - dyad) < 0.05
 
 
+def test_a_stage_outside_the_domain_is_retried_with_a_shorter_step(zd):
+    """A stiff design: the first step's stages (from the step the FMU takes first) reach
+    g_y = 0, which ARKODE's ERKStep would take as the end of the run; the stepper retries
+    shorter steps, and the design is rejected for what its orbit really meets: the dyad A-C-D
+    at its dead point near x = -0.0370, 30 ms later (as with SUNDIALS' own tiny first step)."""
+    params = dict(zip(NAMES, [0.04819695391716006, 0.7380007645965897, 0.011898969881486974,
+                              0.01767166266879512], strict=True))
+    with pytest.raises(FMUError) as err:
+        zd.run(params, T_R, ["J1"])
+    assert err.value.category == "deadPoint", str(err.value)
+    assert "dyad A-C-D near its dead point at x = -0.0370" in str(err.value)
+
+
 def test_border_designs_sit_at_the_margin(runs):
     border = [(row, v) for row, v, _ in runs if row["kind"] == "border" and v is not None]
     assert len(border) >= 20

@@ -152,13 +152,15 @@ def accuracy_against(
     }
 
 
-def integrators(quick: bool, cvode_fmu: Path) -> dict[str, Any]:
+def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[str, Any]:
     data = json.loads(BOX.read_text())
     rows: list[dict[str, Any]] = data["designs"]
     if quick:
         rows = [r for r in rows if r["kind"] == "random"][:50]
     random = np.array([r["kind"] == "random" for r in rows])
     builds = {"today (ERK)": fmu_path("ZeroDynamics"), "previous (CVODE Adams)": cvode_fmu}
+    if issue_fmu:
+        builds[bench_pareto.ISSUE_LABEL] = issue_fmu
     dirs = {k: extracted(p).unzip_dir for k, p in builds.items()}
     today_fmu = extracted(builds["today (ERK)"])
     default = [[today_fmu.parameters[n] for n in NAMES]]  # the model description's starts
@@ -194,32 +196,53 @@ def integrators(quick: bool, cvode_fmu: Path) -> dict[str, Any]:
             "accepted_without_reference": int(np.sum(accepted & ~has_ref)),
             **accuracy_against(rows, values, both),
         }
-    same = np.array_equal(*(box[k][2] for k in dirs), equal_nan=True)
+    same = np.array_equal(box["today (ERK)"][2], box["previous (CVODE Adams)"][2], equal_nan=True)
     if same:  # two builds with bitwise the same costs: the variant is not the other integrator
         print("WARNING: both builds give bitwise the same outputs: is ZD_METHOD still honoured?")
-    t, p = per_build["today (ERK)"], per_build["previous (CVODE Adams)"]
-    ratios = {
-        "default": p["default_design_s"] / t["default_design_s"],
-        "random_median": p["random_median_s"] / t["random_median_s"],
-        "random_p90": p["random_p90_s"] / t["random_p90_s"],
+    t = per_build["today (ERK)"]
+    keys = {"default": "default_design_s", "random_median": "random_median_s",
+            "random_p90": "random_p90_s"}  # fmt: skip
+    ratios = {  # per other build: its time / today's
+        name: {k: b[key] / t[key] for k, key in keys.items()}
+        for name, b in per_build.items()
+        if name != "today (ERK)"
     }
+    # the targets' "today's path": the FMU as the issue found it, else the CVODE variant
+    against = bench_pareto.ISSUE_LABEL if issue_fmu else "previous (CVODE Adams)"
 
-    print(f"{'per design, us':30s} {'today':>9s} {'previous':>9s} {'ratio':>6s}")
-    for label, key, rkey in (
-        ("default design", "default_design_s", "default"),
-        ("random: median", "random_median_s", "random_median"),
-        ("random: 90th percentile", "random_p90_s", "random_p90"),
+    others = [n for n in per_build if n != "today (ERK)"]
+    print(
+        f"{'per design, us':26s} {'today':>8s} "
+        + " ".join(f"{bench_pareto.short(n):>9s} ratio" for n in others)
+    )
+    for label, rkey in (
+        ("default design", "default"),
+        ("random: median", "random_median"),
+        ("random: 90th percentile", "random_p90"),
     ):
-        print(f"{label:30s} {1e6 * t[key]:9.1f} {1e6 * p[key]:9.1f} {ratios[rkey]:6.2f}")
+        cells = " ".join(
+            f"{1e6 * per_build[n][keys[rkey]]:9.1f} {ratios[n][rkey]:5.2f}" for n in others
+        )
+        print(f"{label:26s} {1e6 * t[keys[rkey]]:8.1f} {cells}")
+    print(
+        f"(previous: today's sources with CVODE Adams; {bench_pareto.ISSUE_LABEL}: the FMU as "
+        "the speed issue found it)"
+        if issue_fmu
+        else "(previous: today's sources with CVODE Adams)"
+    )
+    who = bench_pareto.short(against)
     for label, key, value in (
         ("today at the default design", "default_design_us", 1e6 * t["default_design_s"]),
         ("today, random median", "random_median_us", 1e6 * t["random_median_s"]),
-        ("previous/today, default", "ratio_default", ratios["default"]),
-        ("previous/today, random median", "ratio_random_median", ratios["random_median"]),
+        (f"{who}/today, default", "ratio_default", ratios[against]["default"]),
+        (f"{who}/today, random median", "ratio_random_median", ratios[against]["random_median"]),
     ):
         print(f"  {label:30s} {value:8.2f}  {verdict(key, value)}")
     print(
-        f"worst relative error vs SciPy (rtol 1e-12) over the {int(both.sum())} designs both "
+        f"worst relative error vs SciPy (rtol 1e-12) over the {int(both.sum())} designs every "
+        "build accepts (the issue's FMU has no tau_peak):"
+        if issue_fmu
+        else f"worst relative error vs SciPy (rtol 1e-12) over the {int(both.sum())} designs both "
         "accept:"
     )
     print(f"{'':24s} " + " ".join(f"{n:>9s}" for n in COMPARED) + "  within test bounds")
@@ -241,7 +264,9 @@ def integrators(quick: bool, cvode_fmu: Path) -> dict[str, Any]:
         "designs_compared": int(both.sum()),
         "bitwise_same_outputs": bool(same),
         "builds": per_build,
-        "ratio_previous_vs_today": ratios,
+        "ratio_previous_vs_today": ratios["previous (CVODE Adams)"],
+        "ratios_vs_today": ratios,
+        "targets_against": against,
     }
 
 
@@ -409,9 +434,10 @@ def main(argv: Sequence[str] | None = None) -> None:
     args = parser.parse_args(argv)
     started = time.perf_counter()
     cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
+    issue_fmu = bench_pareto.issue_variant()  # built once from git, None without the history
 
     result: dict[str, Any] = {"quick": args.quick}
-    result["integrators"] = integrators(args.quick, cvode_fmu)
+    result["integrators"] = integrators(args.quick, cvode_fmu, issue_fmu)
     print("\n2. NSGA-II alone on the fork pool of 2, today vs previous ...", end="", flush=True)
     nsga2 = bench_pareto.compare(20 if args.quick else bench_pareto.N_GEN)
     result["nsga2"] = nsga2
@@ -422,17 +448,16 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     i = result["integrators"]
     t = i["builds"]["today (ERK)"]
+    base = i["ratios_vs_today"][i["targets_against"]]
+    who = bench_pareto.short(i["targets_against"])
     lines = [
         ("today, default design [us]", 1e6 * t["default_design_s"], "default_design_us"),
         ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
-        ("previous/today, default", i["ratio_previous_vs_today"]["default"], "ratio_default"),
-        (
-            "previous/today, random median",
-            i["ratio_previous_vs_today"]["random_median"],
-            "ratio_random_median",
-        ),
-        ("NSGA-II previous/today (pool)", nsga2["ratio_cvode_vs_today_pool"], "nsga2_ratio"),
-    ]
+        (f"{who}/today, default", base["default"], "ratio_default"),
+        (f"{who}/today, random median", base["random_median"], "ratio_random_median"),
+        (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
+         nsga2["target_ratio_value"], "nsga2_ratio"),
+    ]  # fmt: skip
     if "study" in result:
         s = result["study"]
         lines += [

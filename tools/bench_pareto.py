@@ -1,14 +1,17 @@
 """The Pareto study's NSGA-II alone, end to end, with today's ZeroDynamics FMU (ARKODE ERK,
-Prince-Dormand 8(7)) and with the previous integrator's (CVODE Adams, built here into
-build/bench/cvode with -DZD_METHOD=STEP_CVODE_ADAMS, everything else equal).
+Prince-Dormand 8(7)), with the previous integrator's (CVODE Adams, built here into
+build/bench/cvode with -DZD_METHOD=STEP_CVODE_ADAMS, everything else equal), and with the
+FMU as the speed issue found it (commit ISSUE_REV: CVODE Adams, the mechanism evaluated in
+every right-hand side; built from git into build/bench/issue-<rev>, skipped without the
+history).
 
 The run is configs/pareto.toml with termination n_gen = 200 (population 100: 20 000
 evaluations) and no refinement rounds. For each way: the wall time of the whole run (the
 pool's start, NSGA-II, the archive, the hypervolume), the evaluations per second of the run
 and of the evaluations alone. Today's FMU runs serially and on the fork pool of 2 workers,
-whose fronts must be identical (a benchmark of a wrong answer is worthless); the CVODE
-variant runs on the pool. Target: the CVODE variant's pool run >= 2x today's. Optionally
-(--dask) today's FMU on a Dask LocalCluster of 2 workers too.
+whose fronts must be identical (a benchmark of a wrong answer is worthless); the other two
+run on the pool. Target: the issue's FMU's pool run >= 2x today's (the CVODE variant's when
+that build is not there). Optionally (--dask) today's FMU on a Dask LocalCluster too.
 
   .venv/bin/python tools/bench_pareto.py [--n-gen N] [--no-serial] [--dask]
 
@@ -24,6 +27,8 @@ import os
 import shutil
 import subprocess
 import sys
+import tarfile
+import tempfile
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -45,9 +50,18 @@ from pipeline.studies import pareto  # noqa: E402
 
 N_GEN = 200
 WORKERS = 2
-TARGET_RATIO = 2.0  # CVODE variant / today, pool of 2, whole run
+TARGET_RATIO = 2.0  # the issue's FMU / today, pool of 2, whole run
 VARIANT_DIR = ROOT / "build" / "bench" / "cvode"
 VARIANT_CFLAGS = "-O2 -DZD_METHOD=STEP_CVODE_ADAMS"
+# "today's path" of the speed targets: the last commit before the ERK work (d0c759e's parent)
+ISSUE_REV = "571408f324850caf6b08aba02496eaed9f5260a7"
+ISSUE_DIR = ROOT / "build" / "bench" / f"issue-{ISSUE_REV[:7]}"
+ISSUE_LABEL = f"at the issue ({ISSUE_REV[:7]})"
+
+
+def short(label: str) -> str:
+    """A build's label in one word: today, previous, issue."""
+    return "issue" if label == ISSUE_LABEL else label.split()[0]
 
 
 def cvode_variant() -> Path:
@@ -61,7 +75,7 @@ def cvode_variant() -> Path:
     sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
     # CFLAGS from the environment: on make's command line it would replace the Makefile's
     # `CFLAGS += -std=c11 -Wall ... -fPIC` instead of being appended to
-    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    env = make_env()
     env["CFLAGS"] = VARIANT_CFLAGS
     cmd = [
         shutil.which("make") or "make",
@@ -82,6 +96,54 @@ def cvode_variant() -> Path:
             f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
         )
     stamp.write_text(VARIANT_CFLAGS)
+    return fmu
+
+
+def make_env() -> dict[str, str]:
+    """The environment for a nested make (no inherited make flags or CFLAGS)."""
+    return {
+        k: v
+        for k, v in os.environ.items()
+        if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "CFLAGS")
+    }
+
+
+def issue_variant() -> Path | None:
+    """The ZeroDynamics FMU built from ISSUE_REV's fmus/ (git archive, then its own Makefile,
+    Linux only), kept in ISSUE_DIR; None, with the reason printed, where this checkout has
+    no such commit (a source tarball, a shallow clone)."""
+    fmu = ISSUE_DIR / "out" / "fmi2" / "ZeroDynamics.fmu"
+    if fmu.is_file():
+        return fmu
+    git = shutil.which("git")
+    has = git and subprocess.run(
+        [git, "-C", str(ROOT), "cat-file", "-e", f"{ISSUE_REV}^{{commit}}"], capture_output=True
+    )
+    if not git or not has or has.returncode != 0:
+        print(f"(no build at the issue: commit {ISSUE_REV[:7]} is not in this checkout)")
+        return None
+    shutil.rmtree(ISSUE_DIR, ignore_errors=True)
+    src = ISSUE_DIR / "src"
+    src.mkdir(parents=True)
+    with tempfile.TemporaryFile() as tar:
+        subprocess.run(
+            [git, "-C", str(ROOT), "archive", ISSUE_REV, "fmus", "tools"], stdout=tar, check=True
+        )
+        tar.seek(0)
+        with tarfile.open(fileobj=tar) as t:
+            t.extractall(src, filter="data")
+    sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
+    cmd = [
+        shutil.which("make") or "make", "-s", "-C", str(src / "fmus"),
+        f"PYTHON={sys.executable}", f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0",
+        f"OUT={ISSUE_DIR / 'out'}", str(fmu),
+    ]  # fmt: skip
+    done = subprocess.run(cmd, env=make_env(), capture_output=True, text=True)
+    if done.returncode != 0:
+        raise SystemExit(
+            f"building the FMU of {ISSUE_REV[:7]} failed:\n  {' '.join(cmd)}\n"
+            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
     return fmu
 
 
@@ -162,9 +224,9 @@ def one_run(config: dict[str, Any], workers: int, backend: Backend | None = None
 
 
 def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> dict[str, Any]:
-    """Today's FMU (serial, pool, optionally Dask) and the CVODE variant (pool); prints a
-    table and returns the numbers."""
-    today_fmu, cvode_fmu = fmu_path("ZeroDynamics"), cvode_variant()
+    """Today's FMU (serial, pool, optionally Dask), the CVODE variant and the issue's FMU
+    (pool); prints a table and returns the numbers."""
+    today_fmu, cvode_fmu, issue_fmu = fmu_path("ZeroDynamics"), cvode_variant(), issue_variant()
     config = study_config(n_gen, today_fmu)
     s = config["nsga2"]
     print(
@@ -183,11 +245,17 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
         finally:
             backend.close()
     runs["cvode pool"] = one_run(study_config(n_gen, cvode_fmu), WORKERS)
+    if issue_fmu:
+        issue_config = study_config(n_gen, issue_fmu)
+        issue_config["front"]["columns"] = []  # its own outputs (it has no tau_peak, margins)
+        runs["issue pool"] = one_run(issue_config, WORKERS)
 
     today = [r for k, r in runs.items() if k.startswith("today")]
     same = all(np.array_equal(r["front"], today[0]["front"], equal_nan=True) for r in today)
     ratio = runs["cvode pool"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
     eval_ratio = runs["cvode pool"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+    base = "issue pool" if issue_fmu else "cvode pool"  # what the target is measured against
+    target = runs[base]["wall_time_s"] / runs["today pool"]["wall_time_s"]
 
     print(
         f"{'way':13s} {'evals':>6s} {'wall s':>7s} {'evals/s':>8s} {'eval-only/s':>11s} "
@@ -205,8 +273,10 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
         "runs": {k: {n: v for n, v in r.items() if n != "front"} for k, r in runs.items()},
         "ratio_cvode_vs_today_pool": ratio,
         "ratio_cvode_vs_today_pool_evaluations": eval_ratio,
+        "target_against": ISSUE_LABEL if issue_fmu else "previous (CVODE Adams)",
+        "target_ratio_value": target,
         "target_ratio": f">= {TARGET_RATIO:g}",
-        "target_met": bool(ratio >= TARGET_RATIO),
+        "target_met": bool(target >= TARGET_RATIO),
         "identical_fronts_today": bool(same),
     }
     if serial:
@@ -220,16 +290,28 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
             f"pool of {WORKERS} vs serial (today): {result['speedup_pool_vs_serial']:.2f}x the "
             f"run, {result['speedup_pool_vs_serial_evaluations']:.2f}x the evaluations alone"
         )
+    if issue_fmu:
+        r = runs["issue pool"]
+        result["ratio_issue_vs_today_pool"] = target
+        result["ratio_issue_vs_today_pool_evaluations"] = (
+            r["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+        )
+        print(
+            f"{ISSUE_LABEL} / today, pool of {WORKERS}: {target:.2f}x the run "
+            f"({result['ratio_issue_vs_today_pool_evaluations']:.2f}x the evaluations alone)"
+        )
     print(
         f"previous (CVODE) / today (ERK), pool of {WORKERS}: {ratio:.2f}x the run "
-        f"({eval_ratio:.2f}x the evaluations alone), target >= {TARGET_RATIO:g}x: "
-        f"{'PASS' if ratio >= TARGET_RATIO else 'MISS'}; identical fronts of today's FMU "
-        f"across {', '.join(k.split()[1] for k in runs if k.startswith('today'))}: {same}"
+        f"({eval_ratio:.2f}x the evaluations alone); target >= {TARGET_RATIO:g}x against "
+        f"{result['target_against']}: {'PASS' if target >= TARGET_RATIO else 'MISS'}; "
+        "identical fronts of today's FMU across "
+        f"{', '.join(k.split()[1] for k in runs if k.startswith('today'))}: {same}"
     )
-    result["provenance"] = provenance(
-        config,
-        {"ZeroDynamics": extracted(today_fmu), "ZeroDynamics (CVODE Adams)": extracted(cvode_fmu)},
-    )
+    fmus = {"ZeroDynamics": extracted(today_fmu)}
+    fmus["ZeroDynamics (CVODE Adams)"] = extracted(cvode_fmu)
+    if issue_fmu:
+        fmus[f"ZeroDynamics {ISSUE_LABEL}"] = extracted(issue_fmu)
+    result["provenance"] = provenance(config, fmus)
     return result
 
 

@@ -38,7 +38,7 @@ static void eval_all(const ChebTable *t, double u, double *out) {
 void cheb_eval(const ChebTable *t, double x, double *out) { eval_all(t, (x - t->mid) * t->inv_half, out); }
 
 int cheb_fit(ChebTable *t, VectorFn f, void *ctx, int n, double a, double b) {
-    double values[N + 1][CHEB_MAX_FUNCS], cosines[2 * N];
+    double values[N + 1][CHEB_MAX_FUNCS] = {{0.0}}, cosines[2 * N]; /* slots from n on stay 0 */
     t->n = 0;
     t->max_error = INFINITY;
     if (n < 1 || n > CHEB_MAX_FUNCS || !(b > a)) return -1;
@@ -54,15 +54,13 @@ int cheb_fit(ChebTable *t, VectorFn f, void *ctx, int n, double a, double b) {
     }
     /* coefficients of the interpolant (a discrete cosine transform), end terms halved */
     for (int j = 0; j <= N; j++) {
-        for (int i = n; i < CHEB_MAX_FUNCS; i++) t->coef[j][i] = 0.0;
-        for (int i = 0; i < n; i++) {
-            double s = 0.0;
-            for (int k = 0; k <= N; k++) {
-                double w = (k == 0 || k == N) ? 0.5 : 1.0;
-                s += w * values[k][i] * cosines[(j * k) % (2 * N)];
-            }
-            t->coef[j][i] = s * (2.0 / N) * ((j == 0 || j == N) ? 0.5 : 1.0);
+        double sums[CHEB_MAX_FUNCS] = {0.0};
+        for (int k = 0; k <= N; k++) { /* all functions at once: one cosine per (j, k) */
+            const double w = (k == 0 || k == N) ? 0.5 : 1.0, c = cosines[(j * k) % (2 * N)];
+            for (int i = 0; i < CHEB_MAX_FUNCS; i++) sums[i] += w * values[k][i] * c;
         }
+        for (int i = 0; i < CHEB_MAX_FUNCS; i++)
+            t->coef[j][i] = i < n ? sums[i] * (2.0 / N) * ((j == 0 || j == N) ? 0.5 : 1.0) : 0.0;
     }
     t->n = n;
     /* check: the tail of the series, and the values halfway between nodes near both ends

@@ -172,7 +172,9 @@ static double f_dyad(void *ctx, double x) { return dyad_at(ctx, x); }
 
 #define GRID_DX 1e-3   /* grid spacing before refinement (alpha varies on a scale of mm) */
 #define GRID_MAX 64
-#define X_TOL 1e-12    /* m: Brent's tolerance in x */
+#define X_TOL 1e-9     /* m: Brent's tolerance in x (1e-6 of the stroke: at an interior minimum the
+                        * value is off by ~1e-12 relative; at an end of the interval it is the
+                        * grid's exact value) */
 
 /* The smallest f on [a, b]: the best of a grid, refined by Brent in its two cells. */
 static double grid_min(ScalarFn f, void *ctx, const double *xs, const double *fs, int m,
@@ -368,8 +370,9 @@ static double neg_abs_tau(void *ctx, double t) {
 }
 
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
-#define T_TOL 1e-9      /* s: Brent's tolerance in t (|tau| is flat at its maximum: 1e-9 s off it
-                         * changes |tau| by ~(1e-9 omega)^2 / 2, < 1e-12 for omega < 1e3 rad/s) */
+#define T_TOL 1e-7      /* s: Brent's tolerance in t (|tau| is flat at an interior maximum: 1e-7 s
+                         * off it changes |tau| by ~(1e-7 omega)^2 / 2, < 1e-8 for omega < 1e3
+                         * rad/s; a maximum at a step's end is that end's value, exact) */
 
 static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     ZDData *d = inst_data(inst);
