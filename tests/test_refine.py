@@ -135,9 +135,7 @@ def _state_after(rounds: dict, evaluations: int):
     """What budgeted_inside reads of a study's state."""
     from types import SimpleNamespace
 
-    return SimpleNamespace(
-        refine_summary=rounds, counts=SimpleNamespace(evaluations=evaluations)
-    )
+    return SimpleNamespace(refine_summary=rounds, counts=SimpleNamespace(evaluations=evaluations))
 
 
 def test_the_evaluation_budget_trims_the_last_round_and_then_stops():

@@ -112,8 +112,13 @@ def test_a_stage_outside_the_domain_is_retried_with_a_shorter_step(zd):
     g_y = 0, which ARKODE's ERKStep would take as the end of the run; the stepper retries
     shorter steps, and the design is rejected for what its orbit really meets: the dyad A-C-D
     at its dead point near x = -0.0370, 30 ms later (as with SUNDIALS' own tiny first step)."""
-    params = dict(zip(NAMES, [0.04819695391716006, 0.7380007645965897, 0.011898969881486974,
-                              0.01767166266879512], strict=True))
+    params = dict(
+        zip(
+            NAMES,
+            [0.04819695391716006, 0.7380007645965897, 0.011898969881486974, 0.01767166266879512],
+            strict=True,
+        )
+    )
     with pytest.raises(FMUError) as err:
         zd.run(params, T_R, ["J1"])
     assert err.value.category == "deadPoint", str(err.value)

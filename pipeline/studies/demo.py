@@ -41,9 +41,12 @@ def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA)
     run = StudyRun("demo", config, resume)
     design = config["design"]
-    with run.phase("orbit"), Evaluator(
-        fmu_path("ZeroDynamics"), list(design), tolerance=config["simulation"]["tolerance"]
-    ) as ev:
+    with (
+        run.phase("orbit"),
+        Evaluator(
+            fmu_path("ZeroDynamics"), list(design), tolerance=config["simulation"]["tolerance"]
+        ) as ev,
+    ):
         run.uses("ZeroDynamics", ev.fmu)
         result = ev(design)
         if not result.feasible:
