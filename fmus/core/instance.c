@@ -300,6 +300,7 @@ static int stepper_restart(Instance *inst, double t) {
 }
 
 int inst_dense(Instance *inst, double t, double *y) { return stepper_dky(inst->stepper, t, 0, y); }
+int inst_state_at(Instance *inst, double t, double *y) { return stepper_state_at(inst->stepper, t, y); }
 
 /* ---------------------------------------------------------------- life cycle */
 

@@ -134,5 +134,7 @@ int inst_fail_as(Instance *inst, int category, const char *fmt, ...)
 int inst_check(Instance *inst, int ok, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
 /* The solution at t within the last internal step (from on_step); 0 on success. */
 int inst_dense(Instance *inst, double t, double *y);
+/* The state at t within that step as accurate as the steps (one more step of the method). */
+int inst_state_at(Instance *inst, double t, double *y);
 
 #endif

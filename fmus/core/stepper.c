@@ -365,6 +365,8 @@ static int retry_shorter(Stepper *s, int flag, double t, double t_stop) {
     return rc;
 }
 
+int stepper_state_at(Stepper *s, double t, double *y) { return output_at(s, t, y); }
+
 /* Tell on_step about an internal step that ended after t_done (if one did). */
 static int report_step(Stepper *s, double t_returned) {
     double t_cur = internal_time(s);

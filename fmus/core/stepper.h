@@ -92,6 +92,10 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
 void stepper_limit(Stepper *s, long max_rhs);
 /* The k-th derivative of the dense output at t within the last internal step. */
 int stepper_dky(Stepper *s, double t, int k, double *out);
+/* The state at t within the last internal step, as accurate as the internal steps (ERK: one
+ * step of the same method from the step's start, on a second memory; CVODE: its dense
+ * output); 0 on success. The right-hand side is evaluated on the way. */
+int stepper_state_at(Stepper *s, double t, double *y);
 /* Why the last call failed ("" if it did not), whether a work limit was the cause (0, or
  * which: right-hand-side evaluations or internal steps), and the integrator's flag (< 0 for
  * a failure: CV_* or ARK_*). */

@@ -114,6 +114,7 @@ typedef struct {
     double x_lo, x_hi;        /* the x the orbit has swept so far */
     Extremes ext;             /* exact margins over [ext.lo, ext.hi] (lazily extended) */
     double tau_peak;          /* max |tau| over the accepted steps so far */
+    double tau_last;          /* |tau| at the end of the last accepted step */
     ChebTable table;          /* alpha, beta, gamma, tau_a, tau_b over the expected stroke */
     /* stage samples since the last accepted step: they say which steps to look at */
     double stage_tau_max, stage_alpha_min, stage_alpha_max;
@@ -317,7 +318,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
                          "the domain N: %s", y0[0], d->ry, lk_status_text(st));
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
     d->stage_alpha_max = fabs(zd.alpha);
-    d->tau_peak = fabs(tau_of(&zd, 0.0));
+    d->tau_peak = d->tau_last = fabs(tau_of(&zd, 0.0));
     d->x_lo = d->x_hi = y0[0];
     d->ext.lo = 1.0, d->ext.hi = 0.0; /* empty */
     reset_stage_samples(d);
@@ -370,6 +371,7 @@ static double neg_abs_tau(void *ctx, double t) {
 }
 
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
+#define DENSE_REL_ERROR 1e-5 /* bound on the cubic dense output's relative error in |tau| */
 #define T_TOL 1e-7      /* s: Brent's tolerance in t (|tau| is flat at an interior maximum: 1e-7 s
                          * off it changes |tau| by ~(1e-7 omega)^2 / 2, < 1e-8 for omega < 1e3
                          * rad/s; a maximum at a step's end is that end's value, exact) */
@@ -385,13 +387,24 @@ static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     }
     LinkageZD zd;
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
-    d->tau_peak = fmax(d->tau_peak, fabs(tau_of(&zd, y[1])));
+    const double tau_end = fabs(tau_of(&zd, y[1]));
+    d->tau_peak = fmax(d->tau_peak, tau_end);
     if (d->stage_tau_max >= TAU_REFINE * d->tau_peak) {
         DenseCtx ctx = {inst, d};
-        double f;
-        minimize1d(neg_abs_tau, &ctx, t_prev, t, T_TOL, 60, &f);
+        double f, ts = minimize1d(neg_abs_tau, &ctx, t_prev, t, T_TOL, 60, &f);
+        /* an interior maximum above both ends that may be the peak: the cubic dense output
+         * locates it, and its value comes from the state there as accurate as the steps
+         * (|tau| is flat at a maximum, so the location's error hardly matters; the dense
+         * output's error in the value would: up to ~1e-6 on long steps) */
+        double ye[4];
+        LinkageZD ze;
+        if (-f > fmax(d->tau_last, tau_end) && -f > (1.0 - DENSE_REL_ERROR) * d->tau_peak &&
+            inst_state_at(inst, ts, ye) == 0 &&
+            !LINKAGE_NO_POSE(zd_terms(d, ye[0], &ze)) && ze.alpha != 0.0)
+            f = -fabs(tau_of(&ze, ye[1]));
         d->tau_peak = fmax(d->tau_peak, -f);
     }
+    d->tau_last = tau_end;
     reset_stage_samples(d);
     return MODEL_OK;
 }
