@@ -18,8 +18,9 @@ that makes of the Pareto study.
 
   .venv/bin/python tools/bench.py [--quick]
 
---quick: 50 random designs, NSGA-II 100 x 20, no study, fewer repeats: a smoke test. Medians
-of repeated runs on a shared machine: compare the ratios. Results go to
+--quick: 50 random designs, NSGA-II 100 x 20, no study, fewer repeats: a smoke test. Per
+design the median of repeats, the least over rounds that alternate the builds (a shared
+machine's load only adds time): compare the ratios. Results go to
 results/bench/bench.json (and results/bench/pareto.json).
 """
 
@@ -108,9 +109,9 @@ def zd_designs(
 def timed_rounds(
     dirs: Mapping[str, Path], designs: Sequence[Sequence[float]], repeats: int, rounds: int
 ) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """Per build: the median over rounds of each design's median time, the status and
+    """Per build: the least over rounds of each design's median time, the status and
     outputs. The builds alternate round by round, so a burst of load on the shared machine
-    falls on both."""
+    falls on both; load only adds time, so the least round is the one it disturbed least."""
     times: dict[str, list[np.ndarray]] = {k: [] for k in dirs}
     first: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for _ in range(rounds):
@@ -124,7 +125,7 @@ def timed_rounds(
                 and np.array_equal(first[name][1], values, equal_nan=True)
             ):
                 raise RuntimeError(f"{name}: the same designs gave other outputs in another round")
-    return {k: (np.median(np.array(times[k]), axis=0), *first[k]) for k in dirs}
+    return {k: (np.min(np.array(times[k]), axis=0), *first[k]) for k in dirs}
 
 
 def accuracy_against(
@@ -259,7 +260,7 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
         "tolerance": TOLERANCE,
         "default_design": dict(zip(NAMES, default[0], strict=True)),
         "repeats": {"default": [rounds, repeats], "box": [3, 5]},
-        "timing": "per design: median over rounds of the driver's median over repeats",
+        "timing": "per design: least over rounds of the driver's median over repeats",
         "accuracy_reference": data["reference"],
         "designs_compared": int(both.sum()),
         "bitwise_same_outputs": bool(same),

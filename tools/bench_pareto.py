@@ -10,7 +10,8 @@ evaluations) and no refinement rounds. For each way: the wall time of the whole 
 pool's start, NSGA-II, the archive, the hypervolume), the evaluations per second of the run
 and of the evaluations alone. Today's FMU runs serially and on the fork pool of 2 workers,
 whose fronts must be identical (a benchmark of a wrong answer is worthless); the other two
-run on the pool. Target: the issue's FMU's pool run >= 2x today's (the CVODE variant's when
+run on the pool. The three pool runs behind the ratios run twice, each keeping its faster
+run (load on the shared machine only adds time). Target: the issue's FMU's pool run >= 2x today's (the CVODE variant's when
 that build is not there). Optionally (--dask) today's FMU on a Dask LocalCluster too.
 
   .venv/bin/python tools/bench_pareto.py [--n-gen N] [--no-serial] [--dask]
@@ -249,6 +250,15 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
         issue_config = study_config(n_gen, issue_fmu)
         issue_config["front"]["columns"] = []  # its own outputs (it has no tau_peak, margins)
         runs["issue pool"] = one_run(issue_config, WORKERS)
+    # the pool runs the ratios come from, once more in the same order: each keeps its faster
+    # run (load on the shared machine only adds time)
+    again = {"today pool": config, "cvode pool": study_config(n_gen, cvode_fmu)}
+    if issue_fmu:
+        again["issue pool"] = issue_config
+    for name, cfg in again.items():
+        second = one_run(cfg, WORKERS)
+        if second["wall_time_s"] < runs[name]["wall_time_s"]:
+            runs[name] = second
 
     today = [r for k, r in runs.items() if k.startswith("today")]
     same = all(np.array_equal(r["front"], today[0]["front"], equal_nan=True) for r in today)
