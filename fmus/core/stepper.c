@@ -111,7 +111,8 @@ static int roots_adapter(sunrealtype t, N_Vector y, sunrealtype *g, void *user) 
 
 /* z = sum c[i] X[i] for the few states of an FMU: every Runge-Kutta stage is one. The serial
  * vector's version reads and writes z once per term; this one keeps the sums in registers.
- * The same products added in the same order: the same result, bit for bit. */
+ * The same products added in the same order: the same result, bit for bit (but for the sign
+ * of a zero: 0 + -0 is +0). */
 static inline void combine(int nvec, const sunrealtype *c, N_Vector *X, sunrealtype *z, int n) {
     sunrealtype acc[8] = {0.0};
     for (int i = 0; i < nvec; i++) {

@@ -78,7 +78,8 @@ void stepper_free(Stepper *s);
 double *stepper_y(Stepper *s);
 /* (Re)start at t from stepper_y with relative tolerance rtol and absolute tolerances atol[n]. */
 int stepper_start(Stepper *s, double t, double rtol, const double *atol);
-/* The first internal step of the starts from now on (0: the integrator's own estimate). */
+/* The first internal step of the ERK starts from now on (0: the integrator's own estimate;
+ * CVODE, which starts at order 1, always sizes its own). */
 void stepper_first_step(Stepper *s, double h0);
 /* Integrate to t_end (>= the current time), stepping no further than t_stop (>= t_end): with
  * t_stop > t_end stepper_y(t_end) comes from the internal step that passed it. On

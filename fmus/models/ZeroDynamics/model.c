@@ -12,8 +12,9 @@
  * below alpha_margin_min, or its dyad_margin = min(|sin q2|, |sin q4|) below dyad_margin_min.
  * Both depend on x alone (y = r_y), so they are computed exactly over the swept interval
  * (turning points from a root function on xd, minimised by Brent's method), not sampled.
- * tau_peak = max |tau| over [0, t]: the stages flag the steps near the running maximum and
- * Brent's method refines it on the dense output of that step.
+ * tau_peak = max |tau| over [0, t]: the stages flag the steps near the running maximum,
+ * Brent's method locates it on the dense output of that step, and an interior maximum takes
+ * its value from the state there as accurate as the steps.
  *
  * Speed. alpha, beta, gamma, tau_a, tau_b are smooth functions of x alone: they are fitted once
  * per run by a Chebyshev series over the stroke the orbit is expected to sweep (checked to
