@@ -11,8 +11,9 @@ pool's start, NSGA-II, the archive, the hypervolume), the evaluations per second
 and of the evaluations alone. Today's FMU runs serially and on the fork pool of 2 workers,
 whose fronts must be identical (a benchmark of a wrong answer is worthless); the other two
 run on the pool. The three pool runs behind the ratios run twice, each keeping its faster
-run (load on the shared machine only adds time). Target: the issue's FMU's pool run >= 2x today's (the CVODE variant's when
-that build is not there). Optionally (--dask) today's FMU on a Dask LocalCluster too.
+run (load on the shared machine only adds time). Target: the issue's FMU's pool run >= 2x
+today's (the CVODE variant's when that build is not there). Optionally (--dask) today's FMU
+on a Dask LocalCluster too.
 
   .venv/bin/python tools/bench_pareto.py [--n-gen N] [--no-serial] [--dask]
 
