@@ -373,6 +373,7 @@ static double neg_abs_tau(void *ctx, double t) {
 
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
 #define DENSE_REL_ERROR 1e-5 /* bound on the cubic dense output's relative error in |tau| */
+#define ENDS_PROBE 1e-4 /* of the step: where the slope of |tau| at its ends is sampled */
 #define T_TOL 1e-7      /* s: Brent's tolerance in t (|tau| is flat at an interior maximum: 1e-7 s
                          * off it changes |tau| by ~(1e-7 omega)^2 / 2, < 1e-8 for omega < 1e3
                          * rad/s; a maximum at a step's end is that end's value, exact) */
@@ -390,8 +391,13 @@ static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     const double tau_end = fabs(tau_of(&zd, y[1]));
     d->tau_peak = fmax(d->tau_peak, tau_end);
-    if (d->stage_tau_max >= TAU_REFINE * d->tau_peak) {
-        DenseCtx ctx = {inst, d};
+    DenseCtx ctx = {inst, d};
+    /* an interior maximum only where |tau| rises into the step from both ends (the dense output
+     * has the ends' slopes exactly; on a step |tau| is smooth and has at most one turning
+     * point of each kind), else the larger end is the step's maximum */
+    const double dt = ENDS_PROBE * (t - t_prev);
+    if (d->stage_tau_max >= TAU_REFINE * d->tau_peak && -neg_abs_tau(&ctx, t_prev + dt) > d->tau_last &&
+        -neg_abs_tau(&ctx, t - dt) > tau_end) {
         double f, ts = minimize1d(neg_abs_tau, &ctx, t_prev, t, T_TOL, 60, &f);
         /* an interior maximum above both ends that may be the peak: the cubic dense output
          * locates it, and its value comes from the state there as accurate as the steps
