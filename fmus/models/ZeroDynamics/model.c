@@ -241,9 +241,12 @@ static void update_extremes(ZDData *d) {
     }
 }
 
-static void sweep(ZDData *d, double x) {
+/* Extend the swept interval to x; nonzero if x lies outside it. */
+static int sweep(ZDData *d, double x) {
+    int outside = x < d->x_lo || x > d->x_hi;
     if (x < d->x_lo) d->x_lo = x;
     if (x > d->x_hi) d->x_hi = x;
+    return outside;
 }
 
 /* The design's conditioning over the orbit so far: MODEL_ERROR naming the cause. */
@@ -381,8 +384,10 @@ static double neg_abs_tau(void *ctx, double t) {
 static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     ZDData *d = inst_data(inst);
     const double *v = inst_values(inst);
-    sweep(d, y[0]);
-    if (dyad_at(d, y[0]) < v[VR_DYAD_MARGIN_MIN] ||
+    /* the dyad at new ground only (where the orbit comes back, the exact check at the end
+     * covers it: the verdict is the same, only found later) */
+    const int new_ground = sweep(d, y[0]);
+    if ((new_ground && dyad_at(d, y[0]) < v[VR_DYAD_MARGIN_MIN]) ||
         d->stage_alpha_min < 0.5 * v[VR_ALPHA_MARGIN_MIN] * d->stage_alpha_max) {
         /* well past a margin: stop now and say exactly where (the margins are exact) */
         if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
