@@ -1,14 +1,16 @@
-"""`make bench`: what one ZeroDynamics design evaluation costs, today's integrator (ARKODE
-ERKStep, Prince-Dormand 8(7)) against the previous one (CVODE Adams: the same FMU built with
--DZD_METHOD=STEP_CVODE_ADAMS into build/bench/cvode, rebuilt by make when stale), and what
-that makes of the Pareto study.
+"""`make bench`: what one ZeroDynamics design evaluation costs, today's FMU (ARKODE ERKStep,
+Prince-Dormand 8(7)) against the FMU as the speed issue found it (commit
+bench_pareto.ISSUE_REV, built from git into build/bench/issue-<rev>; the targets' "today's
+path", skipped without that history) and against today's sources with the previous
+integrator (CVODE Adams: -DZD_METHOD=STEP_CVODE_ADAMS into build/bench/cvode, rebuilt by
+make when stale), and what that makes of the Pareto study.
 
-  1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, both
-                   builds: the FMU's default design, the 1000 random designs of
-                   tests/data/zd_box_reference.json, and both builds' worst relative errors
-                   against its SciPy references (rtol 1e-12) on the designs both accept
-  2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, both
-                   builds on the fork pool of 2 (tools/bench_pareto.py)
+  1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, every
+                   build: the FMU's default design, the 1000 random designs of
+                   tests/data/zd_box_reference.json, and each build's worst relative errors
+                   against its SciPy references (rtol 1e-12) on the designs all accept
+  2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, every
+                   build on the fork pool of 2 (tools/bench_pareto.py)
   3. study         `make pareto` as shipped (configs/pareto.toml: NSGA-II, the refinement, the
                    re-verification, the criticality, the figures) with today's FMU
   4. ways          one design four ways with today's FMU: the reused instance
