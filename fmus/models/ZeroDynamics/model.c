@@ -353,9 +353,11 @@ static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     ydot[1] = -(zd.beta * xd2 + zd.gamma) / zd.alpha;
     ydot[2] = v[VR_Q_X] * e1 * e1 + v[VR_Q_V] * e2 * e2;
     ydot[3] = tau * tau;
-    d->stage_tau_max = fmax(d->stage_tau_max, fabs(tau));
-    d->stage_alpha_min = fmin(d->stage_alpha_min, fabs(zd.alpha));
-    d->stage_alpha_max = fmax(d->stage_alpha_max, fabs(zd.alpha));
+    /* comparisons, not fmax/fmin (library calls at -O2; the values are finite here) */
+    const double at = fabs(tau), aa = fabs(zd.alpha);
+    if (at > d->stage_tau_max) d->stage_tau_max = at;
+    if (aa < d->stage_alpha_min) d->stage_alpha_min = aa;
+    if (aa > d->stage_alpha_max) d->stage_alpha_max = aa;
     return MODEL_OK;
 }
 
