@@ -155,6 +155,11 @@ def evaluate_batch(spec: EvaluatorSpec, designs: Sequence[Sequence[float]]) -> l
 PROGRESS_SLICES = 20  # progress updates of a long evaluate_on (each waits for its slowest batch)
 
 
+def batch_size(n: int, workers: int) -> int:
+    """Designs per batch: a few batches per worker balance the load; one when serial."""
+    return n if workers <= 1 else max(1, math.ceil(n / (4 * workers)))
+
+
 def evaluate_on(
     backend: Backend,
     spec: EvaluatorSpec,
@@ -171,7 +176,7 @@ def evaluate_on(
     out: list[Evaluation] = []
     with tqdm(total=len(points), desc=progress, unit="design", disable=slices == 1) as bar:
         for part in chunks(points, per_slice) if points else []:
-            size = max(1, math.ceil(len(part) / (4 * max(backend.workers, 1))))
+            size = batch_size(len(part), backend.workers)
             batches = backend.map_batches(partial(evaluate_batch, spec), chunks(part, size))
             out += [e for batch in batches for e in batch]
             bar.update(len(part))
@@ -572,13 +577,7 @@ class Evaluator:
         if not points:
             return []
         be = backend or self.backend(workers)
-        size = chunk_size or self.chunk_size
-        if size is None:  # a few chunks per worker balance the load; one chunk when serial
-            size = (
-                len(points)
-                if be.workers <= 1
-                else max(1, math.ceil(len(points) / (4 * be.workers)))
-            )
+        size = chunk_size or self.chunk_size or batch_size(len(points), be.workers)
         batches = be.map_batches(partial(evaluate_batch, self.spec), chunks(points, size))
         results = [r for batch in batches for r in batch]
         self.counts.add(results)

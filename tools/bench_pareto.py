@@ -66,54 +66,51 @@ def short(label: str) -> str:
     return "issue" if label == ISSUE_LABEL else label.split()[0]
 
 
-def cvode_variant() -> Path:
-    """The ZeroDynamics FMU with the previous integrator, (re)built by make when missing or
-    older than its sources. Objects go to OUT/obj, so the main build's are never touched."""
-    fmu = VARIANT_DIR / "fmi2" / "ZeroDynamics.fmu"
-    # make does not see a change of flags: a folder built with other ones starts over
-    stamp = VARIANT_DIR / "cflags"
-    if not stamp.is_file() or stamp.read_text() != VARIANT_CFLAGS:
-        shutil.rmtree(VARIANT_DIR, ignore_errors=True)
+def make_zd_fmu(fmus_dir: Path, out: Path, what: str, cflags: str | None = None) -> Path:
+    """out/fmi2/ZeroDynamics.fmu built by the Makefile in fmus_dir (Linux only), made when
+    missing or older than its sources; SystemExit with make's output if the build fails."""
+    fmu = out / "fmi2" / "ZeroDynamics.fmu"
     sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
-    # CFLAGS from the environment: on make's command line it would replace the Makefile's
-    # `CFLAGS += -std=c11 -Wall ... -fPIC` instead of being appended to
-    env = make_env()
-    env["CFLAGS"] = VARIANT_CFLAGS
-    cmd = [
-        shutil.which("make") or "make",
-        "-s",
-        "-C",
-        str(ROOT / "fmus"),
-        f"PYTHON={sys.executable}",  # fmpy: the build simulates the reference result
-        f"SUNDIALS_DIR={sundials}",
-        "WINDOWS=0",
-        "MACOS=0",
-        f"OUT={VARIANT_DIR}",
-        str(fmu),
-    ]
-    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(
-            f"building the CVODE variant failed:\n  CFLAGS='{VARIANT_CFLAGS}' {' '.join(cmd)}\n"
-            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
-        )
-    stamp.write_text(VARIANT_CFLAGS)
-    return fmu
-
-
-def make_env() -> dict[str, str]:
-    """The environment for a nested make (no inherited make flags or CFLAGS)."""
-    return {
+    env = {
         k: v
         for k, v in os.environ.items()
         if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "CFLAGS")
     }
+    # CFLAGS from the environment: on make's command line it would replace the Makefile's
+    # `CFLAGS += -std=c11 -Wall ... -fPIC` instead of being appended to
+    if cflags:
+        env["CFLAGS"] = cflags
+    cmd = [
+        shutil.which("make") or "make", "-s", "-C", str(fmus_dir),
+        f"PYTHON={sys.executable}",  # fmpy: the build simulates the reference result
+        f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0", f"OUT={out}", str(fmu),
+    ]  # fmt: skip
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    if done.returncode != 0:
+        flags = f"CFLAGS='{cflags}' " if cflags else ""
+        raise SystemExit(
+            f"building {what} failed:\n  {flags}{' '.join(cmd)}\n"
+            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
+        )
+    return fmu
+
+
+def cvode_variant() -> Path:
+    """The ZeroDynamics FMU with the previous integrator, (re)built by make when missing or
+    older than its sources. Objects go to OUT/obj, so the main build's are never touched."""
+    # make does not see a change of flags: a folder built with other ones starts over
+    stamp = VARIANT_DIR / "cflags"
+    if not stamp.is_file() or stamp.read_text() != VARIANT_CFLAGS:
+        shutil.rmtree(VARIANT_DIR, ignore_errors=True)
+    fmu = make_zd_fmu(ROOT / "fmus", VARIANT_DIR, "the CVODE variant", VARIANT_CFLAGS)
+    stamp.write_text(VARIANT_CFLAGS)
+    return fmu
 
 
 def issue_variant() -> Path | None:
-    """The ZeroDynamics FMU built from ISSUE_REV's fmus/ (git archive, then its own Makefile,
-    Linux only), kept in ISSUE_DIR; None, with the reason printed, where this checkout has
-    no such commit (a source tarball, a shallow clone)."""
+    """The ZeroDynamics FMU built from ISSUE_REV's fmus/ (git archive, then its own Makefile),
+    kept in ISSUE_DIR; None, with the reason printed, where this checkout has no such commit
+    (a source tarball, a shallow clone)."""
     fmu = ISSUE_DIR / "out" / "fmi2" / "ZeroDynamics.fmu"
     if fmu.is_file():
         return fmu
@@ -134,19 +131,7 @@ def issue_variant() -> Path | None:
         tar.seek(0)
         with tarfile.open(fileobj=tar) as t:
             t.extractall(src, filter="data")
-    sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
-    cmd = [
-        shutil.which("make") or "make", "-s", "-C", str(src / "fmus"),
-        f"PYTHON={sys.executable}", f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0",
-        f"OUT={ISSUE_DIR / 'out'}", str(fmu),
-    ]  # fmt: skip
-    done = subprocess.run(cmd, env=make_env(), capture_output=True, text=True)
-    if done.returncode != 0:
-        raise SystemExit(
-            f"building the FMU of {ISSUE_REV[:7]} failed:\n  {' '.join(cmd)}\n"
-            f"{done.stdout[-2000:]}{done.stderr[-2000:]}"
-        )
-    return fmu
+    return make_zd_fmu(src / "fmus", ISSUE_DIR / "out", f"the FMU of {ISSUE_REV[:7]}")
 
 
 class TimedEvaluator(Evaluator):

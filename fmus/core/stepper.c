@@ -233,14 +233,18 @@ static int set_table(const Stepper *s, void *mem) {
     return flag;
 }
 
+/* Re-initialise the ERKStep memory at (t, y) with first step h0 (ReInit resets the
+ * interpolant; the controller and the table persist). */
+static int reinit_erk(Stepper *s, double t, double h0) {
+    int flag = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
+    if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
+    if (flag == ARK_SUCCESS) flag = ERKStepSetInitStep(s->mem, h0);
+    return flag;
+}
+
 static int start_erk(Stepper *s, double t) {
     int flag;
-    if (s->initialised) {
-        flag = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
-        if (flag == ARK_SUCCESS) flag = ERKStepSetInterpolantDegree(s->mem, 3);
-        if (flag == ARK_SUCCESS) flag = ERKStepSetInitStep(s->mem, s->h0);
-        return flag;
-    }
+    if (s->initialised) return reinit_erk(s, t, s->h0);
     s->mem = ERKStepCreate(rhs_adapter, t, s->y, s->ctx);
     if (!s->mem) return -1;
     flag = ERKStepSetUserData(s->mem, s);
@@ -359,9 +363,7 @@ static int retry_shorter(Stepper *s, int flag, double t, double t_stop) {
     s->retries++;
     s->recoverable = 0;
     s->message[0] = '\0';
-    int rc = ERKStepReInit(s->mem, rhs_adapter, t, s->y);
-    if (rc == ARK_SUCCESS) rc = ERKStepSetInterpolantDegree(s->mem, 3);
-    if (rc == ARK_SUCCESS) rc = ERKStepSetInitStep(s->mem, 0.25 * h);
+    int rc = reinit_erk(s, t, 0.25 * h);
     if (rc == ARK_SUCCESS) rc = ERKStepSetStopTime(s->mem, t_stop);
     return rc;
 }
