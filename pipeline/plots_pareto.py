@@ -187,13 +187,18 @@ def hypervolume_figure(
     reference: Sequence[float],
 ) -> list[Path]:
     """Hypervolume of the front against the evaluations spent (fixed reference point), each
-    kind of phase in its own colour (NSGA-II's generations; the refinement's rounds, one
-    marker each), and the front size."""
+    kind of phase in its own colour (NSGA-II's generations; the refinement's rounds and the
+    densification's passes, one marker each), and the front size."""
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 4.5), layout="constrained")
     colors = plt.get_cmap("tab10")
     kinds = [p.split()[0] for p in phases]  # "refine 3" -> "refine"
     names = list(dict.fromkeys(kinds))
-    labels = {"NSGA-II": "NSGA-II (per generation)", "refine": "refinement (per round)"}
+    labels = {
+        "NSGA-II": "NSGA-II (per generation)",
+        "refine": "refinement (per round)",
+        "densify": "densification (per pass)",
+    }
+    markers = {"refine": "o", "densify": "s"}
     start = len(evaluations) // 10
     inset = None
     if len(evaluations) - start >= 3:  # the slow late growth, invisible at full scale
@@ -202,8 +207,7 @@ def hypervolume_figure(
         idx = np.flatnonzero(np.array(kinds) == name)
         lo = max(idx[0] - 1, 0)  # join the previous phase's last point
         sel = np.r_[lo, idx] if idx[0] > 0 else idx
-        style = {"color": colors(n), "lw": 1.6, "marker": "o" if name == "refine" else None,
-                 "ms": 3}  # fmt: skip
+        style = {"color": colors(n), "lw": 1.6, "marker": markers.get(name), "ms": 3}
         ax.plot(evaluations[sel], hypervolume[sel], label=labels.get(name, name), **style)
         ax2.plot(evaluations[sel], front_size[sel], label=labels.get(name, name), **style)
         if inset is not None:

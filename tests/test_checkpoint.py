@@ -365,7 +365,7 @@ def test_a_bad_file_is_a_clear_error_and_runs_no_code(saved, tmp_path, spoil, me
         ),
         (
             lambda m: m["identity"].update({"Pareto state version": "2"}),
-            "different Pareto state version: 2 in the checkpoint, 4 for this run",
+            "different Pareto state version: 2 in the checkpoint, 5 for this run",
         ),
     ],
     ids=["format", "format-version", "fmu", "pymoo", "state-version"],

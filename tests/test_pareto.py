@@ -1,14 +1,15 @@
-"""The Pareto study (NSGA-II then local refinement, over accuracy, energy, mass) on a
-reduced config: the front is nondominated and reproducible through the FMU, re-verified at a
-tighter tolerance and carrying each design's Pareto criticality, the hypervolume never
-decreases through both phases, a run resumed in either phase ends with the same front, a Dask
+"""The Pareto study (NSGA-II, local refinement, densification, over accuracy, energy, mass)
+on a reduced config: the front is nondominated and reproducible through the FMU, re-verified
+at a tighter tolerance and carrying each design's Pareto criticality, the hypervolume never
+decreases through the phases, a run resumed in any phase ends with the same front, a Dask
 LocalCluster gives the same front as the local pool, config errors name their key, and a
 reduced run already reaches the J2 design's region.
 
 The reduced run: population 60, 30 generations (1800 evaluations), then 2 refinement rounds
-of 10 inner weights, seed 1, the default config otherwise. The default run (100 x 40 and 12
-rounds within 60 000 evaluations) is `make pareto`; tests/test_pareto_reference.py holds it
-to the best-known front.
+of 10 inner weights and 2 densification passes of 500 designs, seed 1, the default
+config otherwise. The default run (100 x 40, 12 rounds of 40 inner weights, 3 passes up to
+60 000 evaluations) is `make pareto`; tests/test_pareto_reference.py holds it to the best-known
+front.
 """
 
 from __future__ import annotations
@@ -38,7 +39,8 @@ OBJ = ["accuracy", "energy", "mass"]
 OUTPUTS = ["J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
 COLUMNS = [*NAMES, *OBJ, *OUTPUTS, "estimated_error", "criticality"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
-POP, GENS, ROUNDS = 60, 30, 2
+POP, GENS, ROUNDS, PASSES = 60, 30, 2, 2
+DENSIFY = 1000  # designs the reduced study's densification passes evaluate
 TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
 NSGA_EVALS = POP * GENS
 # what the reduced run reaches of the J2 design: a front design within this relative margin
@@ -52,13 +54,18 @@ def write_config(path: Path, config: dict) -> Path:
 
 def reduced(out: Path, **tables) -> dict:
     """The default config, reduced: population POP, GENS generations, checkpoint every 4,
-    ROUNDS refinement rounds of 10 inner weights and 6 SLSQP iterations."""
+    ROUNDS refinement rounds of 10 inner weights and 6 SLSQP iterations without a budget,
+    PASSES densification passes of DENSIFY designs in all."""
     config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
     config.update(output=str(out), progress=False, workers=2)
     config["nsga2"]["pop_size"] = POP
     config["termination"]["n_gen"] = GENS
     config["checkpoint"]["every"] = 4
-    config["refine"].update(rounds=ROUNDS, inside=10, maxiter=6, max_evals_per_solve=60)
+    # no study budget: the passes then evaluate densify.evaluations designs
+    config["refine"].update(
+        rounds=ROUNDS, inside=10, maxiter=6, max_evals_per_solve=60, max_evaluations=0
+    )
+    config["densify"].update(passes=PASSES, evaluations=DENSIFY)
     for table, values in tables.items():
         if isinstance(values, dict):
             config[table] = {**config.get(table, {}), **values}
@@ -180,13 +187,25 @@ def test_hypervolume_never_decreases_and_matches_an_independent_count(local_run)
     s, front = local_run["summary"], local_run["front"]
     hv = np.array(s["hypervolume"]["history"])
     phases = s["hypervolume"]["phase_history"]
-    assert phases == ["NSGA-II"] * GENS + [f"refine {r + 1}" for r in range(ROUNDS)]
+    assert phases == (
+        ["NSGA-II"] * GENS
+        + [f"refine {r + 1}" for r in range(ROUNDS)]
+        + [f"densify {p + 1}" for p in range(PASSES)]
+    )
     assert np.all(np.diff(hv) >= 0.0)
     assert hv[-1] > 1.5 * hv[0] > 0
-    assert hv[-1] > hv[GENS - 1]  # the refinement adds to what NSGA-II found
+    assert hv[GENS + ROUNDS - 1] > hv[GENS - 1]  # the refinement adds to what NSGA-II found
+    assert hv[-1] > hv[GENS + ROUNDS - 1]  # ... and the densification to that
     evals = s["hypervolume"]["evaluations_history"]
     assert evals[GENS - 1] == NSGA_EVALS and evals[-1] == s["evaluations"]
-    assert sum(r["evaluations"] for r in s["refine"].values()) == s["evaluations"] - NSGA_EVALS
+    refined = sum(r["evaluations"] for r in s["refine"].values())
+    densified = sum(p["designs"] for p in s["densify"].values())
+    assert evals[GENS + ROUNDS - 1] == NSGA_EVALS + refined
+    # the passes evaluate their designs, an equal share each
+    assert s["evaluations"] == NSGA_EVALS + refined + densified
+    assert [p["designs"] for p in s["densify"].values()] == [DENSIFY // 2] * 2
+    # most of the interpolated designs land on the front (the paper's case: 90-97 %)
+    assert all(p["on_front"] > 0.5 * p["designs"] for p in s["densify"].values())
     raw = np.array(s["hypervolume"]["raw_history"])
     assert np.all(np.diff(raw) >= 0.0)
     # the final values against a slicing hypervolume of front.csv (scaled and raw)
@@ -273,7 +292,38 @@ def test_resume_in_the_refinement_gives_the_identical_front(local_run, tmp_path,
     assert summary["evaluations"] == local_run["summary"]["evaluations"]
     pd.testing.assert_frame_equal(read_front(out), local_run["front"], check_exact=True)
     assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
-    assert summary["hypervolume"]["phase_history"][-ROUNDS:] == ["refine 1", "refine 2"]
+    assert summary["hypervolume"]["phase_history"][-ROUNDS - PASSES : -PASSES] == [
+        "refine 1",
+        "refine 2",
+    ]
+
+
+def test_resume_in_the_densification_gives_the_identical_front(local_run, tmp_path, monkeypatch):
+    """Interrupted in densification pass 2: the checkpoint written after pass 1 resumes (no
+    refinement round again) to the uninterrupted front."""
+    out = tmp_path / "resumed_densify"
+    path = write_config(tmp_path / "resumed_densify.toml", reduced(out))
+    calls = {"n": 0}
+    original = pareto.evaluate_on
+
+    def interrupt(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt("simulated kill")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(pareto, "evaluate_on", interrupt)
+    with pytest.raises(KeyboardInterrupt):
+        pareto.run(path)
+    monkeypatch.setattr(pareto, "evaluate_on", original)
+    with np.load(out / "checkpoint.npz", allow_pickle=False) as npz:
+        meta = json.loads(npz["meta"].tobytes())
+    assert meta["state"]["refine_rounds"] == ROUNDS and meta["state"]["densify_passes"] == 1
+    summary = pareto.run(path, resume=True)
+    assert summary["evaluations"] == local_run["summary"]["evaluations"]
+    assert summary["densify"] == local_run["summary"]["densify"]
+    pd.testing.assert_frame_equal(read_front(out), local_run["front"], check_exact=True)
+    assert summary["hypervolume"]["history"] == local_run["summary"]["hypervolume"]["history"]
 
 
 def test_resume_refuses_a_checkpoint_of_another_config(local_run, tmp_path, capsys):
@@ -374,6 +424,8 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
         ({"checkpoint": {"file": "checkpoint.pkl"}}, "checkpoint.file"),
         ({"checkpoint": {"file": "../elsewhere/checkpoint.npz"}}, "checkpoint.file"),
         ({"workers": 1.5}, "workers"),
+        ({"densify": {"passes": 2, "evaluations": 0}}, "densify.evaluations"),
+        ({"densify": {"passes": -1}}, "densify.passes"),
     ],
 )
 def test_config_errors_name_the_key(tmp_path, change, key):
@@ -392,8 +444,10 @@ def test_cli_reports_a_config_error_with_exit_code_2(tmp_path, capsys):
 def test_default_config_is_valid_and_is_the_full_run():
     config = pareto.load(CONFIGS / "pareto.toml")
     assert config["nsga2"]["pop_size"] == 100 and config["termination"]["n_gen"] == 40
-    assert config["refine"]["rounds"] == 12 and config["nsga2"]["snap_prob"] == 0.1
-    assert config["refine"]["max_evaluations"] == 60_000
+    assert config["refine"]["rounds"] == 12 and config["refine"]["inside"] == 40
+    assert config["nsga2"]["snap_prob"] == 0.1
+    assert config["refine"]["max_evaluations"] == 48_000
+    assert config["densify"] == {"passes": 3, "evaluations": 12_000}
     assert config["reference_designs"]["margin"] == 0.01
 
 

@@ -3,11 +3,10 @@ seed 1) against the best-known front that `make pareto-reference` built with ~20
 (tests/data/pareto_reference.json: its hypervolume and best values; pareto_reference_front.csv:
 its extremes and a seeded sample, for IGD+ and the additive epsilon).
 
-Issue 10's targets: hypervolume >= 0.998 of the best-known, best accuracy within 2 %, best
-mass within 0.1 %, at most 60 000 evaluations. All but the first are met; the hypervolume
-ratio is 0.9967 for seed 1 (0.9955-0.9967 over seeds 1-5, results/pareto_reference), so the
-test holds it at 0.995: a regression shows, the missed target stays visible in the README.
-Only the criticality probes are switched off here (they do not change the front).
+Issue 10's targets, held here: hypervolume >= 0.998 of the best-known (measured 0.99833 for
+seed 1; 0.99805-0.99836 over seeds 1-5, results/pareto_reference), best accuracy within 2 %,
+best mass within 0.1 %, at most 60 000 evaluations. Only the criticality probes are switched
+off here (they do not change the front).
 """
 
 from __future__ import annotations
@@ -26,7 +25,7 @@ from pipeline.search import indicators
 from pipeline.studies import _common, pareto
 
 DATA = Path(__file__).parent / "data"
-HV_RATIO_MIN = 0.995  # measured 0.9967 (target 0.998, not met)
+HV_RATIO_MIN = 0.998  # the target; measured 0.99833
 ACCURACY_MARGIN = 0.02
 MASS_MARGIN = 0.001
 MAX_EVALUATIONS = 60_000
@@ -95,12 +94,20 @@ def test_default_front_reaches_the_best_known_front(default_run, reference):
 
 
 def test_the_phases_show_in_the_history(default_run):
-    h = default_run["summary"]["hypervolume"]
+    """NSGA-II's generations, the refinement's rounds (as many as its budget allows), the
+    densification's passes, each adding to the front."""
+    config, h = default_run["config"], default_run["summary"]["hypervolume"]
     phases = h["phase_history"]
-    rounds = default_run["config"]["refine"]["rounds"]
-    assert phases.count("NSGA-II") == default_run["config"]["termination"]["n_gen"]
-    assert phases[-rounds:] == [f"refine {r + 1}" for r in range(rounds)]
+    generations = config["termination"]["n_gen"]
+    rounds = sum(p.startswith("refine ") for p in phases)
+    passes = config["densify"]["passes"]
+    assert 1 <= rounds <= config["refine"]["rounds"]
+    assert phases == (
+        ["NSGA-II"] * generations
+        + [f"refine {r + 1}" for r in range(rounds)]
+        + [f"densify {p + 1}" for p in range(passes)]
+    )
     hv = np.array(h["history"])
     assert np.all(np.diff(hv) >= 0.0)
-    nsga_end = phases.count("NSGA-II") - 1
-    assert hv[-1] > hv[nsga_end]  # the refinement adds
+    ends = np.cumsum([generations, rounds, passes]) - 1
+    assert hv[ends[0]] < hv[ends[1]] < hv[ends[2]]  # each phase adds

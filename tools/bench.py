@@ -12,7 +12,8 @@ make when stale), and what that makes of the Pareto study.
   2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, every
                    build on the fork pool of 2 (tools/bench_pareto.py)
   3. study         `make pareto` as shipped (configs/pareto.toml: NSGA-II, the refinement, the
-                   re-verification, the criticality, the figures) with today's FMU
+                   densification, the re-verification, the criticality, the figures) with
+                   today's FMU
   4. ways          one design four ways with today's FMU: the reused instance
                    (pipeline.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
                    fmpy.simulate_fmu per call, the SciPy model (tests/reference_model.py);
@@ -305,7 +306,7 @@ def default_study() -> dict[str, Any]:
     n = result["evaluations"]
     print(f"{'evaluations':28s} {n:9d}  {verdict('study_evaluations', n)}")
     print(
-        f"{'search (NSGA-II + refine) s':28s} {result['optimization_time_s']:9.1f}  "
+        f"{'search (all three phases) s':28s} {result['optimization_time_s']:9.1f}  "
         f"{verdict('study_search_s', result['optimization_time_s'])}"
     )
     print(f"{'re-verification s':28s} {result['verification_time_s']:9.1f}")

@@ -1,9 +1,10 @@
 """`make pareto-reference`: a best-known Pareto front of configs/pareto.toml's problem, built
 with a much larger budget than the default study, and the default study measured against it.
 
-Each of --seeds runs the Pareto study with a larger population, more generations and more
-rounds of local refinement; the fronts of all seeds are merged (the nondominated set of their
-union, with --keep FILE: and of a previous full front). Its hypervolume, best values and
+Each of --seeds runs the Pareto study with a larger population, more generations, more
+rounds of local refinement (without the default's budget) and more densification; the fronts
+of all seeds are merged (the nondominated set of their union, with --keep FILE: and of a
+previous full front). Its hypervolume, best values and
 provenance go to tests/data/pareto_reference.json, its extremes and a seeded sample of
 --stored designs to tests/data/pareto_reference_front.csv (tests/test_pareto_reference.py
 holds the default front to both), the whole merged front to
@@ -14,7 +15,8 @@ evaluations and times go to results/pareto_reference/summary.json, with their me
 spread. About 15 minutes on 2 cores.
 
     python tools/pareto_reference.py [--seeds 1 2 3] [--pop 200] [--gens 200] [--rounds 12]
-        [--inside 200] [--keep FILE] [--merge-only] [--default-seeds 1 2 3 4 5]
+        [--inside 200] [--passes 4] [--densify 200000] [--keep FILE] [--merge-only]
+        [--default-seeds 1 2 3 4 5]
 """
 
 from __future__ import annotations
@@ -74,7 +76,8 @@ def build_reference(args: argparse.Namespace, base: dict[str, Any], keep: list[s
                 nsga2={"pop_size": args.pop, "seed": seed},
                 termination={"n_gen": args.gens},
                 refine={"rounds": args.rounds, "inside": args.inside, "seed": seed,
-                        "maxiter": 20, "max_evals_per_solve": 300},
+                        "maxiter": 20, "max_evals_per_solve": 300, "max_evaluations": 0},
+                densify={"passes": args.passes, "evaluations": args.densify},
             )  # fmt: skip
             summary = pareto.run(path)
         fronts.append(read_front(out / "front.csv", keep))
@@ -125,7 +128,8 @@ def make_reference(
     hv_full = float(HV(ref_point=problem.scaled(np.asarray(point)))(problem.scaled(f_ref)))
     how = (
         f"the nondominated union of seeds {args.seeds} (population {args.pop}, {args.gens} "
-        f"generations, {args.rounds} refinement rounds of {args.inside} inner weights)"
+        f"generations, {args.rounds} refinement rounds of {args.inside} inner weights, "
+        f"{args.passes} densification passes of {args.densify} designs in all)"
         + (f" and of {args.keep.name}" if args.keep is not None else "")
     )
     write_csv_atomic(OUT / "front_full.csv", dict(zip(keep, merged.T, strict=True)), [how])
@@ -176,6 +180,8 @@ def main() -> None:
     parser.add_argument("--gens", type=int, default=200)
     parser.add_argument("--rounds", type=int, default=12)
     parser.add_argument("--inside", type=int, default=200)
+    parser.add_argument("--passes", type=int, default=4, help="densification passes per seed")
+    parser.add_argument("--densify", type=int, default=200_000, help="their designs per seed")
     parser.add_argument("--stored", type=int, default=8000, help="designs kept in tests/data")
     parser.add_argument("--keep", type=Path, help="a previous full front to merge in too")
     parser.add_argument(

@@ -33,7 +33,8 @@ from ..evaluate import Backend, Counts, Evaluation, Evaluator
 from ..problem import Problem
 from .archive import Archive
 
-CHECKPOINT_VERSION = 4  # of `State`; 3: stored as data (pipeline/checkpoint.py); 4: refinement
+CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (pipeline/checkpoint.py); 4: refinement;
+# 5: densification
 
 
 @dataclass
@@ -64,6 +65,8 @@ class State:
     refined: bool = False
     refine_rounds: int = 0  # local refinement rounds done
     refine_summary: dict[str, Any] = field(default_factory=dict)
+    densify_passes: int = 0  # densification passes done
+    densify_summary: dict[str, Any] = field(default_factory=dict)
     version: int = CHECKPOINT_VERSION
 
 

@@ -50,8 +50,8 @@ def csv_header(
     fixed = ", ".join(f"{k} = {v:g}" for k, v in problem.fixed.items())
     return [
         f"Pareto front of ({', '.join(problem.objectives)}) over "
-        f"({', '.join(problem.names)}), pymoo NSGA-II and local refinement through the "
-        f"{problem.fmu.name} FMU",
+        f"({', '.join(problem.names)}), pymoo NSGA-II, local refinement and densification "
+        f"through the {problem.fmu.name} FMU",
         f"{n_rows} designs: the nondominated set of all feasible evaluations, sorted by "
         f"{problem.objectives[0]}",
         f"constraints: {', '.join(str(x) for x in problem.constraints) or 'none'}; "

@@ -5,7 +5,8 @@ The paper scalarizes its goals into J2 with hand-picked weights; this study keep
 Each design goes through the problem's FMU. pymoo NSGA-II finds the front's shape (in the
 problem's scaled space, log(1 + f/s), the problem's constraints as inequality constraints),
 then rounds of scalarized local solves refine it (pipeline/search/refine.py), within an
-evaluation budget; before export every front design is re-verified at a tighter tolerance
+evaluation budget, and passes of interpolation fill its widest gaps (search/densify.py);
+before export every front design is re-verified at a tighter tolerance
 (search/verify.py) and its Pareto criticality measured (search/criticality.py). A design the
 FMU rejects is infeasible, its reason counted. The front is the nondominated set of every
 feasible design evaluated (pipeline/search/archive.py), so its hypervolume (fixed reference
@@ -51,13 +52,13 @@ from ..config import (
     vector,
     vector_table,
 )
-from ..evaluate import Backend, DaskBackend, Evaluator
+from ..evaluate import Backend, DaskBackend, Evaluator, evaluate_on
 from ..front_page import write_front_page
 from ..io import config_hash
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
 from ..runner import StudyRun
-from ..search import criticality, decision, refine, verify
+from ..search import criticality, decision, densify, refine, verify
 from ..search.archive import Archive
 from ..search.nsga2 import (
     CHECKPOINT_VERSION,
@@ -117,6 +118,10 @@ SCHEMA: dict[str, Any] = {
             0, min=0, doc="the study's evaluation budget the rounds stay within (0: none)"
         ),
     },
+    "densify": {
+        "passes": integer(0, min=0, doc="passes of design interpolation after it (0: none)"),
+        "evaluations": integer(0, min=0, doc="designs the passes evaluate (> 0 with passes)"),
+    },
     "verify": {
         "tolerance_factor": number(
             100.0, min=1.0, doc="re-verify the front at the tolerance divided by this"
@@ -167,6 +172,7 @@ def check(config: dict[str, Any]) -> None:
         if r <= 0.0:
             raise ConfigError(f"hypervolume.reference[{i}] = {r!r} must be > 0")
     _check_checkpoint_file(config)
+    _check_budgets(config)
     box = list(p["variables"].items())
     for name, d in config["reference_designs"]["designs"].items():
         if len(d) != n_var:
@@ -179,6 +185,15 @@ def check(config: dict[str, Any]) -> None:
                     f"reference_designs.designs.{name}: {var} = {v!r} is outside "
                     f"problem.variables [{lo:g}, {hi:g}]"
                 )
+
+
+def _check_budgets(config: Mapping[str, Any]) -> None:
+    d = config["densify"]
+    if d["passes"] and not d["evaluations"]:
+        raise ConfigError(
+            f"densify.evaluations = 0 with densify.passes = {d['passes']}: the passes need "
+            "designs to evaluate (e.g. 12000)"
+        )
 
 
 def _check_checkpoint_file(config: Mapping[str, Any]) -> None:
@@ -347,6 +362,56 @@ def refine_front(
             bar.set_postfix(progress_postfix(state))
 
 
+def densify_front(
+    state: State,
+    problem: Problem,
+    ev: Evaluator,
+    tracker: FrontTracker,
+    config: Mapping[str, Any],
+    backend: Backend,
+    checkpoint: Callable[[State], None] | None,
+) -> None:
+    """The passes of densification the state has not done yet (search/densify.py): each
+    evaluates the centroids of the front's widest gaps, an equal share of what is left of
+    densify.evaluations or, when the refinement has a budget, of the study's budget
+    refine.max_evaluations + densify.evaluations (what the refinement left or overdrew of
+    its own part is the passes')."""
+    d, r = config["densify"], config["refine"]
+    lo, span = problem.bounds[:, 0], problem.bounds[:, 1] - problem.bounds[:, 0]
+    while state.densify_passes < d["passes"] and len(state.archive.rows) > 0:
+        start = time.perf_counter()
+        n = state.densify_passes + 1
+        left = d["evaluations"] - sum(p["designs"] for p in state.densify_summary.values())
+        if r["max_evaluations"]:
+            left = r["max_evaluations"] + d["evaluations"] - state.counts.evaluations
+        share = max(left, 0) // (d["passes"] - n + 1)
+        u = densify.candidates(
+            (state.archive.X - lo) / span, problem.scaled(state.archive.F), share
+        )
+        if len(u) == 0:  # recorded as a pass not run, with the reason
+            why = (
+                "the front has no gap to fill (fewer designs than objectives, or all on a "
+                "lower-dimensional set)"
+            )
+            if share == 0:
+                why = "the study's budget is spent"
+            state.densify_summary[f"pass {n}"] = {"designs": 0, "not_run": why}
+            break
+        designs = lo + u * span
+        label = f"densify {n}/{d['passes']}" if config["progress"] else ""
+        results = evaluate_on(backend, ev.spec, [tuple(x) for x in designs], progress=label)
+        state.densify_passes = n
+        tracker.record(state, results, f"densify {n}")
+        new = {tuple(x) for x in designs}
+        state.densify_summary[f"pass {n}"] = {
+            "designs": len(results),
+            "on_front": sum(tuple(x) in new for x in state.archive.X),
+        }
+        state.optimization_time_s += time.perf_counter() - start
+        if checkpoint is not None:
+            checkpoint(state)
+
+
 def budgeted_inside(state: State, r: Mapping[str, Any], n_tasks: int) -> int:
     """How many inside weight vectors the next round can have within r["max_evaluations"]
     (the study's evaluations so far included), expecting each solve to cost what one cost
@@ -498,6 +563,17 @@ def run(
                 if config["checkpoint"]["every"]
                 else None,
             )
+            densify_front(
+                state,
+                problem,
+                ev,
+                tracker,
+                config,
+                backend or ev.backend(),
+                (lambda s: save_checkpoint(ckpt, s, identity))
+                if config["checkpoint"]["every"]
+                else None,
+            )
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
             order = state.archive.order()
             rows, checks, check_summary = check_front(
@@ -577,6 +653,7 @@ def run(
             "phase_history": h.phase,
         },
         "refine": state.refine_summary,
+        "densify": state.densify_summary,
         "verification": check_summary["verification"],
         "criticality": check_summary["criticality"],
         "reference_designs": reference,
