@@ -199,7 +199,9 @@ def hypervolume_figure(
         "densify": "densification (per pass)",
     }
     markers = {"refine": "o", "densify": "s"}
-    start = len(evaluations) // 10
+    # the inset: the late phases (from the first point after the first phase), where the
+    # growth is invisible at full scale; a single phase: its last 90 %
+    start = next((i for i, k in enumerate(kinds) if k != kinds[0]), len(evaluations) // 10)
     inset = None
     if len(evaluations) - start >= 3:  # the slow late growth, invisible at full scale
         inset = ax.inset_axes((0.38, 0.1, 0.57, 0.5))

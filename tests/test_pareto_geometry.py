@@ -2,7 +2,8 @@
 accuracy, energy, mass and peak torque, over six variables, the four of the paper and the
 lengths of links 3 and 4) through the unchanged Pareto study, on a reduced budget.
 
-The reduced run: population 40, 12 generations, one refinement round of 8 inner weights.
+The reduced run: population 40, 12 generations, one refinement round of 8 inner weights, two
+densification passes of 150 designs (the front's tetrahedra in four objectives).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ def run(tmp_path_factory):
     config["nsga2"]["pop_size"] = 40
     config["termination"]["n_gen"] = 12
     config["refine"].update(rounds=1, inside=8, maxiter=4, max_evals_per_solve=40)
+    config["densify"].update(passes=2, evaluations=300)
     config["checkpoint"]["every"] = 0
     path = toml_write.write(root / "reduced.toml", config)
     summary = pareto.run(path)
@@ -83,6 +85,13 @@ def test_the_four_objective_hypervolume(run):
     s, front = run["summary"], run["front"]
     hv = np.array(s["hypervolume"]["history"])
     assert np.all(np.diff(hv) >= 0) and hv[-1] > 0
+    # the densification in four objectives: 150 designs a pass, of which about half land on
+    # this coarse front (measured 75 and 84), each pass adding hypervolume (+7 % and +1 %)
+    phases = s["hypervolume"]["phase_history"]
+    assert phases[-3:] == ["refine 1", "densify 1", "densify 2"]
+    assert [p["designs"] for p in s["densify"].values()] == [150, 150]
+    assert all(p["on_front"] > 0.4 * p["designs"] for p in s["densify"].values())
+    assert hv[-3] < hv[-2] < hv[-1]
     scale = np.array(run["config"]["problem"]["log_scale"])
 
     def scaled(f):

@@ -129,7 +129,7 @@ def make_reference(
     how = (
         f"the nondominated union of seeds {args.seeds} (population {args.pop}, {args.gens} "
         f"generations, {args.rounds} refinement rounds of {args.inside} inner weights, "
-        f"{args.passes} densification passes of {args.densify} designs in all)"
+        f"{args.passes} densification passes sharing {args.densify} designs, per seed)"
         + (f" and of {args.keep.name}" if args.keep is not None else "")
     )
     write_csv_atomic(OUT / "front_full.csv", dict(zip(keep, merged.T, strict=True)), [how])

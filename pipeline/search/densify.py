@@ -4,8 +4,8 @@ After the local refinement most front designs are Pareto-critical, and the Paret
 between neighbouring ones is smooth: at a Pareto-critical point a convex combination of the
 objective gradients vanishes, so the design halfway between neighbours (in the box scaled
 to [0, 1]) lands on the front between them, up to second-order terms. One evaluation then
-adds a front point where a local solve costs ~40 (measured on the paper's case: of such
-designs 90-97 % are nondominated).
+adds a front point where a local solve costs ~50 (the paper's case: 89-91 % of these designs
+are nondominated when evaluated).
 
 The gaps are the simplices of the front's Delaunay triangulation in the objective space the
 search ranks in, normalized over the front and projected onto the hyperplane normal to

@@ -119,7 +119,7 @@ SCHEMA: dict[str, Any] = {
         ),
     },
     "densify": {
-        "passes": integer(0, min=0, doc="passes of design interpolation after it (0: none)"),
+        "passes": integer(0, min=0, doc="interpolation passes after the refinement (0: none)"),
         "evaluations": integer(0, min=0, doc="designs the passes evaluate (> 0 with passes)"),
     },
     "verify": {
@@ -172,7 +172,7 @@ def check(config: dict[str, Any]) -> None:
         if r <= 0.0:
             raise ConfigError(f"hypervolume.reference[{i}] = {r!r} must be > 0")
     _check_checkpoint_file(config)
-    _check_budgets(config)
+    _check_densify(config)
     box = list(p["variables"].items())
     for name, d in config["reference_designs"]["designs"].items():
         if len(d) != n_var:
@@ -187,7 +187,7 @@ def check(config: dict[str, Any]) -> None:
                 )
 
 
-def _check_budgets(config: Mapping[str, Any]) -> None:
+def _check_densify(config: Mapping[str, Any]) -> None:
     d = config["densify"]
     if d["passes"] and not d["evaluations"]:
         raise ConfigError(
@@ -529,6 +529,11 @@ def run(
     backend: Backend | None = make_dask_backend(config)
     chunk = config["dask"]["batch_size"] if isinstance(backend, DaskBackend) else None
     chunk = chunk or config["chunk_size"] or None
+
+    def save_state(s: State) -> None:
+        save_checkpoint(ckpt, s, identity)
+
+    save = save_state if config["checkpoint"]["every"] else None
     try:
         with (
             problem.evaluator(config["workers"], outputs=columns[len(problem.names) :]) as ev,
@@ -543,37 +548,15 @@ def run(
                 total_generations=max_generations(config["nsga2"], config["termination"]),
                 backend=backend,
                 chunk_size=chunk,
-                checkpoint=(lambda s: save_checkpoint(ckpt, s, identity))
-                if config["checkpoint"]["every"]
-                else None,
+                checkpoint=save,
                 every=config["checkpoint"]["every"],
                 on_generation=on_generation,
             )
             if config["checkpoint"]["every"]:
                 save_checkpoint(ckpt, state, identity)  # the finished state: --resume reports
                 run.add_files([ckpt])
-            refine_front(
-                state,
-                problem,
-                ev,
-                tracker,
-                config,
-                backend or ev.backend(),
-                (lambda s: save_checkpoint(ckpt, s, identity))
-                if config["checkpoint"]["every"]
-                else None,
-            )
-            densify_front(
-                state,
-                problem,
-                ev,
-                tracker,
-                config,
-                backend or ev.backend(),
-                (lambda s: save_checkpoint(ckpt, s, identity))
-                if config["checkpoint"]["every"]
-                else None,
-            )
+            for phase in (refine_front, densify_front):
+                phase(state, problem, ev, tracker, config, backend or ev.backend(), save)
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
             order = state.archive.order()
             rows, checks, check_summary = check_front(
