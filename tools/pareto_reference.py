@@ -4,15 +4,14 @@ with a much larger budget than the default study, and the default study measured
 Each of --seeds runs the Pareto study with a larger population, more generations, more
 rounds of local refinement (without the default's budget) and more densification; the fronts
 of all seeds are merged (the nondominated set of their union, with --keep FILE: and of a
-previous full front). Its hypervolume, best values and
-provenance go to tests/data/pareto_reference.json, its extremes and a seeded sample of
---stored designs to tests/data/pareto_reference_front.csv (tests/test_pareto_reference.py
-holds the default front to both), the whole merged front to
-results/pareto_reference/front_full.csv. Then the default study runs with each of
---default-seeds; its hypervolume ratio (to the whole merged front's hypervolume), IGD+ and
-additive epsilon (against the stored sample; pipeline/search/indicators.py), best values,
-evaluations and times go to results/pareto_reference/summary.json, with their mean and
-spread. About 15 minutes on 2 cores.
+previous full front). Its hypervolume, best values and provenance go to
+tests/data/pareto_reference.json, its extremes and a seeded sample of --stored designs to
+tests/data/pareto_reference_front.csv (tests/test_pareto_reference.py holds the default
+front to both), the whole merged front to results/pareto_reference/front_full.csv. Then
+the default study runs with each of --default-seeds; its hypervolume ratio (to the whole
+merged front's hypervolume), IGD+ and additive epsilon (against the stored sample;
+pipeline/search/indicators.py), best values, evaluations and times go to
+results/pareto_reference/summary.json, with their mean and spread. About 15 minutes on 2 cores.
 
     python tools/pareto_reference.py [--seeds 1 2 3] [--pop 200] [--gens 200] [--rounds 12]
         [--inside 200] [--passes 4] [--densify 200000] [--keep FILE] [--merge-only]
