@@ -266,13 +266,11 @@ def test_resume_after_an_interruption_gives_the_identical_front(local_run, tmp_p
     assert summary["infeasible_reasons"] == local_run["summary"]["infeasible_reasons"]
 
 
-def test_resume_in_the_refinement_gives_the_identical_front(local_run, tmp_path, monkeypatch):
-    """Interrupted in refinement round 2: the checkpoint written after round 1 resumes
-    (NSGA-II is not run again) to the uninterrupted front."""
-    out = tmp_path / "resumed_refine"
-    path = write_config(tmp_path / "resumed_refine.toml", reduced(out))
+def killed_on_second_call(monkeypatch, owner, name: str, path: Path, out: Path) -> dict:
+    """Run the study of `path` with owner.<name> raising KeyboardInterrupt on its second
+    call (a simulated kill); the state of the checkpoint it left in `out`."""
     calls = {"n": 0}
-    original = refine.run_tasks
+    original = getattr(owner, name)
 
     def interrupt(*args, **kwargs):
         calls["n"] += 1
@@ -280,13 +278,21 @@ def test_resume_in_the_refinement_gives_the_identical_front(local_run, tmp_path,
             raise KeyboardInterrupt("simulated kill")
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(refine, "run_tasks", interrupt)
+    monkeypatch.setattr(owner, name, interrupt)
     with pytest.raises(KeyboardInterrupt):
         pareto.run(path)
-    monkeypatch.setattr(refine, "run_tasks", original)
+    monkeypatch.setattr(owner, name, original)
     with np.load(out / "checkpoint.npz", allow_pickle=False) as npz:
-        meta = json.loads(npz["meta"].tobytes())
-    assert meta["state"]["generation"] == GENS and meta["state"]["refine_rounds"] == 1
+        return json.loads(npz["meta"].tobytes())["state"]
+
+
+def test_resume_in_the_refinement_gives_the_identical_front(local_run, tmp_path, monkeypatch):
+    """Interrupted in refinement round 2: the checkpoint written after round 1 resumes
+    (NSGA-II is not run again) to the uninterrupted front."""
+    out = tmp_path / "resumed_refine"
+    path = write_config(tmp_path / "resumed_refine.toml", reduced(out))
+    state = killed_on_second_call(monkeypatch, refine, "run_tasks", path, out)
+    assert state["generation"] == GENS and state["refine_rounds"] == 1
     summary = pareto.run(path, resume=True)
     assert summary["session"]["resumed_at_generation"] == GENS
     assert summary["evaluations"] == local_run["summary"]["evaluations"]
@@ -303,22 +309,8 @@ def test_resume_in_the_densification_gives_the_identical_front(local_run, tmp_pa
     refinement round again) to the uninterrupted front."""
     out = tmp_path / "resumed_densify"
     path = write_config(tmp_path / "resumed_densify.toml", reduced(out))
-    calls = {"n": 0}
-    original = pareto.evaluate_on
-
-    def interrupt(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise KeyboardInterrupt("simulated kill")
-        return original(*args, **kwargs)
-
-    monkeypatch.setattr(pareto, "evaluate_on", interrupt)
-    with pytest.raises(KeyboardInterrupt):
-        pareto.run(path)
-    monkeypatch.setattr(pareto, "evaluate_on", original)
-    with np.load(out / "checkpoint.npz", allow_pickle=False) as npz:
-        meta = json.loads(npz["meta"].tobytes())
-    assert meta["state"]["refine_rounds"] == ROUNDS and meta["state"]["densify_passes"] == 1
+    state = killed_on_second_call(monkeypatch, pareto, "evaluate_on", path, out)
+    assert state["refine_rounds"] == ROUNDS and state["densify_passes"] == 1
     summary = pareto.run(path, resume=True)
     assert summary["evaluations"] == local_run["summary"]["evaluations"]
     assert summary["densify"] == local_run["summary"]["densify"]
