@@ -91,36 +91,27 @@ def main() -> None:
     )
     files = save(fig, OUT / "fronts")
     hv_free, hv_lim = s_free["hypervolume"]["final"], s_lim["hypervolume"]["final"]
+    ranged = ("k_b", "k_t", "delta_b", "delta_t", "accuracy", "energy", "mass", "alpha_margin")
     summary = {
         "tau_max": args.tau_max,
         "unlimited": {
             "front_size": len(breaks),
             "hypervolume": hv_free,
             "tau_peak_max": float(free["tau_peak"].max()),
-        },  # fmt: skip
+        },
         "limited": {
             "front_size": len(limited["accuracy"]),
             "hypervolume": hv_lim,
             "tau_peak_max": float(limited["tau_peak"].max()),
-        },  # fmt: skip
+        },
         "designs_breaking_the_limit": int(breaks.sum()),
         "share_breaking_the_limit": float(breaks.mean()),
         "hypervolume_lost": 1.0 - hv_lim / hv_free,
         "breaking_designs_ranges": {
-            k: [float(free[k][breaks].min()), float(free[k][breaks].max())]
-            for k in (
-                "k_b",
-                "k_t",
-                "delta_b",
-                "delta_t",
-                "accuracy",
-                "energy",
-                "mass",
-                "alpha_margin",
-            )
+            k: [float(free[k][breaks].min()), float(free[k][breaks].max())] for k in ranged
         }
         if breaks.any()
-        else {},  # fmt: skip
+        else {},
         "files": [p.name for p in files],
     }
     write_json_atomic(OUT / "summary.json", summary)
