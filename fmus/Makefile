@@ -97,7 +97,7 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 .DELETE_ON_ERROR:
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
   $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
-  $(OUT)/bin/mechanism_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs $(OUT)/bin/fmi_run \
+  $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs $(OUT)/bin/fmi_run \
   $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
 
 check-sundials:
@@ -193,9 +193,13 @@ endef
 
 $(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 
-# test and benchmark helpers: the kernel's numbers as JSON, the raw C loops over the FMI API
+# test and benchmark helpers: the kernel's numbers as JSON, the Chebyshev paths' errors, the raw C loops over the FMI API
 # (the valgrind driver, one design at a time), and the FMI 2/3 driver of the cross-platform check, for Linux and for Windows (under Wine)
 $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+
+$(OUT)/bin/cheb_probe: $(OBJ)/tests/cheb_probe.o $(OBJ)/core/chebyshev.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
 

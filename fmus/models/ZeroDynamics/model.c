@@ -126,7 +126,7 @@ typedef struct {
 /* The zero-dynamics terms at x: from the Chebyshev table where it holds, else directly. */
 static LinkageStatus zd_terms(const ZDData *d, double x, LinkageZD *zd) {
     if (d->table.n && x >= d->table.a && x <= d->table.b) {
-        double v[5];
+        double v[CHEB_MAX_FUNCS];
         cheb_eval(&d->table, x, v);
         zd->alpha = v[0], zd->beta = v[1], zd->gamma = v[2], zd->tau_a = v[3], zd->tau_b = v[4];
         return LINKAGE_OK;
