@@ -40,6 +40,15 @@ def nondominated_mask(f: np.ndarray) -> np.ndarray:
     return keep
 
 
+def weakly_below(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """w[p, q] = a[p] <= b[q] in every objective, one objective at a time (no len(a) x len(b)
+    x m intermediate: the archive's merge runs after every generation)."""
+    w = a[:, None, 0] <= b[None, :, 0]
+    for j in range(1, a.shape[1]):
+        w &= a[:, None, j] <= b[None, :, j]
+    return w
+
+
 @dataclass
 class Archive:
     columns: tuple[str, ...]
@@ -69,21 +78,20 @@ class Archive:
         i, k = self.n_var, self.n_var + self.n_obj
         f = rows[:, i:k]
         # within the batch: drop a point dominated by another, or equal to an earlier one
-        le = np.all(f[:, None, :] <= f[None, :, :], axis=2)  # le[a, b]: f[a] <= f[b]
-        lt = np.any(f[:, None, :] < f[None, :, :], axis=2)
-        dominated = np.any(le & lt, axis=0)
+        le = weakly_below(f, f)  # le[a, b]: f[a] <= f[b]
         equal = le & le.T
+        dominated = np.any(le & ~equal, axis=0)
         earlier_equal = np.any(np.tril(equal, k=-1), axis=1)
         keep = ~dominated & ~earlier_equal
         rows, f = rows[keep], f[keep]
         old = self.F
         if len(old):
             # a new point weakly dominated by (or equal to) a kept one stays out
-            weakly = np.any(np.all(old[:, None, :] <= f[None, :, :], axis=2), axis=0)
+            weakly = np.any(weakly_below(old, f), axis=0)
             rows, f = rows[~weakly], f[~weakly]
             # a kept point dominated by a new one leaves
             if len(f):
-                gone = np.any(np.all(f[:, None, :] <= old[None, :, :], axis=2), axis=0)
+                gone = np.any(weakly_below(f, old), axis=0)
                 self.rows = self.rows[~gone]
         self.rows = np.vstack([self.rows, rows])
         return len(rows)
