@@ -97,8 +97,8 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 .DELETE_ON_ERROR:
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
   $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
-  $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs $(OUT)/bin/fmi_run \
-  $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
+  $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs \
+  $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
 
 check-sundials:
 	$(call check_sundials,$(SUNDIALS_LIBS),SUNDIALS_DIR=$(SUNDIALS_DIR),run tools/build_sundials.sh or set SUNDIALS_DIR)
@@ -193,8 +193,9 @@ endef
 
 $(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 
-# test and benchmark helpers: the kernel's numbers as JSON, the Chebyshev paths' errors, the raw C loops over the FMI API
-# (the valgrind driver, one design at a time), and the FMI 2/3 driver of the cross-platform check, for Linux and for Windows (under Wine)
+# test and benchmark helpers: the kernel's numbers as JSON, the Chebyshev paths' errors, the
+# raw C loops over the FMI API (the valgrind driver, one design at a time), and the FMI 2/3
+# driver of the cross-platform check, for Linux and for Windows (under Wine)
 $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
