@@ -3,8 +3,8 @@ seed 1) against the best-known front that `make pareto-reference` built with ~20
 (tests/data/pareto_reference.json: its hypervolume and best values; pareto_reference_front.csv:
 its extremes and a seeded sample, for IGD+ and the additive epsilon).
 
-Issue 10's targets, held here: hypervolume >= 0.998 of the best-known (measured 0.99860 for
-seed 1; 0.99823-0.99860 over seeds 1-5, results/pareto_reference), best accuracy within 2 %,
+Issue 10's targets, held here: hypervolume >= 0.998 of the best-known (measured 0.99859 for
+seed 1; 0.99763-0.99860 over seeds 1-5, results/pareto_reference), best accuracy within 2 %,
 best mass within 0.1 %, at most 60 000 evaluations. Only the criticality probes are switched
 off here (they do not change the front).
 """
@@ -25,7 +25,7 @@ from pipeline.search import indicators
 from pipeline.studies import _common, pareto
 
 DATA = Path(__file__).parent / "data"
-HV_RATIO_MIN = 0.998  # the target; measured 0.99860
+HV_RATIO_MIN = 0.998  # the target; measured 0.99859
 ACCURACY_MARGIN = 0.02
 MASS_MARGIN = 0.001
 MAX_EVALUATIONS = 60_000
@@ -89,7 +89,7 @@ def test_default_front_reaches_the_best_known_front(default_run, reference):
     assert front["accuracy"].min() <= (1 + ACCURACY_MARGIN) * meta["best"]["accuracy"]
     assert front["mass"].min() <= (1 + MASS_MARGIN) * meta["best"]["mass"]  # measured 1e-6
     # IGD+ and the additive epsilon, normalized by the reference's ideal and nadir: measured
-    # 8.9e-4 and 0.0098 (seeds 1-5: up to 1.02e-3 and 0.020); a regression shows as a jump
+    # 9.0e-4 and 0.0085 (seeds 1-5: up to 1.12e-3 and 0.021); a regression shows as a jump
     assert got["igd_plus"] < 1.5e-3 and got["additive_epsilon"] < 0.025, got
 
 
