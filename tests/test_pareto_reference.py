@@ -87,7 +87,7 @@ def test_default_front_reaches_the_best_known_front(default_run, reference):
     assert got["hypervolume"] == pytest.approx(s["hypervolume"]["exported"], rel=1e-9)
     assert got["hypervolume_ratio"] >= HV_RATIO_MIN, got
     assert front["accuracy"].min() <= (1 + ACCURACY_MARGIN) * meta["best"]["accuracy"]
-    assert front["mass"].min() <= (1 + MASS_MARGIN) * meta["best"]["mass"]  # measured 1e-6
+    assert front["mass"].min() <= (1 + MASS_MARGIN) * meta["best"]["mass"]  # measured 4.4e-6
     # IGD+ and the additive epsilon, normalized by the reference's ideal and nadir: measured
     # 9.0e-4 and 0.0085 (seeds 1-5: up to 1.12e-3 and 0.021); a regression shows as a jump
     assert got["igd_plus"] < 1.5e-3 and got["additive_epsilon"] < 0.025, got
