@@ -54,7 +54,8 @@ static void eval_pairs(const ChebTable *t, double u, double *out) {
  * D_2m+1 = D_m D_m+1 - D_1 (one fused multiply-add a doubling), the sum of c_j D_j in four
  * chains from j = 1 up (the deepest D_j come last), halved at the end (exactly). Rows of
  * CHEB_STRIDE = 8: two registers per degree. */
-__attribute__((target("avx2,fma"))) static void eval_fused(const ChebTable *t, double u, double *out) {
+__attribute__((target("avx2,fma"))) static void eval_fused(const ChebTable *t, double u,
+                                                            double *out) {
     _Static_assert(CHEB_STRIDE == 8, "eval_fused reads two rows of four per degree");
     _Static_assert(N % 4 == 0, "four chains of equal length");
     double D[N + 1];
@@ -74,12 +75,16 @@ __attribute__((target("avx2,fma"))) static void eval_fused(const ChebTable *t, d
     const __m256d half = _mm256_set1_pd(0.5);
     const __m256d sum_lo = _mm256_add_pd(_mm256_add_pd(lo[0], lo[1]), _mm256_add_pd(lo[2], lo[3]));
     const __m256d sum_hi = _mm256_add_pd(_mm256_add_pd(hi[0], hi[1]), _mm256_add_pd(hi[2], hi[3]));
-    _mm256_storeu_pd(out, _mm256_fmadd_pd(half, sum_lo, _mm256_loadu_pd(t->coef[0])));
+    const __m256d r_lo = _mm256_fmadd_pd(half, sum_lo, _mm256_loadu_pd(t->coef[0]));
+    const __m256d r_hi = _mm256_fmadd_pd(half, sum_hi, _mm256_loadu_pd(t->coef[0] + 4));
     _Static_assert(CHEB_MAX_FUNCS == 6, "the second row stores two values");
-    _mm_storeu_pd(out + 4, _mm256_castpd256_pd128(_mm256_fmadd_pd(half, sum_hi, _mm256_loadu_pd(t->coef[0] + 4))));
+    _mm256_storeu_pd(out, r_lo);
+    _mm_storeu_pd(out + 4, _mm256_castpd256_pd128(r_hi));
 }
 
-static int cpu_has_fma(void) { return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma"); }
+static int cpu_has_fma(void) {
+    return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
+}
 #else
 static void eval_fused(const ChebTable *t, double u, double *out) { eval_pairs(t, u, out); }
 static int cpu_has_fma(void) { return 0; }
@@ -120,7 +125,8 @@ int cheb_fit(ChebTable *t, VectorFn f, void *ctx, int n, double a, double b) {
             const double w = (k == 0 || k == N) ? 0.5 : 1.0, c = cosines[(j * k) % (2 * N)];
             for (int i = 0; i < CHEB_MAX_FUNCS; i++) sums[i] += w * values[k][i] * c;
         }
-        for (int i = 0; i < n; i++) t->coef[j][i] = sums[i] * (2.0 / N) * ((j == 0 || j == N) ? 0.5 : 1.0);
+        for (int i = 0; i < n; i++)
+            t->coef[j][i] = sums[i] * (2.0 / N) * ((j == 0 || j == N) ? 0.5 : 1.0);
     }
     t->n = n;
     /* check: the tail of the series, and the values halfway between nodes near both ends

@@ -31,7 +31,7 @@ typedef struct {
     double a, b;            /* interval */
     double mid, inv_half;   /* (a + b) / 2 and 2 / (b - a): u = (x - mid) inv_half */
     double scale[CHEB_MAX_FUNCS];                  /* max |f_i| over the nodes */
-    double coef[CHEB_DEGREE + 1][CHEB_STRIDE];  /* coef[j][i]: T_j coefficient of f_i (0 from n on) */
+    double coef[CHEB_DEGREE + 1][CHEB_STRIDE];  /* coef[j][i]: T_j coefficient of f_i (0 for i >= n) */
     double max_error;       /* largest relative error found by the check */
     int fused;              /* evaluated four at a time (this CPU has AVX2 and FMA) */
 } ChebTable;

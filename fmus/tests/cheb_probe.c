@@ -33,9 +33,11 @@ int main(int argc, char **argv) {
     int n = atoi(argv[3]);
     ChebTable t;
     const int rc = cheb_fit(&t, functions, &n, n, a, b);
-    printf("{\"fit\": %d, \"n\": %d, \"fused\": %d, \"max_error\": %.17g", rc, t.n, t.fused, t.max_error);
+    printf("{\"fit\": %d, \"n\": %d, \"fused\": %d, \"max_error\": %.17g", rc, t.n, t.fused,
+           t.max_error);
     if (rc == 0) {
-        double err[CHEB_MAX_FUNCS] = {0}, err_pairs[CHEB_MAX_FUNCS] = {0}, diff[CHEB_MAX_FUNCS] = {0};
+        double err[CHEB_MAX_FUNCS] = {0}, err_pairs[CHEB_MAX_FUNCS] = {0};
+        double diff[CHEB_MAX_FUNCS] = {0};
         double beyond = 0.0; /* the slots from n on, which the contract says are 0 */
         for (int k = 0; k <= 2000; k++) {
             const double x = k == 2000 ? b : a + (b - a) * k / 2000.0;
@@ -48,7 +50,8 @@ int main(int argc, char **argv) {
                 err_pairs[i] = fmax(err_pairs[i], fabs(h[i] - f[i]) / t.scale[i]);
                 diff[i] = fmax(diff[i], fabs(g[i] - h[i]) / t.scale[i]);
             }
-            for (int i = n; i < CHEB_MAX_FUNCS; i++) beyond = fmax(beyond, fmax(fabs(g[i]), fabs(h[i])));
+            for (int i = n; i < CHEB_MAX_FUNCS; i++)
+                beyond = fmax(beyond, fmax(fabs(g[i]), fabs(h[i])));
         }
         const char *names[3] = {"error", "error_pairs", "paths_differ"};
         const double *rows[3] = {err, err_pairs, diff};
