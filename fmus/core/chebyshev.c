@@ -86,13 +86,17 @@ static int cpu_has_fma(void) {
     return __builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma");
 }
 #else
-static void eval_fused(const ChebTable *t, double u, double *out) { eval_pairs(t, u, out); }
 static int cpu_has_fma(void) { return 0; }
 #endif
 
 static void eval_all(const ChebTable *t, double u, double *out) {
-    if (t->fused) eval_fused(t, u, out);
-    else eval_pairs(t, u, out);
+#ifdef CHEB_FUSED_PATH
+    if (t->fused) {
+        eval_fused(t, u, out);
+        return;
+    }
+#endif
+    eval_pairs(t, u, out);
 }
 
 void cheb_eval(const ChebTable *t, double x, double *out) { eval_all(t, (x - t->mid) * t->inv_half, out); }
