@@ -1,5 +1,5 @@
 """The project's FMUs, unchanged, in a second co-simulation engine: Ecos (ecospy), built from
-the same `pipeline.system.System` the pipeline's Master runs.
+the same `pipeline.cosim.system.System` the pipeline's Master runs.
 
 Tolerance 1e-6, relative to each signal's peak over the run (max_t |a - b| / max_t |a|):
 - the ZeroDynamics FMU in Ecos against the fmpy pipeline (`Instance.trajectory`), at the
@@ -17,12 +17,12 @@ import numpy as np
 import pytest
 from fmu_files import built
 
-from pipeline import ecos
-from pipeline.closed_loop import closed_loop_system
-from pipeline.ecos import max_relative_deviation
+from pipeline.cosim import ecos
+from pipeline.cosim.closed_loop import closed_loop_system
+from pipeline.cosim.ecos import max_relative_deviation
+from pipeline.cosim.system import Master, System, component
 from pipeline.fmu import FMU
 from pipeline.paths import fmu_path
-from pipeline.system import Master, System, component
 
 TOL = 1e-6
 K_B_OPT = 0.12832292992290736

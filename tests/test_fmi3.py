@@ -19,7 +19,7 @@ from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 from fmu_files import BINARY_DIR, MODELS, VERSIONS, built, co_simulation_functions, member
 
-from pipeline.closed_loop import ClosedLoop
+from pipeline.cosim.closed_loop import ClosedLoop
 from pipeline.fmu import FMU
 
 RTOL = 1e-10

@@ -23,10 +23,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import front_page, toml_write
+from pipeline import toml_write
 from pipeline.config import load_config
 from pipeline.io import write_csv_atomic
 from pipeline.paths import CONFIGS
+from pipeline.report import front_page
 from pipeline.studies import pareto, stabilize
 
 CHROMIUM = Path("/usr/bin/chromium")

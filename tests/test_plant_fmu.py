@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 from fmu_files import built
 
-from pipeline.closed_loop import ClosedLoop, controller_parameters
 from pipeline.config import ConfigError, load_config
+from pipeline.cosim.closed_loop import ClosedLoop, controller_parameters
 from pipeline.fmu import FMU
 from pipeline.paths import CONFIGS
 from pipeline.studies import stabilize

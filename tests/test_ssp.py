@@ -1,4 +1,4 @@
-"""The closed loop System exported as SSP (pipeline/ssp.py): fmpy's SSP support loads it
+"""The closed loop System exported as SSP (pipeline/cosim/ssp.py): fmpy's SSP support loads it
 (schema validation), it reads back as the same System, the pipeline's Master runs it, and
 Ecos runs the same file; both agree with the Jacobi Master on the System to 1e-6 relative to
 each signal's peak (measured: 0, bitwise equal)."""
@@ -11,11 +11,11 @@ import numpy as np
 import pytest
 from fmu_files import built
 
-from pipeline import ecos
-from pipeline.closed_loop import closed_loop_system
-from pipeline.ecos import max_relative_deviation
-from pipeline.ssp import export, load, read_system, simulate
-from pipeline.system import Master
+from pipeline.cosim import ecos
+from pipeline.cosim.closed_loop import closed_loop_system
+from pipeline.cosim.ecos import max_relative_deviation
+from pipeline.cosim.ssp import export, load, read_system, simulate
+from pipeline.cosim.system import Master
 
 TOL = 1e-6
 DESIGN = {"k_b": 0.12832292992290736, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}

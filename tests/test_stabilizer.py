@@ -12,7 +12,7 @@ import pytest
 import reference_model as rm
 import reference_stabilizer as rs
 
-from pipeline.closed_loop import ClosedLoop, ClosedLoopResult
+from pipeline.cosim.closed_loop import ClosedLoop, ClosedLoopResult
 from pipeline.fmu import FMU, FMUError
 from pipeline.paths import fmu_path
 

@@ -1,11 +1,12 @@
-"""pipeline/system.py: the System is checked against the FMUs' model descriptions, and the
+"""pipeline/cosim/system.py: the System is checked against the FMUs' model descriptions, and the
 Master runs it like the loops it replaced.
 
 The two reference loops below are the project's previous master loops, kept verbatim in
-algorithm: `old_gauss_seidel` was `pipeline.closed_loop.ClosedLoop.simulate`, `old_jacobi`
-was `pipeline.ecos.fmpy_jacobi_loop` (and, at the same exchange, `pipeline.ssp.simulate`).
-The Master must reproduce them bitwise (measured: every signal identical; the Jacobi loop
-summed its time as t += h, the Master records k h, which differ by 8e-16 s).
+algorithm: `old_gauss_seidel` was `pipeline.cosim.closed_loop.ClosedLoop.simulate`,
+`old_jacobi` was `pipeline.cosim.ecos.fmpy_jacobi_loop` (and, at the same exchange,
+`pipeline.cosim.ssp.simulate`). The Master must reproduce them bitwise (measured: every
+signal identical; the Jacobi loop summed its time as t += h, the Master records k h, which
+differ by 8e-16 s).
 """
 
 from __future__ import annotations
@@ -14,9 +15,9 @@ import numpy as np
 import pytest
 from fmu_files import built
 
-from pipeline.closed_loop import closed_loop_system
+from pipeline.cosim.closed_loop import closed_loop_system
+from pipeline.cosim.system import Connection, InvalidSystem, Master, System, component
 from pipeline.fmu import FMU, FMUError
-from pipeline.system import Connection, InvalidSystem, Master, System, component
 
 DESIGN = {"k_b": 0.12832292992290736, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
 START = {"x_start": -0.02, "y_start": 0.176, "xdot_start": 0.0, "ydot_start": 0.0}

@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT))
 from pipeline import toml_write  # noqa: E402
 from pipeline.io import write_json_atomic  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS  # noqa: E402
-from pipeline.plots import save  # noqa: E402
+from pipeline.report.plots import save  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 
 OUT = RESULTS / "pareto_torque_limit"

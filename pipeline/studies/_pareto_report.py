@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from .. import plots_pareto
 from ..evaluate import Evaluation
 from ..problem import Problem
+from ..report import plots_pareto
 from ..search import decision
 from ..search.nsga2 import State
 

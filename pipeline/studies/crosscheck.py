@@ -6,11 +6,11 @@
   rumoca Modelica vs C FMU      every simulable model of the library (the examples:     1e-6
                                 the DAE and the minimal form, unforced and under the
                                 test torque; ZeroDynamics at the config's design)
-  SSP file (pipeline/ssp.py)    the closed loop exported, read back by fmpy.ssp and   1e-6
+  SSP file (pipeline/cosim/ssp.py)    the closed loop exported, read back by fmpy.ssp and   1e-6
                                 run by the Master, and run by Ecos, vs the System
   Ecos vs Gauss-Seidel Master   the closed loop: Jacobi vs Gauss-Seidel exchange     info (O(h))
 (the closed loop = Mechanism + OrbitalStabilizer at the design of the config, one
-`pipeline.system.System` that the Master, Ecos and the SSP export all run)
+`pipeline.cosim.system.System` that the Master, Ecos and the SSP export all run)
 
 Deviation = max over the compared signals of max_t |a - b| / max_t |a|. A comparison that
 raises is a failed row carrying the error. Writes <output>/summary.json (relative to the
@@ -27,15 +27,15 @@ from typing import Any
 
 import numpy as np
 
-from .. import ecos as ecos_engine
-from ..closed_loop import PLANT_START, closed_loop_system
 from ..config import integer, load_config, number, string, vector
-from ..ecos import max_relative_deviation
+from ..cosim import ecos as ecos_engine
+from ..cosim.closed_loop import PLANT_START, closed_loop_system
+from ..cosim.ecos import max_relative_deviation
+from ..cosim.system import Master, System, component
 from ..fmu import FMU
 from ..modelica import FMU_COMPARISONS, FmuComparison
 from ..paths import ROOT, fmu_path
 from ..runner import StudyRun
-from ..system import Master, System, component
 
 SCHEMA = {
     "output": string("crosscheck", doc="results folder (relative to results/ or absolute)"),
@@ -187,7 +187,7 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
         def compare() -> tuple[float, str]:
             import tempfile
 
-            from ..ssp import export, simulate
+            from ..cosim.ssp import export, simulate
 
             system = _loop(2, design, loop["start"])
             ref = _master(system, "jacobi", t_end, step)

@@ -11,7 +11,7 @@ from pathlib import Path
 from ..config import integer, load_config, number, string, strings
 from ..evaluate import Evaluator
 from ..paths import CONFIGS, ROOT, fmu_path
-from ..plots import orbit_figure
+from ..report.plots import orbit_figure
 from ..runner import StudyRun, output_dir
 
 STUDIES = ("stiffness", "geometry", "pareto", "stabilize", "crosscheck")

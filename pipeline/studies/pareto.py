@@ -53,10 +53,10 @@ from ..config import (
     vector_table,
 )
 from ..evaluate import Backend, DaskBackend, Evaluator, evaluate_on
-from ..front_page import write_front_page
 from ..io import config_hash
 from ..problem import SCHEMA as PROBLEM_TABLE
 from ..problem import Problem
+from ..report.front_page import write_front_page
 from ..runner import StudyRun
 from ..search import criticality, decision, densify, refine, verify
 from ..search.archive import Archive

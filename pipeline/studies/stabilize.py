@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..closed_loop import (
+from ..config import ConfigError, boolean, integer, load_config, number, string, vector
+from ..cosim.closed_loop import (
     DESIGN_KEYS,
     PLANT_START,
     ClosedLoop,
@@ -34,13 +35,12 @@ from ..closed_loop import (
     closed_loop_system,
     controller_parameters,
 )
-from ..config import ConfigError, boolean, integer, load_config, number, string, vector
+from ..cosim.system import InvalidSystem
 from ..fmu import FMU
 from ..io import write_csv_atomic
 from ..paths import ROOT, fmu_path
-from ..plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
+from ..report.plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
 from ..runner import StudyRun
-from ..system import InvalidSystem
 
 
 def _design_schema(label: str, k_b: float, k_t: float, db: float, dt: float) -> dict[str, Any]:

@@ -21,10 +21,10 @@ from scipy.optimize import Bounds, NonlinearConstraint
 from scipy.optimize import minimize as scipy_minimize
 from tqdm import tqdm
 
-from .. import plots
 from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..evaluate import Evaluation, Evaluator, as_arrays
 from ..problem import Problem
+from ..report import plots
 from ..runner import StudyRun
 from . import _common as c
 

@@ -1,4 +1,4 @@
-"""A `pipeline.system.System` in a second co-simulation engine, Ecos (`ecospy`).
+"""A `pipeline.cosim.system.System` in a second co-simulation engine, Ecos (`ecospy`).
 
 `structure` builds the Ecos structure from the System: one model per component (its FMU
 file), one real connection per connection, and one parameter set named after the System
@@ -12,7 +12,7 @@ then the connections copy outputs to inputs and the inputs are written. A feedth
 controller's output read at the end of its step was computed from the inputs it held over
 the step, so in the closed loop the plant holds u_{k+1} = u(plant(t_k)) over
 [t_{k+1}, t_{k+2}] (u_0 = u(plant(t_0)) after the initialisation exchange): one step more of
-delay than the Gauss-Seidel loop (`pipeline.closed_loop`, u_k = u(plant(t_k))). The
+delay than the Gauss-Seidel loop (`pipeline.cosim.closed_loop`, u_k = u(plant(t_k))). The
 pipeline's `Master(system, order="jacobi")` is that algorithm on fmpy, so Ecos and fmpy can be
 compared at the same communication step to round-off.
 

@@ -13,7 +13,7 @@ its provenance), then a header row, then one row per design; any column beyond t
 variables and the objectives is shown on hover and can colour the plot. plotly.js is
 embedded (from the plotly package), so the page makes no network request.
 
-`python -m pipeline.front_page results/pareto` rebuilds the page of a finished run (names of
+`python -m pipeline.report.front_page results/pareto` rebuilds the page of a finished run (names of
 the design variables and the objectives from its summary.json).
 """
 
@@ -28,7 +28,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from .io import write_bytes_atomic
+from ..io import write_bytes_atomic
 
 #: units of this project's columns (shown on axes, in the hover and the filter labels)
 UNITS: dict[str, str] = {
@@ -313,7 +313,7 @@ def write_front_page(
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m pipeline.front_page",
+        prog="python -m pipeline.report.front_page",
         description="Rebuild front.html of a finished Pareto run from its front.csv, "
         "picks.json and summary.json.",
     )

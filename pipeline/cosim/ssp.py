@@ -1,4 +1,4 @@
-"""A `pipeline.system.System` as an SSP 1.0 file (System Structure and Parameterization), and
+"""A `pipeline.cosim.system.System` as an SSP 1.0 file (System Structure and Parameterization), and
 an SSP file run by the pipeline's `Master`.
 
 `export` writes SystemStructure.ssd from the System: a component per component (its FMU in
@@ -40,8 +40,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from .fmu import FMU
-from .io import write_bytes_atomic
+from ..fmu import FMU
+from ..io import write_bytes_atomic
 from .system import Component, Master, System, component
 
 SSD_NS = (
@@ -124,7 +124,7 @@ def _ssd(system: System, stop_time: float, step: float, description: str) -> str
     fmus = [c.fmu for c in system.components.values()]
     return f"""<?xml version="1.0" encoding="UTF-8"?>
 <ssd:SystemStructureDescription {SSD_NS} version="1.0" name={quoteattr(system.name)}
-  generationTool="synergistic-design pipeline/ssp.py">
+  generationTool="synergistic-design pipeline/cosim/ssp.py">
   <ssd:System name={quoteattr(system.name)} description={quoteattr(text)}>
     <ssd:Elements>
 {components}

@@ -5,8 +5,8 @@ A `System` is named components (an FMU and parameter values), connections "a.y -
 ("a.y"). It is checked when it is built: every connected or recorded variable must exist
 with the right causality (an error names the variable and lists what the FMU has), every
 input is fed at most once, connected variables carry the same unit. The closed loop
-(`pipeline.closed_loop`), the SSP file (`pipeline.ssp`) and the Ecos structure
-(`pipeline.ecos`) are all built from one.
+(`pipeline.cosim.closed_loop`), the SSP file (`pipeline.cosim.ssp`) and the Ecos structure
+(`pipeline.cosim.ecos`) are all built from one.
 
 A component's parameter values are its FMU's start values (modelDescription.xml) updated by
 the component's own; the `Master` sets all of them, so an FMU whose XML defaults differ from
@@ -46,7 +46,7 @@ from typing import Any
 import numpy as np
 from fmpy.model_description import ScalarVariable
 
-from .fmu import FMU, FMUError, Instance, extracted
+from ..fmu import FMU, FMUError, Instance, extracted
 
 ORDERS = ("gauss-seidel", "jacobi")
 _CONNECTION = re.compile(r"\s*([^.\s]+)\.(\S+)\s*->\s*([^.\s]+)\.(\S+)\s*")

@@ -1,4 +1,4 @@
-// The Pareto front page (pipeline/front_page.py embeds this script, the data and plotly.js).
+// The Pareto front page (pipeline/report/front_page.py embeds this script, the data and plotly.js).
 // It draws what the data holds; the only arithmetic is filtering and scaling for display.
 // window.frontPage is the page's interface for tests and for the browser console.
 (function () {

@@ -1,5 +1,5 @@
 """The closed loop of a plant FMU (the `Mechanism`, or any FMU with its interface) and the
-controller FMU `OrbitalStabilizer`, as a `pipeline.system.System` run by its Gauss-Seidel
+controller FMU `OrbitalStabilizer`, as a `pipeline.cosim.system.System` run by its Gauss-Seidel
 `Master`.
 
 The connections come from the FMUs' model descriptions: every input of the controller (the
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .fmu import FMU
+from ..fmu import FMU
 from .system import InvalidSystem, Master, System, SystemResult, component
 
 #: what the loop records besides the measured signals: the plant's joint angles (the
