@@ -27,7 +27,7 @@ CONFIG ?=
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
-.PHONY: setup system-packages python-env sundials fmus demo test bench lint valgrind \
+.PHONY: setup system-packages python-env sundials fmus cosim demo test bench lint valgrind \
         study-stiffness study-geometry pareto pareto-reference pareto-torque stabilize crosscheck clean
 
 setup: system-packages python-env sundials
@@ -80,14 +80,23 @@ fmus: setup
 	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) SUNDIALS_MACOS_PREFIX=$(SUNDIALS_MACOS_PREFIX) \
 	  WINDOWS=$(if $(WIN64),1,0) MACOS=$(if $(MAC),1,0) OUT=$(abspath $(BUILD)/fmus)
 
-demo: fmus
+# the C step loop of the co-simulation master (pipeline/cosim/fast_loop.py's FastMaster); it
+# calls the FMUs through the functions fmpy loaded, so it links nothing
+COSIM_CFLAGS := -O2 -std=c11 -Wall -Wextra -Werror -fPIC -fvisibility=hidden -ffp-contract=off
+cosim: $(BUILD)/cosim/libfast_loop.so
+
+$(BUILD)/cosim/libfast_loop.so: pipeline/cosim/fast_loop.c
+	@mkdir -p $(@D)
+	$(CC) $(COSIM_CFLAGS) -shared -o $@ $<
+
+demo: fmus cosim
 	$(PY) -m pipeline demo --config configs/demo.toml
 
-test: fmus
+test: fmus cosim
 	$(PY) -m ruff check pipeline tests tools
 	SYNERGY_WINDOWS=$(if $(WIN64),1,0) SYNERGY_MACOS=$(if $(MAC),1,0) $(PY) -m pytest tests
 
-bench: fmus
+bench: fmus cosim
 	$(PY) tools/bench.py
 
 valgrind: fmus

@@ -20,6 +20,7 @@ import shutil
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from fmpy import calloc, extract, free, read_model_description
@@ -43,6 +44,26 @@ class FMUError(RuntimeError):
     def __init__(self, message: str, category: str = "") -> None:
         super().__init__(message)
         self.category = category
+
+
+class RawFMI(NamedTuple):
+    """The C entry points of one live instance, as fmpy loaded them: for a caller that makes
+    the step's FMI calls itself (pipeline.cosim.fast_loop). `set`/`get`/`do_step` are the
+    addresses of fmi2SetReal/fmi2GetReal/fmi2DoStep (FMI 2) or fmi3SetFloat64/fmi3GetFloat64/
+    fmi3DoStep (FMI 3), `instance` the fmi2Component / fmi3Instance."""
+
+    fmi_version: int
+    set: int
+    get: int
+    do_step: int
+    instance: int
+
+
+def _address(function: object) -> int:
+    address = ctypes.cast(function, ctypes.c_void_p).value  # type: ignore[call-overload]
+    if not address:
+        raise FMUError(f"{function} has no address")
+    return int(address)
 
 
 def sha256(path: Path) -> str:
@@ -102,7 +123,14 @@ class _Slave3:
     makes: setupExperiment's tolerance and start time go to fmi3EnterInitializationMode,
     Real is Float64. The FMI 3 logger has no instance name, so each instance has its own."""
 
-    def __init__(self, fmu: FMU, instance_name: str, log: list[str], categories: list[str]) -> None:
+    def __init__(
+        self,
+        fmu: FMU,
+        instance_name: str,
+        log: list[str],
+        categories: list[str],
+        log_count: ctypes.c_int64,
+    ) -> None:
         self._slave = FMU3Slave(
             guid=fmu.model_description.guid,
             unzipDirectory=str(fmu.unzip_dir),
@@ -113,6 +141,7 @@ class _Slave3:
         def on_log(env: object, status: int, category: bytes, message: bytes) -> None:
             log.append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
             categories.append(category.decode(errors="replace") if status >= 3 else "")
+            log_count.value = len(log)
 
         self._slave.instantiate(logMessage=on_log)
         self._experiment: tuple[float | None, float, float | None] = (None, 0.0, None)
@@ -143,6 +172,16 @@ class _Slave3:
     def reset(self) -> None:
         self._slave.reset()
 
+    def raw(self) -> RawFMI:
+        dll, instance = self._slave.dll, self._slave.component
+        return RawFMI(
+            3,
+            _address(dll.fmi3SetFloat64),
+            _address(dll.fmi3GetFloat64),
+            _address(dll.fmi3DoStep),
+            int(instance),
+        )
+
     def freeInstance(self) -> None:
         self._slave.freeInstance()
 
@@ -154,11 +193,16 @@ class Instance:
         self.fmu = fmu
         self.log: list[str] = []
         self.categories: list[str] = []  # the log category of each error line ("" otherwise)
+        # len(log), kept by the logger where C code can read it: a caller making the FMI calls
+        # in C (pipeline.cosim.fast_loop) notes it before each call to quote what that call logged
+        self.log_count = ctypes.c_int64(0)
         self._key = f"{instance_name}#{next(_instance_ids)}"
         self._started = False
         self.time = 0.0
         if fmu.fmi_version == 3:
-            self._slave = _Slave3(fmu, self._key, self.log, self.categories)  # type: ignore[assignment]
+            self._slave = _Slave3(  # type: ignore[assignment]
+                fmu, self._key, self.log, self.categories, self.log_count
+            )
             return
         self._slave = FMU2Slave(
             guid=fmu.model_description.guid,
@@ -169,7 +213,7 @@ class Instance:
         # fmpy's C logger proxy (which formats the variadic message) keeps one Python logger
         # for the whole process, so every instance logs through one dispatcher, keyed by a
         # unique instance name
-        _logs[self._key] = (self.log, self.categories)
+        _logs[self._key] = (self.log, self.categories, self.log_count)
         self._callbacks = fmi2CallbackFunctions()
         self._callbacks.logger = _dispatch_logger
         self._callbacks.allocateMemory = _allocate
@@ -189,9 +233,14 @@ class Instance:
         try:
             return fn(*args)  # type: ignore[operator]
         except FMICallException as err:
-            said = " | ".join(line for line in self.log[mark:]) or str(err)
-            category = next((c for c in reversed(self.categories[mark:]) if c), "")
-            raise FMUError(f"{self.fmu.name}: {what} failed: {said}", category) from None
+            raise self.failure(what, mark, err) from None
+
+    def failure(self, what: str, mark: int, err: FMICallException) -> FMUError:
+        """The FMUError of call `what` that failed with `err` after the log had `mark` lines:
+        what the FMU logged since, else fmpy's status message."""
+        said = " | ".join(line for line in self.log[mark:]) or str(err)
+        category = next((c for c in reversed(self.categories[mark:]) if c), "")
+        return FMUError(f"{self.fmu.name}: {what} failed: {said}", category)
 
     def start(
         self,
@@ -210,6 +259,7 @@ class Instance:
         self._started = True
         self.log.clear()
         self.categories.clear()
+        self.log_count.value = 0
         tol = self.fmu.default_tolerance if tolerance is None else tolerance
         self._call("setupExperiment", self._slave.setupExperiment, tol, start_time, stop_time)
         self._call("enterInitializationMode", self._slave.enterInitializationMode)
@@ -221,7 +271,7 @@ class Instance:
 
     def set(self, names: Sequence[str], values: Sequence[float]) -> None:
         self._call(
-            "setting " + ", ".join(names),
+            setting(names),
             self._slave.setReal,
             self.fmu.refs(names),
             [float(v) for v in values],
@@ -231,7 +281,7 @@ class Instance:
         return np.array(self._call("getReal", self._slave.getReal, self.fmu.refs(names)))
 
     def step(self, h: float) -> None:
-        self._call(f"doStep from t = {self.time:.9g}", self._slave.doStep, self.time, h)
+        self._call(stepping(self.time), self._slave.doStep, self.time, h)
         self.time += h
 
     def run(
@@ -267,6 +317,21 @@ class Instance:
         result.update({name: data[:, i] for i, name in enumerate(outputs)})
         return result
 
+    def raw(self) -> RawFMI:
+        """The C entry points of this instance (see RawFMI); valid until `close`."""
+        if self._slave is None:
+            raise RuntimeError(f"{self.fmu.name}: the instance is closed")
+        if isinstance(self._slave, _Slave3):
+            return self._slave.raw()
+        dll, component = self._slave.dll, self._slave.component
+        return RawFMI(
+            2,
+            _address(dll.fmi2SetReal),
+            _address(dll.fmi2GetReal),
+            _address(dll.fmi2DoStep),
+            int(component),
+        )
+
     def close(self) -> None:
         if self._slave is not None:
             self._slave.freeInstance()
@@ -274,7 +339,17 @@ class Instance:
             _logs.pop(self._key, None)
 
 
-_logs: dict[str, tuple[list[str], list[str]]] = {}
+def setting(names: Sequence[str]) -> str:
+    """How an FMUError names a set call of `names`."""
+    return "setting " + ", ".join(names)
+
+
+def stepping(time: float) -> str:
+    """How an FMUError names a doStep from `time`."""
+    return f"doStep from t = {time:.9g}"
+
+
+_logs: dict[str, tuple[list[str], list[str], ctypes.c_int64]] = {}
 _instance_ids = itertools.count()
 
 
@@ -283,6 +358,7 @@ def _on_log(env: object, name: bytes, status: int, category: bytes, message: byt
     if entry is not None:
         entry[0].append(f"[{_STATUS[status]}] {message.decode(errors='replace')}")
         entry[1].append(category.decode(errors="replace") if status >= 3 else "")
+        entry[2].value = len(entry[0])
 
 
 _dispatch_logger = fmi2CallbackLoggerTYPE(_on_log)

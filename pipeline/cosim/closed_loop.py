@@ -125,13 +125,22 @@ def _unprefixed(result: SystemResult) -> dict[str, np.ndarray]:
 
 
 class ClosedLoop:
-    """One plant and one controller instance, reused (Reset) from run to run."""
+    """One plant and one controller instance, reused (Reset) from run to run. `fast` runs the
+    steps in C (`pipeline.cosim.fast_loop.FastMaster`, bitwise the same results; needs
+    `make cosim`) instead of the Python `Master`."""
 
-    def __init__(self, plant: FMU | str | Path, controller: FMU | str | Path) -> None:
+    def __init__(
+        self, plant: FMU | str | Path, controller: FMU | str | Path, fast: bool = False
+    ) -> None:
         self.system = closed_loop_system(plant, controller)
         self.plant_fmu = self.system.components["plant"].fmu
         self.controller_fmu = self.system.components["controller"].fmu
-        self.master = Master(self.system, order="gauss-seidel")
+        if fast:
+            from .fast_loop import FastMaster  # only then is the library needed
+
+            self.master: Master = FastMaster(self.system, order="gauss-seidel")
+        else:
+            self.master = Master(self.system, order="gauss-seidel")
 
     def close(self) -> None:
         self.master.close()

@@ -270,9 +270,12 @@ class SystemResult:
 
 
 class _Failure(Exception):
-    def __init__(self, component: str, time: float, message: str) -> None:
+    def __init__(
+        self, component: str, time: float, message: str, rows: np.ndarray | None = None
+    ) -> None:
         super().__init__(message)
         self.component, self.time = component, time
+        self.rows = rows  # the rows before the failure, when the step loop kept them itself
 
 
 class Master:
@@ -289,6 +292,7 @@ class Master:
             self.instances[name] = c.fmu.instantiate(name)
         self._plan()
         self._started = False
+        self._failed = ""  # the component whose call ended the last run ("" none)
 
     def _plan(self) -> None:
         """What each component sets and reads, and where each recorded value comes from."""
@@ -317,19 +321,49 @@ class Master:
         self,
         parameters: Mapping[str, Mapping[str, float]] | None = None,
         tolerances: Mapping[str, float | None] | None = None,
+        keep: Sequence[str] = (),
     ) -> None:
         """Reset and initialise every component with its parameter values updated by
-        `parameters[name]` and its tolerance (`tolerances[name]` if given)."""
+        `parameters[name]` and its tolerance (`tolerances[name]` if given).
+
+        The components named in `keep` are neither reset nor initialised: they go on from
+        where the last run left them, their steps from their own current time (e.g. a
+        controller whose initialisation designs it, started once and run against many
+        plants). Only valid for a component without internal state, whose outputs depend
+        on its inputs and parameters alone: it then gives bitwise the results of a restarted
+        one. A kept component must have been started, takes no parameters or tolerance
+        here, and cannot be kept after a run one of its calls ended (start it again)."""
         parameters, tolerances = parameters or {}, tolerances or {}
         unknown = sorted(set(parameters) - set(self.system.components))
         if unknown:
             raise InvalidSystem(f"parameters for {unknown[0]!r}, which is not a component")
+        for name in keep:
+            self._check_kept(name, parameters, tolerances)
         for name, c in self.system.components.items():
+            if name in keep:
+                continue
             overrides = parameters.get(name, {})
             self.system.check_parameters(name, overrides)
             tol = tolerances.get(name, c.tolerance)
             self.instances[name].start(c.values(overrides), tol)
         self._started = True
+        self._failed = ""
+
+    def _check_kept(
+        self,
+        name: str,
+        parameters: Mapping[str, Mapping[str, float]],
+        tolerances: Mapping[str, float | None],
+    ) -> None:
+        if name not in self.system.components:
+            known = _names(list(self.system.components))
+            raise InvalidSystem(f"keep: no component {name!r}; the system has: {known}")
+        if not self.instances[name]._started:
+            raise RuntimeError(f"keep: component {name!r} has not been started")
+        if name in parameters or name in tolerances:
+            raise ValueError(f"keep: component {name!r} is kept, it takes no parameters")
+        if name == self._failed:
+            raise RuntimeError(f"keep: component {name!r} failed in the last run; start it again")
 
     def run(
         self,
@@ -337,9 +371,10 @@ class Master:
         step: float,
         parameters: Mapping[str, Mapping[str, float]] | None = None,
         tolerances: Mapping[str, float | None] | None = None,
+        keep: Sequence[str] = (),
     ) -> SystemResult:
         """`start`, then `simulate`."""
-        self.start(parameters, tolerances)
+        self.start(parameters, tolerances, keep)
         return self.simulate(t_end, step)
 
     def simulate(self, t_end: float, step: float) -> SystemResult:
@@ -352,34 +387,44 @@ class Master:
         h = t_end / n
         self._bus: dict[tuple[str, str], float] = {}
         rows: list[list[float]] = []
+        data: np.ndarray | None = None
         failure, failed, when = "", "", math.nan
         try:
             self._initial_exchange()
             rows.append(self._row(0.0))
-            names = list(self.system.components)
-            for k in range(1, n + 1):
-                t = (k - 1) * h
-                if self.order == "gauss-seidel":
-                    for name in names:
-                        self._set_inputs(name, t)
-                        self._step(name, t, h)
-                        self._read(name, t)
-                else:
-                    for name in names:
-                        self._step(name, t, h)
-                    for name in names:
-                        self._read(name, t + h)
-                    for name in names:
-                        self._set_inputs(name, t + h)
-                rows.append(self._row(k * h))
+            data = self._steps(n, h, rows)
         except _Failure as err:
+            self._failed = err.component
             if self.raise_on_failure:
                 raise FMUError(str(err)) from None
             failure, failed, when = str(err), err.component, err.time
-        data = np.array(rows, dtype=float).reshape(len(rows), 1 + len(self._columns))
+            data = err.rows
+        if data is None:
+            data = np.array(rows, dtype=float).reshape(len(rows), 1 + len(self._columns))
         keys = ["time", *(f"{c}.{v}" for c, v in self.system.record)]
         series = {key: data[:, i] for i, key in enumerate(keys)}
         return SystemResult(series, h, self.order, failure, failed, when)
+
+    def _steps(self, n: int, h: float, rows: list[list[float]]) -> np.ndarray | None:
+        """Steps 1..n after the initial exchange (row 0 in `rows`): each row appended to
+        `rows` (None returned), or all of them as one array (a faster loop's)."""
+        names = list(self.system.components)
+        for k in range(1, n + 1):
+            t = (k - 1) * h
+            if self.order == "gauss-seidel":
+                for name in names:
+                    self._set_inputs(name, t)
+                    self._step(name, t, h)
+                    self._read(name, t)
+            else:
+                for name in names:
+                    self._step(name, t, h)
+                for name in names:
+                    self._read(name, t + h)
+                for name in names:
+                    self._set_inputs(name, t + h)
+            rows.append(self._row(k * h))
+        return None
 
     # ------------------------------------------------------------------ one component
 
