@@ -702,6 +702,14 @@ Status inst_do_step(Instance *inst, double t, double h) {
                         inst->message[0] ? inst->message : stepper_message(inst->stepper));
         }
     }
+    if (MODEL.on_comm_step && t_end > inst->time) {
+        clear_message(inst);
+        if (MODEL.on_comm_step(inst, inst->time, t_end) != MODEL_OK) {
+            inst->mode = MODE_ERROR;
+            return fail(inst, model_category(inst, CAT_ERROR), "step from t = %.9g%s: %s", inst->time,
+                        suspects(inst, why, sizeof why), inst->message);
+        }
+    }
     inst->time = t_end;
     inst->inputs_dirty = 0;
     Status st = commit_outputs(inst, t_end, y);

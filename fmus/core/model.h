@@ -104,6 +104,10 @@ typedef struct {
     /* After every accepted internal step from t_prev to t (the dense output over it is
      * inst_dense); MODEL_ERROR (with inst_fail) ends the run. May be NULL. */
     int (*on_step)(Instance *inst, double t_prev, double t, const double *y);
+    /* A communication step from t to t_end has been integrated (the inputs as held over it
+     * are the current values), before the outputs at t_end: update what the model sums over
+     * the communication steps (e.g. the integral of a held input). May be NULL. */
+    int (*on_comm_step)(Instance *inst, double t, double t_end);
     /* Free what the model allocated in its data (at FreeInstance). May be NULL. */
     void (*release)(Instance *inst);
     /* The model's own failure categories (inst_fail_as(inst, CAT_MODEL + i, ...)); may be

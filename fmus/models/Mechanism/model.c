@@ -1,6 +1,9 @@
 /* Mechanism: the plant in minimal coordinates chi = (x, y), driven by u on its actuated joint.
- * State (x, y, xdot, ydot); M_chi chi_dd + n_chi + G_chi = B_chi u (fmus/linkage/linkage.h,
- * the kernel chosen in sources.mk). */
+ * State (x, y, xdot, ydot); M_chi chi_dd + n_chi + G_chi = B_chi u_a (fmus/linkage/linkage.h,
+ * the kernel chosen in sources.mk), u_a the applied torque: u clipped to [-u_max, u_max] when
+ * u_max > 0 (the actuator limit; 0 = no limit, u_a = u). Over the communication steps, the
+ * input held over each, the model sums the time the demanded |u| exceeds u_max and the
+ * integral of u_a^2: exact for the held input. */
 #include <stdio.h>
 #include <string.h>
 
@@ -8,9 +11,10 @@
 #include "linkage_vars.h"
 
 enum {
-    VR_X_START = VR_LINKAGE_END, VR_Y_START, VR_XDOT_START, VR_YDOT_START,
+    VR_X_START = VR_LINKAGE_END, VR_Y_START, VR_XDOT_START, VR_YDOT_START, VR_U_MAX,
     VR_U,
     VR_X, VR_Y, VR_XDOT, VR_YDOT, VR_Q1, VR_E = VR_Q1 + LINKAGE_N_JOINTS,
+    VR_U_APPLIED, VR_T_SATURATED, VR_U_ENERGY,
     N_VARS
 };
 
@@ -20,6 +24,8 @@ static const VarInfo VARS[] = {
     {"y_start", CAUS_PARAMETER, VAR_FIXED, LINKAGE_TASK_R_Y, -10, 10, "m", "initial end-effector position y (" LINKAGE_EFFECTOR ")"},
     {"xdot_start", CAUS_PARAMETER, VAR_FIXED, 0, -100, 100, "m/s", "initial end-effector velocity x"},
     {"ydot_start", CAUS_PARAMETER, VAR_FIXED, 0, -100, 100, "m/s", "initial end-effector velocity y"},
+    {"u_max", CAUS_PARAMETER, VAR_FIXED, 0, 0, 1e4, "N.m", "actuator limit: the torque applied is u "
+     "clipped to [-u_max, u_max]; 0 = no limit"},
     {"u", CAUS_INPUT, VAR_CONTINUOUS, 0, -1e4, 1e4, "N.m", "torque on the actuated " LINKAGE_ACTUATOR " (held over a step)"},
     {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position x (" LINKAGE_EFFECTOR ")"},
     {"y", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "end-effector position y (" LINKAGE_EFFECTOR ")"},
@@ -27,8 +33,33 @@ static const VarInfo VARS[] = {
     {"ydot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "end-effector velocity y"},
     LINKAGE_JOINT_VARS,
     {"E", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "J", "total mechanical energy: kinetic + spring"},
+    {"u_applied", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "torque applied over the last "
+     "communication step: u clipped to [-u_max, u_max] (u when u_max = 0); at the start, the "
+     "clipped u set before initialisation"},
+    {"t_saturated", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "s", "time in [start, t] during which "
+     "the demanded |u| exceeded u_max > 0: the sum of the communication steps with |u| > u_max "
+     "(exact for the held input; 0 without a limit)"},
+    {"u_energy", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N2.m2.s", "integral of u_applied^2 "
+     "over [start, t]: the sum of u_applied^2 h over the communication steps (exact for the "
+     "held input)"},
 };
 _Static_assert(sizeof VARS / sizeof VARS[0] == N_VARS - VR_FIRST, "VARS and the value references disagree");
+
+/* The model data: the linkage's parameters and what the communication steps sum. */
+typedef struct {
+    LinkageParams p;
+    double u_applied; /* over the last communication step */
+    double t_saturated, u_energy;
+} MechData;
+
+static LinkageParams *params(Instance *inst) { return &((MechData *)inst_data(inst))->p; }
+
+/* The torque applied for the demanded u: clipped to [-u_max, u_max] when u_max > 0 (u itself
+ * when there is no limit, so a run without one is the plant of old, bit for bit). */
+static double applied(const double *v) {
+    double u = v[VR_U], u_max = v[VR_U_MAX];
+    return u_max > 0.0 ? fmin(fmax(u, -u_max), u_max) : u;
+}
 
 static const double SCALE[4] = {1e-4, 1e-4, 1e-3, 1e-3}; /* atol = rtol * scale: tight, for energy conservation */
 
@@ -60,8 +91,16 @@ static const char *inertias(const double *v, char *buf, size_t size) {
 static int initialize(Instance *inst, double t0, double *y0) {
     (void)t0;
     const double *v = inst_values(inst);
-    LinkageParams *p = inst_data(inst);
+    MechData *d = inst_data(inst);
+    LinkageParams *p = &d->p;
     LinkageState s;
+    /* the declared range refuses these when set; checked here too, for any way in */
+    if (!(isfinite(v[VR_U_MAX]) && v[VR_U_MAX] >= 0.0))
+        return inst_fail_as(inst, CAT_BAD_PARAMETER, "u_max = %g is not allowed: the actuator limit "
+                            "must be a finite torque >= 0 N.m (0 = no limit)", v[VR_U_MAX]);
+    d->u_applied = applied(v);
+    d->t_saturated = 0.0;
+    d->u_energy = 0.0;
     lk_params_from_values(v, p);
     y0[0] = v[VR_X_START];
     y0[1] = v[VR_Y_START];
@@ -85,15 +124,26 @@ static int initialize(Instance *inst, double t0, double *y0) {
 }
 
 static int retune(Instance *inst) {
-    lk_params_from_values(inst_values(inst), inst_data(inst));
+    lk_params_from_values(inst_values(inst), params(inst));
+    return MODEL_OK;
+}
+
+/* The step [t, t_end] under the held u: exact sums for a zero-order-hold input. */
+static int on_comm_step(Instance *inst, double t, double t_end) {
+    const double *v = inst_values(inst);
+    MechData *d = inst_data(inst);
+    double h = t_end - t, ua = applied(v);
+    d->u_applied = ua;
+    d->u_energy += ua * ua * h;
+    if (v[VR_U_MAX] > 0.0 && fabs(v[VR_U]) > v[VR_U_MAX]) d->t_saturated += h;
     return MODEL_OK;
 }
 
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     (void)t;
     LinkageState s;
-    if (!state_ok(inst, inst_data(inst), y, &s)) return MODEL_RECOVERABLE;
-    double u = inst_values(inst)[VR_U];
+    if (!state_ok(inst, params(inst), y, &s)) return MODEL_RECOVERABLE;
+    double u = applied(inst_values(inst));
     ydot[0] = y[2];
     ydot[1] = y[3];
     ydot[2] = s.f[0] + s.g[0] * u;
@@ -105,19 +155,23 @@ static int outputs(Instance *inst, double t, const double *y) {
     (void)t;
     double *out = inst_out(inst);
     LinkageState s;
-    if (!state_ok(inst, inst_data(inst), y, &s)) return MODEL_ERROR;
+    if (!state_ok(inst, params(inst), y, &s)) return MODEL_ERROR;
     out[VR_X] = y[0];
     out[VR_Y] = y[1];
     out[VR_XDOT] = y[2];
     out[VR_YDOT] = y[3];
     for (int i = 0; i < LINKAGE_N_JOINTS; i++) out[VR_Q1 + i] = s.q[i];
     out[VR_E] = s.kinetic + s.potential;
+    const MechData *d = inst_data(inst);
+    out[VR_U_APPLIED] = d->u_applied;
+    out[VR_T_SATURATED] = d->t_saturated;
+    out[VR_U_ENERGY] = d->u_energy;
     return MODEL_OK;
 }
 
 static int roots(Instance *inst, double t, const double *y, double *g) {
     (void)t;
-    lk_margins(inst_data(inst), y, g);
+    lk_margins(params(inst), y, g);
     return MODEL_OK;
 }
 
@@ -130,13 +184,14 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
 const ModelSpec MODEL = {
     .name = "Mechanism",
     .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
-    .description = LINKAGE_DESCRIPTION " Integrated with CVODE (Adams, dense Newton).",
+    .description = LINKAGE_DESCRIPTION " Actuator limit u_max (0 = none) on the "
+                   "torque u. Integrated with CVODE (Adams, dense Newton).",
     .vars = VARS,
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
     .state_scale = SCALE,
     .method = STEP_CVODE_ADAMS,
-    .data_size = sizeof(LinkageParams),
+    .data_size = sizeof(MechData),
     .default_stop = 1.0,
     .default_step = 1e-3,
     .default_tolerance = 1e-10,
@@ -147,4 +202,5 @@ const ModelSpec MODEL = {
     .n_roots = LINKAGE_N_MARGINS,
     .roots = roots,
     .on_root = root_failure,
+    .on_comm_step = on_comm_step,
 };
