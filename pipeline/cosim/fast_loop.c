@@ -20,11 +20,17 @@
  * and how many lines the FMU had logged before the call (the Python logger keeps that count,
  * so the caller can quote exactly what the failing call logged). No global state, no
  * allocation: every buffer is the caller's.
+ *
+ * Given a `seconds` array, the loop also adds up the wall time of each component's set, doStep
+ * and get calls (CLOCK_MONOTONIC around each): what the FMUs themselves cost, against which
+ * the loop's own cost is measured. Without it, no clock is read.
  */
 
+#define _POSIX_C_SOURCE 199309L /* clock_gettime under -std=c11 */
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <time.h>
 
 /* The FMI signatures (fmi2Functions.h, fmi3Functions.h): statuses are C enums (int),
  * fmi2Boolean is int, fmi3Boolean is bool, value references are unsigned int. */
@@ -97,15 +103,23 @@ static int read_outputs(fl_component *c, double *bus) {
     return ((fmi2_get_real)c->get)(c->instance, c->read_vrs, n, into);
 }
 
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
 /* One call of component i; false (and `failure` filled in) when it failed. */
 static bool call(fl_component *comps, int64_t i, int64_t what, int64_t k, double t, double h,
-                 double *bus, fl_failure *failure) {
+                 double *bus, fl_failure *failure, double *seconds) {
     fl_component *c = &comps[i];
     int64_t mark = *c->log_count;
     double before = c->time;
+    double start = seconds ? now() : 0.0;
     int status = what == FL_SET ? set_inputs(c, bus)
                  : what == FL_STEP ? do_step(c, h)
                                    : read_outputs(c, bus);
+    if (seconds) seconds[3 * i + what] += now() - start;
     if (status > FL_WARNING) {
         failure->step = k;
         failure->component = i;
@@ -122,12 +136,14 @@ static bool call(fl_component *comps, int64_t i, int64_t what, int64_t k, double
 
 /* Steps 1..n into rows[1..n] (rows[0], the bus and every component's time are the caller's,
  * after its initial exchange). Returns the number of steps completed: n, or k - 1 when step k
- * failed (then `failure` says where). A negative value is a bad argument. */
+ * failed (then `failure` says where). A negative value is a bad argument. `seconds`, if not
+ * NULL, has 3 n_comps doubles: the time of component i's set, doStep and get calls is added
+ * to seconds[3 i], seconds[3 i + 1] and seconds[3 i + 2]. */
 __attribute__((visibility("default"))) int64_t fl_run(fl_component *comps, int64_t n_comps,
                                                       int64_t order, int64_t n, double h,
                                                       double *bus, const int64_t *columns,
                                                       int64_t n_columns, double *rows,
-                                                      fl_failure *failure) {
+                                                      fl_failure *failure, double *seconds) {
     if (!comps || n_comps < 0 || n < 0 || !bus || !rows || !failure || (n_columns && !columns))
         return -1;
     if (order != FL_GAUSS_SEIDEL && order != FL_JACOBI) return -2;
@@ -136,19 +152,19 @@ __attribute__((visibility("default"))) int64_t fl_run(fl_component *comps, int64
         double t = (double)(k - 1) * h;
         if (order == FL_GAUSS_SEIDEL) {
             for (int64_t i = 0; i < n_comps; i++) {
-                if (!call(comps, i, FL_SET, k, t, h, bus, failure) ||
-                    !call(comps, i, FL_STEP, k, t, h, bus, failure) ||
-                    !call(comps, i, FL_GET, k, t, h, bus, failure))
+                if (!call(comps, i, FL_SET, k, t, h, bus, failure, seconds) ||
+                    !call(comps, i, FL_STEP, k, t, h, bus, failure, seconds) ||
+                    !call(comps, i, FL_GET, k, t, h, bus, failure, seconds))
                     return k - 1;
             }
         } else {
             double next = t + h; /* the Python master's t + h, not k h */
             for (int64_t i = 0; i < n_comps; i++)
-                if (!call(comps, i, FL_STEP, k, t, h, bus, failure)) return k - 1;
+                if (!call(comps, i, FL_STEP, k, t, h, bus, failure, seconds)) return k - 1;
             for (int64_t i = 0; i < n_comps; i++)
-                if (!call(comps, i, FL_GET, k, next, h, bus, failure)) return k - 1;
+                if (!call(comps, i, FL_GET, k, next, h, bus, failure, seconds)) return k - 1;
             for (int64_t i = 0; i < n_comps; i++)
-                if (!call(comps, i, FL_SET, k, next, h, bus, failure)) return k - 1;
+                if (!call(comps, i, FL_SET, k, next, h, bus, failure, seconds)) return k - 1;
         }
         double *row = rows + k * width;
         row[0] = (double)k * h;

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import ctypes
 import functools
+import time
 from ctypes import POINTER, c_double, c_int64, c_uint, c_void_p
 from pathlib import Path
 
@@ -92,6 +93,7 @@ def _library(path: Path) -> ctypes.CDLL:
         c_int64,
         c_void_p,
         POINTER(_Stop),
+        c_void_p,
     ]
     lib.fl_run.restype = c_int64
     return lib
@@ -103,7 +105,14 @@ def _pointer(array: np.ndarray, ctype: type) -> object:
 
 class FastMaster(Master):
     """A drop-in `Master` (same arguments, start/run/simulate, SystemResult) whose steps run
-    in C; FileNotFoundError saying how to build the library when it is not there."""
+    in C; FileNotFoundError saying how to build the library when it is not there.
+
+    With `time_calls` set, each run also notes in `call_seconds` the wall time of every
+    component's set, doStep and get calls (one row per component, in that order) and in
+    `loop_seconds` that of the whole C loop: what the FMUs cost against what the loop adds.
+    """
+
+    time_calls = False
 
     def __init__(
         self, system: System, order: str = "gauss-seidel", raise_on_failure: bool = False
@@ -120,6 +129,8 @@ class FastMaster(Master):
         self._column_slots = np.array([self._slots[c] for c in self._columns], dtype=np.int64)
         self._keep: list[np.ndarray] = []  # the arrays the structs point into
         self._components = (_Component * len(self._names))()
+        self.call_seconds = np.zeros((len(self._names), 3))
+        self.loop_seconds = 0.0
         for i, name in enumerate(self._names):
             self._describe(self._components[i], name)
 
@@ -154,6 +165,11 @@ class FastMaster(Master):
         for i, name in enumerate(self._names):
             self._components[i].time = self.instances[name].time
         stop = _Stop()
+        seconds = None
+        if self.time_calls:
+            self.call_seconds = np.zeros((len(self._names), 3))
+            seconds = self.call_seconds.ctypes.data
+        started = time.perf_counter()
         done = self._lib.fl_run(
             self._components,
             len(self._names),
@@ -165,7 +181,9 @@ class FastMaster(Master):
             len(self._column_slots),
             data.ctypes.data,
             ctypes.byref(stop),
+            seconds,
         )
+        self.loop_seconds = time.perf_counter() - started
         for i, name in enumerate(self._names):
             self.instances[name].time = self._components[i].time
         if done < 0:
