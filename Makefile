@@ -28,7 +28,7 @@ RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
 .PHONY: setup system-packages python-env sundials fmus cosim demo test bench lint valgrind \
-        study-stiffness study-geometry pareto pareto-reference pareto-torque stabilize crosscheck clean
+        study-stiffness study-geometry pareto pareto-reference pareto-torque codesign stabilize crosscheck clean
 
 setup: system-packages python-env sundials
 
@@ -121,6 +121,11 @@ pareto-reference: fmus
 # the default front with and without a peak-torque limit (TAU_MAX [N m], default 0.07)
 pareto-torque: fmus
 	$(PY) tools/pareto_torque_limit.py $(if $(TAU_MAX),--tau-max $(TAU_MAX))
+
+# the closed-loop co-design: structure and controller weights together, plant + controller
+# FMUs co-simulated under perturbed plants and an actuator limit (starts from results/pareto)
+codesign: fmus cosim
+	$(PY) -m pipeline codesign --config $(or $(CONFIG),configs/codesign.toml) $(RESUME_FLAG)
 
 stabilize: fmus
 	$(PY) -m pipeline stabilize --config $(or $(CONFIG),configs/stabilize.toml)

@@ -118,10 +118,17 @@ class SnapToBounds(Repair):
 
 
 def new_algorithm(
-    problem: Problem, settings: Mapping[str, Any], termination: Mapping[str, Any]
+    problem: Problem,
+    settings: Mapping[str, Any],
+    termination: Mapping[str, Any],
+    sampling: np.ndarray | None = None,
 ) -> Any:
+    """NSGA-II over the problem; `sampling`: the first population's designs (pymoo's
+    random sampling when None)."""
+    extra = {} if sampling is None else {"sampling": np.asarray(sampling, dtype=float)}
     algorithm = NSGA2(
         pop_size=settings["pop_size"],
+        **extra,
         n_offsprings=settings["n_offsprings"] or None,
         crossover=SBX(eta=settings["crossover_eta"], prob=settings["crossover_prob"]),
         mutation=PM(eta=settings["mutation_eta"]),
