@@ -18,6 +18,13 @@ make when stale), and what that makes of the Pareto study.
                    (pipeline.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
                    fmpy.simulate_fmu per call, the SciPy model (tests/reference_model.py);
                    the resident memory over 10 000 reset/evaluate cycles
+  5. closed loop   one plant + controller run (Mechanism, OrbitalStabilizer; 5 periods at
+                   1 ms, delay compensation 0 and h/2): the Python Master against the
+                   FastMaster (its step loop in C, pipeline/cosim/fast_loop.c) on today's
+                   FMUs, the FastMaster with the controller kept (the co-design's way), the
+                   FMUs' own share (the C loop's per-call times), and the Master on the FMUs
+                   of CLOSED_LOOP_REV (issue 21's "today"; built from git into
+                   build/bench/issue-<rev>, skipped without that history)
 
   .venv/bin/python tools/bench.py [--quick]
 
@@ -75,6 +82,7 @@ TARGETS: dict[str, tuple[str, float]] = {
     "nsga2_ratio": (">=", bench_pareto.TARGET_RATIO),
     "study_evaluations": ("<=", 60_000.0),
     "study_search_s": ("<=", 20.0),
+    "closed_loop_ratio": (">=", 10.0),
 }
 
 
@@ -429,6 +437,167 @@ def evaluation_ways(quick: bool) -> dict[str, Any]:
     }
 
 
+# ----------------------------------------------------------------------------- 5. closed loop
+
+# the closed-loop FMUs when issue 21 (the co-design) was filed
+CLOSED_LOOP_REV = "16d05f9e985129e5f8e803f7bd4ab3854fa26090"
+CLOSED_LOOP_DIR = ROOT / "build" / "bench" / f"issue-{CLOSED_LOOP_REV[:7]}"
+LOOP_MODELS = ("Mechanism", "OrbitalStabilizer")
+LOOP_DESIGN = {"k_b": 0.128323, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
+LOOP_CONTROLLER = {"r_y": 0.175, "x_start": -0.0235, "Qc_I": 100.0, "Qc_e": 500.0,
+                   "Qc_edot": 100.0, "Rc": 1.0}  # fmt: skip
+LOOP_START = {"x_start": -0.0235 + 0.002, "y_start": 0.175 + 0.001, "xdot_start": 0.0,
+              "ydot_start": 0.0}  # fmt: skip
+LOOP_T_Q, LOOP_PERIODS, LOOP_STEP, LOOP_TOLERANCE = 0.4558305, 5, 1e-3, 1e-10
+
+
+def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str, Any]:
+    """Per way (master, FMUs, controller restarted or kept) and delay compensation: the
+    median and least over runs of the whole run (start + steps) and of the steps alone
+    (simulate), the ways alternating run by run; the results must be bitwise the Master's."""
+    from pipeline.cosim.closed_loop import closed_loop_system
+    from pipeline.cosim.fast_loop import FastMaster
+    from pipeline.cosim.system import Master
+
+    today = {m: fmu_path(m) for m in LOOP_MODELS}
+    ways: dict[str, tuple[type[Master], Mapping[str, Path], bool]] = {
+        "master": (Master, today, False),
+        "fast": (FastMaster, today, False),
+        "fast, controller kept": (FastMaster, today, True),
+    }
+    if issue_fmus:
+        ways[f"master at {CLOSED_LOOP_REV[:7]}"] = (Master, issue_fmus, False)
+    t_end = LOOP_PERIODS * LOOP_T_Q
+    n = round(t_end / LOOP_STEP)
+    h = t_end / n
+    plant = {**LOOP_DESIGN, **LOOP_START}
+    print(
+        f"\n5. one closed-loop run: {LOOP_PERIODS} periods of {LOOP_T_Q} s at {LOOP_STEP:g} s "
+        f"({n} steps), plant tolerance {LOOP_TOLERANCE:g} ...",
+        flush=True,
+    )
+    runs = 5 if quick else 21
+    out: dict[str, Any] = {
+        "steps": n,
+        "step_s": h,
+        "runs": runs,
+        "timing": "median (and least) over runs, the ways alternating run by run",
+        "fmus": {k: {m: str(p) for m, p in f.items()} for k, (_, f, _) in ways.items()},
+    }
+    for compensation in (0.0, h / 2):
+        controller = {**LOOP_DESIGN, **LOOP_CONTROLLER, "delay_compensation": compensation}
+        masters = {}
+        for way, (cls, fmus, kept) in ways.items():
+            system = closed_loop_system(fmus["Mechanism"], fmus["OrbitalStabilizer"])
+            masters[way] = cls(system)
+            if kept:  # the controller's initialisation, once, outside the timing
+                masters[way].start({"controller": controller})
+        whole: dict[str, list[float]] = {way: [] for way in ways}
+        steps: dict[str, list[float]] = {way: [] for way in ways}
+        results = {}
+        for _ in range(runs):
+            for way, master in masters.items():
+                keep = ("controller",) if ways[way][2] else ()
+                parameters = (
+                    {"plant": plant} if keep else {"plant": plant, "controller": controller}
+                )
+                started = time.perf_counter()
+                master.start(parameters, {"plant": LOOP_TOLERANCE}, keep=keep)
+                between = time.perf_counter()
+                results[way] = master.simulate(t_end, LOOP_STEP)
+                done = time.perf_counter()
+                whole[way].append(done - started)
+                steps[way].append(done - between)
+        # the FMUs' own share: one more FastMaster run with the C loop timing each call
+        fast = masters["fast"]
+        assert isinstance(fast, FastMaster)
+        fast.time_calls = True
+        fast.start({"plant": plant, "controller": controller}, {"plant": LOOP_TOLERANCE})
+        started = time.perf_counter()
+        fast.simulate(t_end, LOOP_STEP)
+        simulate_s = time.perf_counter() - started
+        calls = fast.call_seconds
+        for master in masters.values():
+            master.close()
+
+        ref = results["master"]
+        same = {
+            way: bool(
+                r.ok == ref.ok and all(r[k].tobytes() == ref[k].tobytes() for k in ref.series)
+            )
+            for way, r in results.items()
+        }
+        if not ref.ok or not (same["fast"] and same["fast, controller kept"]):
+            raise RuntimeError(f"closed loop: the FastMaster is not the Master bitwise: {same}")
+        per = {
+            way: {
+                "whole_run_median_s": statistics.median(whole[way]),
+                "whole_run_least_s": min(whole[way]),
+                "steps_median_s": statistics.median(steps[way]),
+                "steps_least_s": min(steps[way]),
+                "per_step_us": 1e6 * statistics.median(steps[way]) / n,
+                "bitwise_the_master_today": same[way],
+            }
+            for way in ways
+        }
+        fmu_us = 1e6 * calls.sum() / n
+        share = {
+            "fmu_calls_per_step_us": fmu_us,
+            "fmu_calls_per_step_us_by_call": {
+                comp: dict(
+                    zip(("set", "doStep", "get"), (1e6 * calls[i] / n).tolist(), strict=True)
+                )
+                for i, comp in enumerate(("plant", "controller"))
+            },
+            "c_loop_per_step_us": 1e6 * fast.loop_seconds / n,
+            "c_loop_overhead_per_step_us": 1e6 * (fast.loop_seconds - calls.sum()) / n,
+            "python_around_the_loop_per_run_us": 1e6 * (simulate_s - fast.loop_seconds),
+        }
+        # each Python Master against each FastMaster way
+        ratios = {
+            f"{slow}/{quick_way}, {part}": per[slow][key] / per[quick_way][key]
+            for slow in ways
+            if ways[slow][0] is Master
+            for quick_way in ways
+            if ways[quick_way][0] is FastMaster
+            for part, key in (("whole run", "whole_run_median_s"), ("steps", "steps_median_s"))
+        }
+        key = f"delay_compensation={compensation:g}"
+        out[key] = {"ways": per, "fmu_share": share, "ratios": ratios}
+
+        print(f"delay compensation {compensation:g} s:")
+        print(f"  {'way':30s} {'whole run ms':>12s} {'steps ms':>9s} {'us/step':>8s}  bitwise")
+        for way, p in per.items():
+            print(
+                f"  {way:30s} {1e3 * p['whole_run_median_s']:12.1f} "
+                f"{1e3 * p['steps_median_s']:9.1f} {p['per_step_us']:8.1f}  "
+                f"{p['bitwise_the_master_today']}"
+            )
+        print(
+            f"  the FMUs' own calls {fmu_us:.1f} us/step (plant doStep "
+            f"{share['fmu_calls_per_step_us_by_call']['plant']['doStep']:.1f}, controller doStep "
+            f"{share['fmu_calls_per_step_us_by_call']['controller']['doStep']:.1f}); the C loop "
+            f"adds {share['c_loop_overhead_per_step_us']:.2f} us/step, the Python around it "
+            f"{share['python_around_the_loop_per_run_us']:.0f} us/run"
+        )
+        for name, value in ratios.items():
+            print(f"  {name:44s} {value:6.2f}")
+    issue = f"master at {CLOSED_LOOP_REV[:7]}"
+    if issue_fmus:
+        # the issue's target: a whole run as ClosedLoop.simulate makes it (the controller
+        # started with the plant), the worse of the two delay compensations
+        out["target_ratio_value"] = min(
+            out[k]["ratios"][f"{issue}/fast, whole run"] for k in out if k.startswith("delay")
+        )
+        out["target_against"] = issue
+    else:
+        out["target_ratio_value"] = min(
+            out[k]["ratios"]["master/fast, whole run"] for k in out if k.startswith("delay")
+        )
+        out["target_against"] = "master"
+    return out
+
+
 # ----------------------------------------------------------------------------- main
 
 
@@ -439,6 +608,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     started = time.perf_counter()
     cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
     issue_fmu = bench_pareto.issue_variant()  # built once from git, None without the history
+    loop_fmus = bench_pareto.fmus_at(CLOSED_LOOP_REV, CLOSED_LOOP_DIR, LOOP_MODELS)
 
     result: dict[str, Any] = {"quick": args.quick}
     result["integrators"] = integrators(args.quick, cvode_fmu, issue_fmu)
@@ -449,6 +619,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     if not args.quick:
         result["study"] = default_study()
     result["evaluation_ways"] = evaluation_ways(args.quick)
+    result["closed_loop"] = closed_loop(args.quick, loop_fmus)
 
     i = result["integrators"]
     t = i["builds"]["today (ERK)"]
@@ -462,6 +633,11 @@ def main(argv: Sequence[str] | None = None) -> None:
         (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
          nsga2["target_ratio_value"], "nsga2_ratio"),
     ]  # fmt: skip
+    loop = result["closed_loop"]
+    lines.append(
+        (f"closed loop {loop['target_against']}/fast", loop["target_ratio_value"],
+         "closed_loop_ratio")
+    )  # fmt: skip
     if "study" in result:
         s = result["study"]
         lines += [
@@ -486,6 +662,8 @@ def main(argv: Sequence[str] | None = None) -> None:
         {
             "ZeroDynamics": extracted(fmu_path("ZeroDynamics")),
             "ZeroDynamics (CVODE Adams)": extracted(cvode_fmu),
+            **{m: extracted(fmu_path(m)) for m in LOOP_MODELS},
+            **{f"{m} ({CLOSED_LOOP_REV[:7]})": extracted(p) for m, p in (loop_fmus or {}).items()},
         },
     )
     out = RESULTS / "bench" / "bench.json"

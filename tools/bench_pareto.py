@@ -66,10 +66,12 @@ def short(label: str) -> str:
     return "issue" if label == ISSUE_LABEL else label.split()[0]
 
 
-def make_zd_fmu(fmus_dir: Path, out: Path, what: str, cflags: str | None = None) -> Path:
-    """out/fmi2/ZeroDynamics.fmu built by the Makefile in fmus_dir (Linux only), made when
+def make_zd_fmu(
+    fmus_dir: Path, out: Path, what: str, cflags: str | None = None, model: str = "ZeroDynamics"
+) -> Path:
+    """out/fmi2/<model>.fmu built by the Makefile in fmus_dir (Linux only), made when
     missing or older than its sources; SystemExit with make's output if the build fails."""
-    fmu = out / "fmi2" / "ZeroDynamics.fmu"
+    fmu = out / "fmi2" / f"{model}.fmu"
     sundials = Path(os.environ.get("SUNDIALS_DIR") or ROOT / "build" / "sundials").resolve()
     env = {
         k: v
@@ -111,27 +113,39 @@ def issue_variant() -> Path | None:
     """The ZeroDynamics FMU built from ISSUE_REV's fmus/ (git archive, then its own Makefile),
     kept in ISSUE_DIR; None, with the reason printed, where this checkout has no such commit
     (a source tarball, a shallow clone)."""
-    fmu = ISSUE_DIR / "out" / "fmi2" / "ZeroDynamics.fmu"
-    if fmu.is_file():
-        return fmu
+    fmus = fmus_at(ISSUE_REV, ISSUE_DIR, ("ZeroDynamics",))
+    return fmus["ZeroDynamics"] if fmus else None
+
+
+def fmus_at(rev: str, folder: Path, models: Sequence[str]) -> dict[str, Path] | None:
+    """The FMI 2 FMUs `models` built from commit `rev`'s fmus/ (git archive, then its own
+    Makefile), kept in folder/out; None, with the reason printed, where this checkout has no
+    such commit (a source tarball, a shallow clone)."""
+    fmus = {m: folder / "out" / "fmi2" / f"{m}.fmu" for m in models}
+    if all(f.is_file() for f in fmus.values()):
+        return fmus
     git = shutil.which("git")
     has = git and subprocess.run(
-        [git, "-C", str(ROOT), "cat-file", "-e", f"{ISSUE_REV}^{{commit}}"], capture_output=True
+        [git, "-C", str(ROOT), "cat-file", "-e", f"{rev}^{{commit}}"], capture_output=True
     )
     if not git or not has or has.returncode != 0:
-        print(f"(no build at the issue: commit {ISSUE_REV[:7]} is not in this checkout)")
+        print(f"(no build of {rev[:7]}: the commit is not in this checkout)")
         return None
-    shutil.rmtree(ISSUE_DIR, ignore_errors=True)
-    src = ISSUE_DIR / "src"
-    src.mkdir(parents=True)
-    with tempfile.TemporaryFile() as tar:
-        subprocess.run(
-            [git, "-C", str(ROOT), "archive", ISSUE_REV, "fmus", "tools"], stdout=tar, check=True
-        )
-        tar.seek(0)
-        with tarfile.open(fileobj=tar) as t:
-            t.extractall(src, filter="data")
-    return make_zd_fmu(src / "fmus", ISSUE_DIR / "out", f"the FMU of {ISSUE_REV[:7]}")
+    src, extracted = folder / "src", folder / "extracted"
+    if not extracted.is_file():  # one extraction; make then builds what is missing in it
+        shutil.rmtree(folder, ignore_errors=True)
+        src.mkdir(parents=True)
+        with tempfile.TemporaryFile() as tar:
+            subprocess.run(
+                [git, "-C", str(ROOT), "archive", rev, "fmus", "tools"], stdout=tar, check=True
+            )
+            tar.seek(0)
+            with tarfile.open(fileobj=tar) as t:
+                t.extractall(src, filter="data")
+        extracted.write_text(rev + "\n")
+    for model in models:
+        make_zd_fmu(src / "fmus", folder / "out", f"the {model} FMU of {rev[:7]}", model=model)
+    return fmus
 
 
 class TimedEvaluator(Evaluator):
