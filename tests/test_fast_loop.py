@@ -151,6 +151,16 @@ def test_a_run_failing_mid_way_fails_alike(masters, case):
     assert_same(slow.run(0.05, 1e-3, good, TOLERANCES), again)
 
 
+def test_raise_on_failure_raises_the_same_error(system):
+    parameters = {"plant": FAILURES["plant doStep"][0], "controller": {**DESIGN, **CONTROLLER}}
+    errors = []
+    for cls in (Master, FastMaster):
+        with cls(system, raise_on_failure=True) as m, pytest.raises(FMUError) as err:
+            m.run(0.1, 1e-3, parameters, TOLERANCES)
+        errors.append(str(err.value))
+    assert errors[0] == errors[1] and "leaves the minimal-form domain N" in errors[1]
+
+
 def test_a_kept_controller_gives_the_series_of_a_restarted_one(system):
     controller = {**DESIGN, **CONTROLLER, "delay_compensation": 5e-4}
     plants = [plant_at(DESIGN, -0.0235 + dx, 0.175 + dy) for dx, dy in

@@ -581,7 +581,7 @@ def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str,
             f"{share['python_around_the_loop_per_run_us']:.0f} us/run"
         )
         for name, value in ratios.items():
-            print(f"  {name:44s} {value:6.2f}")
+            print(f"  {name:52s} {value:6.2f}")
     issue = f"master at {CLOSED_LOOP_REV[:7]}"
     if issue_fmus:
         # the issue's target: a whole run as ClosedLoop.simulate makes it (the controller

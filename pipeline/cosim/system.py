@@ -31,7 +31,9 @@ Recorded at every communication point t_k (k = 0..n): outputs as read there, a c
 input as the value of its source output at t_k. An FMU error during the exchange or a step
 ends the run: the result keeps the rows before it and says which component failed, at which
 time and what the FMU logged (`raise_on_failure=True` raises it instead). An FMU that rejects
-its parameters at initialisation raises: nothing has run.
+its parameters at initialisation raises: nothing has run. `Master.start(keep=...)` leaves
+stateless components as the last run left them (a controller designed once, run against many
+plants). `pipeline.cosim.fast_loop.FastMaster` is this Master with its steps in C.
 """
 
 from __future__ import annotations
