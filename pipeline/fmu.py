@@ -198,6 +198,7 @@ class Instance:
         self.log_count = ctypes.c_int64(0)
         self._key = f"{instance_name}#{next(_instance_ids)}"
         self._started = False
+        self.failed = False  # a call failed since the last start: the FMU is in its error state
         self.time = 0.0
         if fmu.fmi_version == 3:
             self._slave = _Slave3(  # type: ignore[assignment]
@@ -233,6 +234,7 @@ class Instance:
         try:
             return fn(*args)  # type: ignore[operator]
         except FMICallException as err:
+            self.failed = True
             raise self.failure(what, mark, err) from None
 
     def failure(self, what: str, mark: int, err: FMICallException) -> FMUError:
@@ -254,6 +256,7 @@ class Instance:
         it whatever the communication points in between."""
         parameters = parameters or {}
         refs = self.fmu.refs(list(parameters))
+        self.failed = False
         if self._started:
             self._call("reset", self._slave.reset)
         self._started = True

@@ -142,7 +142,7 @@ def test_a_run_failing_mid_way_fails_alike(masters, case):
     assert f"[ERROR] fmi{version}" in b.failure  # logged through the callback, inside C
     for m in (slow, fast):  # the logger's count the C loop reads is the log's length
         inst = m.instances[component]
-        assert inst.log and inst.log_count.value == len(inst.log)
+        assert inst.log and inst.log_count.value == len(inst.log) and inst.failed
         assert inst.time == slow.instances[component].time
     # the same instances run again after the failure (Reset)
     good = {"plant": plant_at(DESIGN, -0.0215, 0.176), "controller": {**DESIGN, **CONTROLLER}}
@@ -204,6 +204,13 @@ def test_keep_is_refused_where_it_cannot_hold(system):
             fast.start({"plant": plant_at(DESIGN, -0.0215, 0.176)}, keep=["controller"])
         good = {"plant": plant_at(DESIGN, -0.0215, 0.176), "controller": {**DESIGN, **CONTROLLER}}
         assert fast.run(0.01, 1e-3, good, TOLERANCES).ok  # started again, it can be kept again
+        fast.start({"plant": plant_at(DESIGN, -0.0215, 0.176)}, TOLERANCES, keep=["controller"])
+        assert fast.simulate(0.01, 1e-3).ok
+        # the controller alone started again (ClosedLoop.design's way) can be kept too
+        assert fast.run(0.1, 1e-3, parameters, TOLERANCES).failed_component == "controller"
+        controller = fast.instances["controller"]
+        assert controller.failed and not fast.instances["plant"].failed
+        controller.start(system.components["controller"].values({**DESIGN, **CONTROLLER}))
         fast.start({"plant": plant_at(DESIGN, -0.0215, 0.176)}, TOLERANCES, keep=["controller"])
         assert fast.simulate(0.01, 1e-3).ok
 

@@ -635,7 +635,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     ]  # fmt: skip
     loop = result["closed_loop"]
     lines.append(
-        (f"closed loop {loop['target_against']}/fast", loop["target_ratio_value"],
+        (f"closed loop {loop['target_against'].split()[-1]}/fast", loop["target_ratio_value"],
          "closed_loop_ratio")
     )  # fmt: skip
     if "study" in result:

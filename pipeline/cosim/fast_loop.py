@@ -204,5 +204,6 @@ class FastMaster(Master):
             else "getReal"
         )
         function = _FUNCTIONS[inst.fmu.fmi_version][stop.call]
+        inst.failed = True  # as Instance._call marks it
         err = inst.failure(what, stop.log_mark, FMICallException(function, stop.status))
         return _Failure(name, stop.time, str(err), rows)

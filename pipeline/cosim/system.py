@@ -294,7 +294,6 @@ class Master:
             self.instances[name] = c.fmu.instantiate(name)
         self._plan()
         self._started = False
-        self._failed = ""  # the component whose call ended the last run ("" none)
 
     def _plan(self) -> None:
         """What each component sets and reads, and where each recorded value comes from."""
@@ -349,7 +348,6 @@ class Master:
             tol = tolerances.get(name, c.tolerance)
             self.instances[name].start(c.values(overrides), tol)
         self._started = True
-        self._failed = ""
 
     def _check_kept(
         self,
@@ -364,7 +362,7 @@ class Master:
             raise RuntimeError(f"keep: component {name!r} has not been started")
         if name in parameters or name in tolerances:
             raise ValueError(f"keep: component {name!r} is kept, it takes no parameters")
-        if name == self._failed:
+        if self.instances[name].failed:
             raise RuntimeError(f"keep: component {name!r} failed in the last run; start it again")
 
     def run(
@@ -396,7 +394,6 @@ class Master:
             rows.append(self._row(0.0))
             data = self._steps(n, h, rows)
         except _Failure as err:
-            self._failed = err.component
             if self.raise_on_failure:
                 raise FMUError(str(err)) from None
             failure, failed, when = str(err), err.component, err.time
