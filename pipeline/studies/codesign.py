@@ -467,7 +467,7 @@ def fresh_phase(
 # ----------------------------------------------------------------------------- run
 
 
-def run(config_path: Path, resume: bool = False) -> None:
+def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load(config_path)
     run = StudyRun("codesign", config, resume)
     for role, path in fmus(config).items():
@@ -520,6 +520,7 @@ def run(config_path: Path, resume: bool = False) -> None:
     summary["scenarios"] = report.scenarios_summary(config, spec)
     summary["closed_loop_runs"] = state.closed_loop_runs
     summary["counts"] = _counts(state.counts)
+    summary["audit"] = state.audit
     summary["wall_s"] = run.elapsed()
     run.finish(summary)
     print(
@@ -527,6 +528,7 @@ def run(config_path: Path, resume: bool = False) -> None:
         f"{state.closed_loop_runs} closed-loop runs in {run.elapsed():.0f} s; "
         f"wrote {run.out}/summary.json"
     )
+    return summary
 
 
 def _counts(counts: Counts) -> dict[str, Any]:
