@@ -35,6 +35,7 @@ from ..cosim.closed_loop import (
     closed_loop_system,
     controller_parameters,
 )
+from ..cosim.scenarios import PERTURBED  # the Monte Carlo's masses, inertias, stiffnesses
 from ..cosim.system import InvalidSystem
 from ..fmu import FMU
 from ..io import write_csv_atomic
@@ -91,21 +92,6 @@ SCHEMA = {
         ),
     },
 }
-
-#: plant parameters the Monte Carlo perturbs (k_b, k_t scale the design's stiffness)
-PERTURBED = (
-    "m_1",
-    "m_2",
-    "m_3_ref",
-    "m_4_ref",
-    "Jc_1",
-    "Jc_2",
-    "Jc_3_ref",
-    "Jc_4_ref",
-    "k_b",
-    "k_t",
-)
-
 
 #: role -> (config key, the built FMU used when the key is empty)
 FMU_KEYS = {
