@@ -333,7 +333,7 @@ class Master:
         plants). Only valid for a component without internal state, whose outputs depend
         on its inputs and parameters alone: it then gives bitwise the results of a restarted
         one. A kept component must have been started, takes no parameters or tolerance
-        here, and cannot be kept after a run one of its calls ended (start it again)."""
+        here, and cannot be kept after one of its calls failed (start it again first)."""
         parameters, tolerances = parameters or {}, tolerances or {}
         unknown = sorted(set(parameters) - set(self.system.components))
         if unknown:
