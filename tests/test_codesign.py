@@ -163,6 +163,24 @@ def test_a_kept_controller_runs_like_a_restarted_one():
         assert kept.series[k].tobytes() == fresh.series[k].tobytes(), k
 
 
+@pytest.mark.parametrize(
+    "offset, who", [((0.0, 0.01), "OrbitalStabilizer: doStep"), ((0.0, 0.02), "Mechanism: exit")]
+)
+def test_runs_the_fmus_end_early_make_the_design_infeasible_not_the_study_fail(offset, who):
+    """A start the controller's range cannot hold (its doStep fails: the controller is
+    started again for the next run) or the plant rejects: every run recorded as stopped,
+    the design infeasible with the FMU's words."""
+    from pipeline.cosim.scenarios import draw
+
+    s = spec(start_offset=offset, scenarios=draw(2, 1, 0.05, PERTURBED))
+    runs = design_runs(s, DESIGN).runs
+    assert [r.completed for r in runs] == [False] * 3
+    assert all(r.failure.startswith(who) and r.distance == math.inf for r in runs)
+    e = evaluate_design(s, list(DESIGN.values()))
+    assert e.ran and not e.feasible and e.values["worst_distance"] == math.inf
+    assert e.values["converged"] == 0.0 and e.reason
+
+
 def test_a_design_the_controller_rejects_is_infeasible_with_its_reason():
     e = evaluate_design(spec(), [0.0, 0.0, 0.02, 0.02])  # springs off: no centre to orbit
     assert not e.ran and not e.feasible

@@ -150,28 +150,34 @@ def run_scenario(
     restart_controller: bool,
     keep_series: bool = False,
 ) -> Run:
-    """One run from the spec's start; the controller restarted or kept (see module doc)."""
+    """One run from the spec's start; the controller restarted or kept (see module doc),
+    and restarted anyway where one of its calls failed in the run before (an FMU that
+    reported an error is started again before it is used). A run the FMUs end early (the
+    plant leaving its domain, the state leaving the controller's range, a start the plant
+    rejects) is a Run that did not complete, never an exception."""
     dx, dy = spec.start_offset
     c = dict(controller)
     start = (c["x_start"] + dx, c["r_y"] + dy, 0.0, 0.0)
     params = {"plant": {**plant, **dict(zip(PLANT_START, start, strict=True))}}
-    if restart_controller:
+    restart = restart_controller or master.instances["controller"].failed
+    if restart:
         params["controller"] = c
-    master.start(
-        params,
-        {"plant": spec.tolerance},
-        keep=() if restart_controller else ("controller",),
-    )
+    try:
+        master.start(params, {"plant": spec.tolerance}, keep=() if restart else ("controller",))
+    except FMUError as err:
+        return Run(False, str(err), math.nan, math.nan, math.inf, math.nan, math.nan)
     result: SystemResult = master.simulate(t_end, spec.step)
     s = result.series
     t = s["time"]
-    u_energy, t_sat = (float(v) for v in master.instances["plant"].get(list(PLANT_TOTALS)))
     ok = result.ok and len(t) == round(t_end / result.step) + 1
+    u_energy = t_sat = math.nan
+    if ok:
+        u_energy, t_sat = (float(v) for v in master.instances["plant"].get(list(PLANT_TOTALS)))
     return Run(
         completed=ok,
         failure=result.failure,
         accuracy=accuracy(task, t, s["plant.x"], s["plant.xdot"]) if ok else math.nan,
-        energy=u_energy if ok else math.nan,
+        energy=u_energy,
         distance=last_period_max(t, s["controller.dist"], period) if ok else math.inf,
         u_peak=float(np.max(np.abs(s["controller.u"][:-1]))) if len(t) > 1 else math.nan,
         saturated=t_sat / t_end if ok else math.nan,
@@ -270,14 +276,20 @@ def evaluate_design(spec: RobustSpec, point: Sequence[float]) -> Evaluation:
         np.mean([r.completed and r.distance < spec.converged_distance for r in perturbed])
     )
     out["worst_distance"] = max(r.distance for r in perturbed)
-    out["u_peak"] = max(r.u_peak for r in d.runs)
-    out["saturated"] = max(r.saturated for r in d.runs)
+    out["u_peak"] = _largest([r.u_peak for r in d.runs])
+    out["saturated"] = _largest([r.saturated for r in d.runs])
     out["closed_loop_runs"] = float(len(d.runs))
     ok, kind, why = spec.rule.verdict(out)
     failed = [r.failure for r in d.runs if not r.completed]
     if failed and not ok:
         why, kind = failed[0].split(" failed: ", 1)[-1], kind or "run stopped early"
     return Evaluation(point, out, True, ok, why, kind=kind)
+
+
+def _largest(values: Sequence[float]) -> float:
+    """The largest of the known values (NaN where a run knew none)."""
+    known = [v for v in values if not math.isnan(v)]
+    return max(known) if known else math.nan
 
 
 def evaluate_batch(spec: RobustSpec, points: Sequence[Sequence[float]]) -> list[Evaluation]:
