@@ -1,4 +1,5 @@
-"""Shared fixtures: the built FMUs (see `make fmus`) and the SPEC reference values."""
+"""Shared fixtures: the built FMUs (see `make fmus`) and the reference values of
+docs/case_study.md sec. 7."""
 
 import json
 import subprocess

@@ -1,7 +1,7 @@
 """Independent Python/SciPy reference model of the underactuated five-bar mechanism.
 
 Used only by the test suite, as an independent check of the C models inside the FMUs.
-It follows the case study of the project SPEC (geometry, inverse kinematics, inertia,
+It follows the case study of docs/case_study.md (geometry, inverse kinematics, inertia,
 springs, dynamics, zero dynamics, cost), but derives the quantities by different routes
 where it can:
 
@@ -12,7 +12,7 @@ where it can:
   loop constraint, not from the dyad matrices ``K1`` and ``K2``;
 * ``gamma'`` (for ``Omega``) is the analytic derivative of the same stacked system.
 
-All numbers are copied from the SPEC: nothing here reads files at run time.
+All numbers are copied from docs/case_study.md: nothing here reads files at run time.
 Units: SI. Angles in rad, counter-clockwise positive.
 """
 
@@ -30,7 +30,7 @@ from scipy.integrate import quad, solve_ivp
 Array = NDArray[np.float64]
 
 # ---------------------------------------------------------------------------------------
-# Constants (SPEC sections 1-3 and 6)
+# Constants (docs/case_study.md sec. 1-3 and 6)
 # ---------------------------------------------------------------------------------------
 
 #: ground pivot of the actuated joint q1
@@ -100,7 +100,7 @@ class Design:
 
 @dataclass(frozen=True)
 class CostWeights:
-    """Cost weights, each a multiple of the 2x2 identity (SPEC section 6)."""
+    """Cost weights, each a multiple of the 2x2 identity (docs/case_study.md sec. 6.2)."""
 
     q: float = 100.0
     r: float = 10.0
@@ -458,7 +458,7 @@ def simulate_constrained(
 
 
 # ---------------------------------------------------------------------------------------
-# Zero dynamics of the VHC y = ry (SPEC section 5)
+# Zero dynamics of the VHC y = ry (docs/case_study.md sec. 5)
 # ---------------------------------------------------------------------------------------
 
 

@@ -24,7 +24,8 @@ def test_demo_writes_the_orbit_and_its_costs(tmp_path, spec):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["evaluation"]["J1"] == pytest.approx(spec["optima"]["opt2"]["J1"], rel=1e-6)
     assert summary["center"]["is_center"] and summary["studies"] == {}
-    assert summary["orbit"]["x_max"] == pytest.approx(-0.0045924, abs=1e-6)  # SPEC 10 turn
+    # the orbit's turning point (docs/case_study.md sec. 10)
+    assert summary["orbit"]["x_max"] == pytest.approx(-0.0045924, abs=1e-6)
     assert (out / "orbit.png").stat().st_size > 10_000
     rows = (out / "orbit.csv").read_text().splitlines()
     assert (

@@ -50,7 +50,8 @@ def test_ecos_runs_zero_dynamics_like_fmpy(version, design):
     assert deviation <= TOL, f"{where}: {deviation:.3g}"
     assert got["zd.J1"][-1] > 0.01  # the costs were integrated, the parameters applied
     if design["k_b"] == K_B_OPT:
-        assert got["zd.J1"][-1] == pytest.approx(0.02051491700377638, rel=1e-6)  # SPEC J1
+        # J1 of docs/case_study.md sec. 7.6
+        assert got["zd.J1"][-1] == pytest.approx(0.02051491700377638, rel=1e-6)
 
 
 def loop(version: int) -> System:

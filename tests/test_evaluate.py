@@ -1,5 +1,5 @@
-"""The evaluator: FMU numbers against the independent SciPy model and SPEC, feasibility,
-serial == parallel, counts."""
+"""The evaluator: FMU numbers against the independent SciPy model and docs/case_study.md
+sec. 7, feasibility, serial == parallel, counts."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from pipeline.paths import fmu_path
 from pipeline.rule import Constraint, Rule
 
 NAMES4 = ("k_b", "k_t", "delta_b", "delta_t")
-REL = 1e-6  # SPEC section 7: J1, J2, accuracy, energy at rtol <= 1e-10
+REL = 1e-6  # docs/case_study.md sec. 7: J1, J2, accuracy, energy
 #: the paper's rule: a centre of the zero dynamics, finite costs
 RULE = Rule(("J1", "J2"), (Constraint.parse("Omega >= 1e-9"),))
 
@@ -33,7 +33,8 @@ def spec_points(spec):
 
 
 def test_costs_match_reference_model_and_spec(ev4, spec):
-    """J1, J2, accuracy, energy at every SPEC point: FMU vs SciPy DOP853 model, 1e-6 rel."""
+    """J1, J2, accuracy, energy at every point of docs/case_study.md sec. 7.5: FMU vs SciPy
+    DOP853 model, 1e-6 rel."""
     for row in spec["J1"] + spec["J2"]:
         p = row["p"]
         e = ev4(p)

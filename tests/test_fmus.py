@@ -1,8 +1,9 @@
-"""The C mechanism library and the Mechanism / ZeroDynamics FMUs against SPEC's reference
-values and against the independent SciPy model (tests/reference_model.py).
+"""The C mechanism library and the Mechanism / ZeroDynamics FMUs against the reference
+values of docs/case_study.md sec. 7 and against the independent SciPy model
+(tests/reference_model.py).
 
-Tolerances are SPEC's: closed-form quantities 1e-9 relative (1e-12 absolute at zero),
-integrated quantities 1e-6 relative at rtol 1e-10.
+Tolerances are those of docs/case_study.md sec. 7: closed-form quantities 1e-9 relative
+(1e-12 absolute at zero), integrated quantities 1e-6 relative at rtol 1e-10.
 """
 
 import numpy as np

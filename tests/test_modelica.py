@@ -1,7 +1,7 @@
 """The Modelica package modelica/SynergisticDesign, compiled and simulated with rumoca.
 
-Reference numbers are copied at full precision from the project SPEC (spec_values.json,
-sections 7 and 8); nothing here reads them at run time.
+Reference numbers are copied at full precision from tests/data/spec_values.json (the reference
+values of docs/case_study.md sec. 7); nothing here reads them at run time.
 """
 
 from __future__ import annotations
@@ -15,9 +15,10 @@ import rumoca
 from pipeline.modelica import classes, load_file, load_model, simulate
 
 # ---------------------------------------------------------------------------------------
-# SPEC reference values
+# reference values (docs/case_study.md sec. 7)
 
-# 2-parameter optimum (kb, kt) and the zero-dynamics trajectory there (SPEC sec. 7)
+# 2-parameter optimum (kb, kt) and the zero-dynamics trajectory there
+# (docs/case_study.md sec. 7.6-7.7)
 K_B_OPT = 0.12832292992290736
 T_R = 0.4579
 S_SAMPLES = np.arange(11) * 0.04579
@@ -73,7 +74,7 @@ ABC = {
                              0.05130102068131431, 0.0552895100308222),
 }  # fmt: skip
 
-CLOSED_FORM_RTOL = 1e-9  # SPEC sec. 7: closed-form quantities
+CLOSED_FORM_RTOL = 1e-9  # docs/case_study.md sec. 7: closed-form quantities
 
 # ---------------------------------------------------------------------------------------
 # (a) every model of the package compiles and is balanced
@@ -188,7 +189,7 @@ def test_stabilizer_interface_needs_exactly_its_seven_outputs(tmp_path: Path) ->
 
 
 # ---------------------------------------------------------------------------------------
-# closed-form functions against SPEC sec. 7
+# closed-form functions against docs/case_study.md sec. 7
 
 
 def test_functions_match_spec_closed_form(tmp_path: Path) -> None:
@@ -245,7 +246,8 @@ def test_functions_match_spec_closed_form(tmp_path: Path) -> None:
 
 
 def test_mechanism_starts_on_the_spec_branch() -> None:
-    """The DAE is initialised in chi; q and the spring energy must be the SPEC's."""
+    """The DAE is initialised in chi; q and the spring energy must be those of
+    docs/case_study.md sec. 7.1."""
     run = simulate(
         "Examples.MechanismUnforced",
         0.01,
@@ -296,13 +298,14 @@ def test_constrained_and_minimal_form_agree_under_test_torque() -> None:
 
 
 # ---------------------------------------------------------------------------------------
-# (c) zero dynamics at the 2-parameter optimum against SPEC's trajectory table
+# (c) zero dynamics at the 2-parameter optimum against the trajectory table of
+# docs/case_study.md sec. 7.7
 
 
 def test_zero_dynamics_reproduces_the_spec_trajectory_and_j1() -> None:
     """bdf at rtol 1e-12 (tighter changes nothing): x, xdot and tau agree to 2e-10 (relative,
     xdot and tau to their maxima) and J1 to 3e-10, the accuracy of the DOP853 reference
-    itself; SPEC asks for 1e-6."""
+    itself; docs/case_study.md sec. 7 asks for 1e-6."""
     run = simulate("ZeroDynamics", T_R, 0.04579, {"k_b": K_B_OPT, "k_t": 0.0})
     np.testing.assert_allclose(run.time, S_SAMPLES, rtol=0, atol=1e-12)
     np.testing.assert_allclose(run["x"], XBAR, rtol=1e-8)

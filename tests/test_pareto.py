@@ -44,7 +44,8 @@ DENSIFY = 1000  # designs the reduced study's densification passes evaluate
 TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
 NSGA_EVALS = POP * GENS
 # what the reduced run reaches of the J2 design: a front design within this relative margin
-# in every objective (measured +1.91 %; the full default run gets below +1 %, see README)
+# in every objective (measured +1.91 %; the full default run gets below +1 %, see
+# docs/pareto.md sec. 5)
 REDUCED_J2_MARGIN = 0.03
 
 
@@ -447,8 +448,8 @@ def test_default_config_is_valid_and_is_the_full_run():
 
 
 def test_reduced_run_reaches_the_j2_design_region(local_run, spec):
-    """The paper's J2 design (SPEC opt4_J2) against the front: the summary's margin is
-    recomputed from front.csv, and a reduced run gets within REDUCED_J2_MARGIN."""
+    """The paper's J2 design (docs/case_study.md sec. 7.6) against the front: the summary's
+    margin is recomputed from front.csv, and a reduced run gets within REDUCED_J2_MARGIN."""
     opt = spec["optima"]["opt4_J2"]
     ref = local_run["summary"]["reference_designs"]["J2"]
     assert ref["feasible"] and ref["reason"] == ""

@@ -23,7 +23,8 @@ Windows against Linux, max |difference| over the run, relative to the output's p
 orbit, ~1e-17): 1e-12, the issue's bound, for every output except OrbitalStabilizer's orbit,
 Riccati solution and Floquet multipliers, which come out of adaptive integrations whose step
 points move with the last bit of libm's atan2 and pow (mingw-w64's rounds differently from
-glibc's for ~0.1 % of arguments): 1e-6, SPEC's tolerance for integrated quantities.
+glibc's for ~0.1 % of arguments): 1e-6, the tolerance for integrated quantities
+(docs/case_study.md sec. 7).
 Measured (FMI 2 = FMI 3): Mechanism 1.4e-16 (4 of 10 010 values not bitwise), ZeroDynamics
 8e-21 (2 of 1 818, a zero crossing of r_xdot; its right-hand side runs on Chebyshev tables,
 no libm), OrbitalStabilizer u 4e-16, T_q 1.5e-12, P 8.1e-11, the Floquet multipliers 1.2e-9
@@ -87,7 +88,7 @@ BAD = ("k_b", -0.1, "k_b = -0.1 is outside the allowed range [0, 1000] N.m/rad")
 SYSTEM_DLLS = {"kernel32.dll", "msvcrt.dll", "ucrtbase.dll", "user32.dll", "advapi32.dll"}
 
 PLATFORM_RTOL = 1e-12  # the issue's bound
-INTEGRATED_RTOL = 1e-6  # SPEC's tolerance for integrated quantities
+INTEGRATED_RTOL = 1e-6  # docs/case_study.md sec. 7: integrated quantities
 NOISE_FLOOR = 1e-14  # absolute: outputs that are zero up to rounding
 INTEGRATED = {
     "OrbitalStabilizer": {"T_q", "t_turn", "x_turn", "Delta_1", "Delta_2", "P_min_eig"}

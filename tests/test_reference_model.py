@@ -1,6 +1,7 @@
-"""Tests of the independent SciPy reference model against the SPEC reference values.
+"""Tests of the independent SciPy reference model against the reference values of
+docs/case_study.md sec. 7 (tests/data/spec_values.json).
 
-Tolerances (SPEC section 7):
+Tolerances (docs/case_study.md sec. 7):
 * closed-form quantities (kinematics, Jacobians, minimal form, alpha/beta/gamma, Omega):
   1e-9 relative, 1e-12 absolute where the reference value is zero (|value| < 1e-14, i.e.
   a round-off zero such as G_chi at the spring rest pose);
@@ -47,12 +48,12 @@ def design_of(p):
 
 
 # ---------------------------------------------------------------------------------------
-# Independent transcriptions of the SPEC formulas (used only as cross-checks)
+# Independent transcriptions of the formulas of docs/case_study.md (used only as cross-checks)
 # ---------------------------------------------------------------------------------------
 
 
 def spec_c_matrix(design):
-    """c_jk = sum_i m_i a_ij a_ik + delta_jk J_j (SPEC section 4)."""
+    """c_jk = sum_i m_i a_ij a_ik + delta_jk J_j (docs/case_study.md sec. 4)."""
     m, jc, ln = rm.link_masses(design), rm.link_inertias(design), rm.LENGTHS
     a = np.zeros((4, 4))
     for i in range(4):
@@ -75,7 +76,7 @@ def spec_coriolis(design, q, qd):
 
 
 def spec_dyad_jacobian(theta, chid):
-    """J_th = [K1^-1; K2^-1] and omega_th (SPEC section 1), mapped to q."""
+    """J_th = [K1^-1; K2^-1] and omega_th (docs/case_study.md sec. 1), mapped to q."""
     ln = rm.LENGTHS
 
     def e(t):
@@ -116,7 +117,8 @@ def test_case_constants_match_spec():
     assert case["variant"] == "E"
     assert rm.A_PIVOT.tolist() == conv["A_pivot"]
     assert rm.B_PIVOT.tolist() == conv["B_pivot"]
-    # rest angles: the pose at the stroke centre (SPEC prints ...996, the JSON ...999)
+    # rest angles: the pose at the stroke centre (docs/case_study.md sec. 3 prints ...996, the
+    # JSON ...999)
     assert_close(rm.TH4_REST, conv["rest_angles"]["th4_0"], 1e-15)
     assert_close(rm.Q4_REST, conv["rest_angles"]["q4_0"], 1e-15)
     q, th, _, _ = rm.ik((rm.XC, rm.RY))
@@ -164,7 +166,7 @@ def test_ik_failure_raises():
 
 
 def test_jacobian_and_omega_q_against_spec_dyad_formulas():
-    """Stacked-constraint J and omega_q == SPEC's K1/K2 closed forms."""
+    """Stacked-constraint J and omega_q == the K1/K2 closed forms of docs/case_study.md sec. 1."""
     chid = np.array([0.1, -0.05])
     for x in np.linspace(-0.0245, -0.0005, 7):
         chi = (x, 0.175)
@@ -276,7 +278,7 @@ def test_minimal_test_state():
     assert_close(mf["f"], [ref["f_x"], ref["f_y"]], REL_CLOSED, what="f")
     assert_close(mf["g"], [ref["g_x"], ref["g_y"]], REL_CLOSED, what="g")
     assert_close(mf["tau0"], ref["tau0"], REL_CLOSED, what="tau0")
-    # M_chi = J_th^T M_th J_th with the SPEC c_jk formula
+    # M_chi = J_th^T M_th J_th with the c_jk formula of docs/case_study.md sec. 4
     j_th = rm.S_MAT @ mf["J"]
     th = mf["theta"]
     m_th = spec_c_matrix(design) * np.cos(th[:, None] - th[None, :])
@@ -428,7 +430,8 @@ def test_trajectory_samples(opt2_orbit):
 
 
 def test_orbit_period_section10():
-    """SPEC section 10 (printed digits): T_q, turning point, alpha and g_v along the orbit."""
+    """docs/case_study.md sec. 10 (printed digits): T_q, turning point, alpha and g_v along the
+    orbit."""
     design = rm.Design(0.128323, 0.0)
     sol = rm.simulate_zero_dynamics(design)["sol"]
     t_turn = brentq(lambda t: sol(t)[1], 0.2, 0.25, xtol=1e-14)

@@ -1,7 +1,8 @@
-"""The OrbitalStabilizer FMU against SPEC section 10, an independent SciPy design of the same
-controller (tests/reference_stabilizer.py), and the closed loop with the Mechanism FMU.
+"""The OrbitalStabilizer FMU against docs/case_study.md sec. 10, an independent SciPy design
+of the same controller (tests/reference_stabilizer.py), and the closed loop with the
+Mechanism FMU.
 
-Reference values copied from SPEC.md section 10 (computed there by an independent
+Reference values copied from docs/case_study.md sec. 10 (computed by an independent
 continuous-time implementation); the printed digits set the tolerances.
 """
 
@@ -17,10 +18,11 @@ from pipeline.fmu import FMU, FMUError
 from pipeline.paths import fmu_path
 
 DESIGN = {"k_b": 0.128323, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
-PERTURBED = (-0.0215, 0.176, 0.0, 0.0)  # SPEC 10: 2 mm in x, 1 mm in y from the orbit start
+# docs/case_study.md sec. 10: 2 mm in x, 1 mm in y from the orbit start
+PERTURBED = (-0.0215, 0.176, 0.0, 0.0)
 ON_ORBIT = (-0.0235, 0.175, 0.0, 0.0)
 
-# SPEC section 10
+# docs/case_study.md sec. 10
 SPEC_T_Q = 0.4558305
 SPEC_T_TURN = 0.2279152
 SPEC_X_TURN = -0.0045924
@@ -103,12 +105,12 @@ def evaluate(inst, state) -> dict[str, float]:
     return dict(zip(names, inst.get(names).tolist(), strict=True))
 
 
-# ------------------------------------------------------------------ design values (SPEC 10)
+# ------------------------------------------- design values (docs/case_study.md sec. 10)
 
 
 def test_orbit_period_turning_point_and_ranges(controller, scipy_design):
     t_q, t_turn, x_turn, d1, d2 = controller.get(["T_q", "t_turn", "x_turn", "Delta_1", "Delta_2"])
-    # SPEC prints 7 digits: within half a unit of the last digit
+    # sec. 10 prints 7 digits: within half a unit of the last digit
     assert abs(t_q - SPEC_T_Q) < 5e-8
     assert abs(t_turn - SPEC_T_TURN) < 5e-8
     assert abs(x_turn - SPEC_X_TURN) < 5e-8
@@ -132,7 +134,7 @@ def test_transverse_terms_table(controller, scipy_design, phase):
     out = evaluate(controller, (xo, rm.RY, vo, 0.0))
     assert out["phase"] == pytest.approx(phase, abs=1e-9)
     assert out["dist"] < 1e-9
-    # SPEC's 8 significant digits (g_ed in absolute terms: it vanishes at the turning points)
+    # sec. 10's 8 significant digits (g_ed in absolute terms: it vanishes at the turning points)
     assert out["g_e"] == pytest.approx(g_e, rel=5e-8)
     assert out["g_edot"] == pytest.approx(g_ed, abs=5e-8)
     assert out["g_v"] == pytest.approx(g_v, rel=5e-8)
@@ -147,11 +149,11 @@ def test_transverse_terms_table(controller, scipy_design, phase):
 
 def test_riccati_P0_residual_and_positive_definite(controller, scipy_design):
     p0 = _sym(controller.get(P0_NAMES))
-    # SPEC prints 7 significant digits
+    # sec. 10 prints 7 significant digits
     np.testing.assert_allclose(p0, SPEC_P0, rtol=1e-6, atol=0)
     residual, passes, p_min = controller.get(["riccati_residual", "riccati_passes", "P_min_eig"])
     assert residual <= 1e-9
-    assert passes <= 8  # SPEC: 5 passes to 1e-10
+    assert passes <= 8  # sec. 10: 5 passes to 1e-10
     assert p_min == pytest.approx(SPEC_P_MIN_EIG, abs=5e-4)
     assert p_min == pytest.approx(scipy_design.P_min_eig, rel=1e-6)
     np.testing.assert_allclose(p0, scipy_design.P0, rtol=1e-8)
@@ -245,7 +247,8 @@ def test_perturbed_start_converges_at_quarter_millisecond(runs):
     assert d[1] < d[0] / 10 and d[2] < d[1] / 2
     assert d[4] == pytest.approx(d[3], rel=0.02)
     # with the half-step prediction the offset is ~1000x smaller: d follows the continuous-time
-    # reference of SPEC 10 for three periods, then stays at the (second-order) offset ~5e-7
+    # reference of docs/case_study.md sec. 10 for three periods, then stays at the
+    # (second-order) offset ~5e-7
     p = runs[("perturbed", 2.5e-4, True)]
     assert p.ok, p.failure
     dp = p.at_period_ends("dist", 5)

@@ -1,8 +1,9 @@
 """Studies 1 and 2 on reduced configs (coarse grid, few generations), config validation.
 
 The full studies run from make (`make study-stiffness`, `make study-geometry`); these runs
-assert what a reduced run can still reach: GA/PSO + polish at SPEC's optima (p within 1e-3,
-J within 1e-4 relative), trust-constr from (0.8, 0.8) stuck in a grid-local minimum.
+assert what a reduced run can still reach: GA/PSO + polish at the optima of
+docs/case_study.md sec. 7.6 (p within 1e-3, J within 1e-4 relative), trust-constr from
+(0.8, 0.8) stuck in a grid-local minimum.
 """
 
 from __future__ import annotations
@@ -219,7 +220,8 @@ def test_study1_summary_and_files(study1):
 
 
 def test_study1_orbit_matches_spec_trajectory(study1, spec):
-    """The optimum's orbit at the SPEC sample times (1e-3 in p moves them a little)."""
+    """The optimum's orbit at the sample times of docs/case_study.md sec. 7.7 (1e-3 in p moves
+    them a little)."""
     out, _ = study1
     orbit = np.load(out / "orbit.npz")
     ref = spec["trajectory_opt2"]

@@ -16,7 +16,8 @@ def test_zero_dynamics_fmu_is_clean_under_valgrind():
     assert run.returncode == 0, run.stdout + run.stderr
     assert "no errors, no leaks" in run.stdout
     seconds, j1, status = run.stdout.split()[:3]
-    # the run it checked is a real one: the last design's J1 (SPEC: 0.02051507143558639)
+    # the run it checked is a real one: the last design's J1 (docs/case_study.md sec. 7.5:
+    # 0.02051507143558639)
     assert abs(float(j1) - 0.02051507143558639) < 1e-6 * 0.0205 and status == "0"
 
 

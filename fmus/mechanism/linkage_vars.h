@@ -1,8 +1,9 @@
 /* What the FMUs' variable tables take from the five-bar kernel (fmus/linkage/linkage.h says
  * what every kernel's linkage_vars.h defines): the mechanism parameters (value references
- * VR_FIRST .. VR_LINKAGE_END - 1, with the SPEC defaults, one entry per field of MechParams),
- * the joint angles, the structure cost of J2 and its mass outputs, the default task (a
- * working design: the reference stroke of the paper) and the texts of the descriptions.
+ * VR_FIRST .. VR_LINKAGE_END - 1, with the defaults of docs/case_study.md sec. 1-3, one entry
+ * per field of MechParams), the joint angles, the structure cost of J2 and its mass outputs,
+ * the default task (a working design: the reference stroke of the paper) and the texts of the
+ * descriptions.
  * Included by a model's model.c, which finds it on its include path (LINKAGE := mechanism in
  * models/<Name>/sources.mk). */
 #ifndef MECHANISM_LINKAGE_VARS_H

@@ -2,7 +2,7 @@
  * one implementation of the linkage interface (fmus/linkage/linkage.h).
  *
  * Pure functions on a parameter struct: no globals, no allocation, so any number of FMU
- * instances can share them. The equations are those of the project README ("Model"):
+ * instances can share them. The equations are those of docs/case_study.md sec. 1-5:
  * inverse kinematics by two dyads, the open-chain inertia cut at B, springs on th4 (k_b)
  * and on q4 (k_t), the minimal form M_chi chi_dd + n_chi + G_chi = B_chi u, its
  * input-output linearisation and the zero dynamics alpha xdd + beta xd^2 + gamma = 0.
@@ -56,7 +56,8 @@ struct LinkageParams {
     double inv_l[4]; /* 1 / l */
 };
 
-/* SPEC defaults: Table 1 of the paper, the calibrated pivots and rest angles. */
+/* The defaults of docs/case_study.md sec. 1-3: Table 1 of the paper, the calibrated pivots and
+ * rest angles. */
 void mech_params_default(MechParams *p);
 /* Recompute m, Jc and c after changing any field above. */
 void mech_params_update(MechParams *p);

@@ -212,7 +212,8 @@ static MechStatus MF(dyads)(const MechParams *p, const MREAL chi[2], MREAL c[4],
 
 /* The zero dynamics needs only the first column of M_chi, n_chi at chi_d = e1, G_chi and
  * B_chi: computed directly, about three times cheaper than mech_pose + mech_dynamics (the
- * same equations; the tests hold the two against each other and against SPEC). */
+ * same equations; the tests hold the two against each other and against docs/case_study.md
+ * sec. 7). */
 LinkageStatus LF(zd)(const MechParams *p, MREAL x, double ry, MZD *zd) {
     const double *l = p->l;
     const MREAL chi[2] = {x, ry};

@@ -1,5 +1,5 @@
 /* Prints the mechanism library's closed-form quantities as JSON, for the tests to compare
- * with SPEC's reference values and the SciPy model:
+ * with the reference values of docs/case_study.md sec. 7 and the SciPy model:
  *   mechanism_probe k_b k_t delta_b delta_t x y xd yd
  * (pose and minimal form at chi = (x, y), chi_d = (xd, yd); zero dynamics and centre at x
  * with r_y = y). */

@@ -7,7 +7,7 @@ package Constants "Constants of the case study and the thresholds of its domain 
   constant Real newtonStep(final unit = "m") = 1e-15 "Newton stops after a step |dx| below this";
   constant Real equilibriumRelTol = 1e-12 "Equilibrium accepted when |gamma(x0)| <= equilibriumRelTol |gamma'(x0)| (m) + equilibriumAbsTol";
   constant Real equilibriumAbsTol = 1e-14 "See equilibriumRelTol";
-  constant SI.Position chi_centre[2] = {-0.0125, 0.175} "Stroke centre (x_c, r_y) of SPEC sec. 6: both springs are unloaded there by default";
+  constant SI.Position chi_centre[2] = {-0.0125, 0.175} "Stroke centre (x_c, r_y) of docs/case_study.md sec. 6.1: both springs are unloaded there by default";
   annotation(Documentation(info = "<html>
 <p>The thresholds are the C kernel's (<code>fmus/mechanism/mechanism.h</code>,
 <code>mechanism.c</code>, <code>fmus/models/ZeroDynamics/model.c</code>), so that a design the FMUs

@@ -1,5 +1,5 @@
 within SynergisticDesign;
-package Functions "Closed-form kinematics and dynamics of the five-bar linkage (SPEC sec. 1-5)"
+package Functions "Closed-form kinematics and dynamics of the five-bar linkage (docs/case_study.md sec. 1-5)"
   extends SynergisticDesign.Icons.FunctionsPackage;
 
   function e "Unit vector (cos th, sin th)"
@@ -40,7 +40,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     Ki := [K[2, 2], -K[1, 2]; -K[2, 1], K[1, 1]]/det;
   end inv2;
 
-  function inertiaCoefficients "c[j,k] = sum_i m_i a_ij a_ik + delta_jk Jc_j of the open chain cut at B (SPEC sec. 4)"
+  function inertiaCoefficients "c[j,k] = sum_i m_i a_ij a_ik + delta_jk Jc_j of the open chain cut at B (docs/case_study.md sec. 4)"
     extends SynergisticDesign.Icons.Function;
     input SI.Length l[4] "Link lengths";
     input SI.Mass m[4] "Link masses";
@@ -86,7 +86,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     end for;
   end velocityProductTheta;
 
-  function springPotential "V = 1/2 k_b (th4 - theta4_rest)^2 + 1/2 k_t (q4 - q4_rest)^2 (SPEC sec. 3)"
+  function springPotential "V = 1/2 k_b (th4 - theta4_rest)^2 + 1/2 k_t (q4 - q4_rest)^2 (docs/case_study.md sec. 3)"
     extends SynergisticDesign.Icons.Function;
     input SI.Angle th[4] "Absolute link angles";
     input SI.RotationalSpringConstant k_b "Bottom spring (th4)";
@@ -122,7 +122,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     H := [0, 0, 0, 0; 0, 0, 0, 0; 0, 0, k_t, -k_t; 0, 0, -k_t, k_b + k_t];
   end springHessianTheta;
 
-  function inverseKinematics "Absolute link angles th(chi) from the two dyads (SPEC sec. 1)"
+  function inverseKinematics "Absolute link angles th(chi) from the two dyads (docs/case_study.md sec. 1)"
     extends SynergisticDesign.Icons.Function;
     input SI.Position chi[2] "End-effector D = (x, y)";
     input SI.Position rA[2] "Ground pivot A";
@@ -183,7 +183,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     q := {th[1], wrapAngle(th[2] - th[1]), wrapAngle(th[3] - th[2]), wrapAngle(th[4] - th[3])};
   end jointAngles;
 
-  function jacobianTheta "J_th = d th / d chi = [K1^-1; K2^-1] (SPEC sec. 1)"
+  function jacobianTheta "J_th = d th / d chi = [K1^-1; K2^-1] (docs/case_study.md sec. 1)"
     extends SynergisticDesign.Icons.Function;
     input SI.Angle th[4] "Absolute link angles";
     input SI.Length l[4] "Link lengths";
@@ -232,7 +232,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     omega[3:4] := J[3:4, :]*(-l[3]*e(th[3])*thd[3]^2 - l[4]*e(th[4])*thd[4]^2);
   end velocityProductKinematics;
 
-  function minimalForm "M_chi chidd + n_chi + G_chi = B_chi u at chi (paper eq. 5, SPEC sec. 4)"
+  function minimalForm "M_chi chidd + n_chi + G_chi = B_chi u at chi (paper eq. 5, docs/case_study.md sec. 4)"
     extends SynergisticDesign.Icons.Function;
     input SI.Position chi[2] "End-effector D = (x, y)";
     input SI.Velocity chid[2] "Its velocity";
@@ -294,7 +294,7 @@ package Functions "Closed-form kinematics and dynamics of the five-bar linkage (
     gamma := Bperp*G;
   end zeroDynamicsCoefficients;
 
-  function zeroDynamicsTorque "tau_0 on the zero dynamics: the u that keeps y = r_y while x moves (SPEC sec. 5)"
+  function zeroDynamicsTorque "tau_0 on the zero dynamics: the u that keeps y = r_y while x moves (docs/case_study.md sec. 5)"
     extends SynergisticDesign.Icons.Function;
     input SI.Position x "End-effector x";
     input SI.Velocity xdot "End-effector velocity in x";

@@ -65,14 +65,14 @@ equation
   (alpha, beta, gamma) = Functions.zeroDynamicsCoefficients(x, r_y, rA, rB, l, c, k_b, k_t, theta4_rest, q4_rest);
   alpha*der(xdot) + beta*xdot^2 + gamma = 0;
   tau = Functions.zeroDynamicsTorque(x, xdot, r_y, rA, rB, l, c, k_b, k_t, theta4_rest, q4_rest);
-  // reference and running costs (SPEC sec. 6, t* = 0 so s = t)
+  // reference and running costs (docs/case_study.md sec. 6.1-6.2, t* = 0 so s = t)
   r_x = x_c + amplitude*cos(w*time);
   r_xdot = -amplitude*w*sin(w*time);
   r_xddot = -amplitude*w^2*cos(w*time);
   eps = {x - r_x, xdot - r_xdot};
   epsdot = {xdot - r_xdot, der(xdot) - r_xddot};
   // accuracy carries the terminal term eps(t)' S eps(t) through its derivative, so that it
-  // equals SPEC's definition whenever the run is stopped (at T_r: the accuracy part of J1)
+  // equals the definition of docs/case_study.md sec. 6.2 whenever the run is stopped (at T_r: the accuracy part of J1)
   der(accuracy) = Q_x*eps[1]^2 + Q_v*eps[2]^2 + 2*(S_x*eps[1]*epsdot[1] + S_v*eps[2]*epsdot[2]);
   der(energy) = tau^2;
   J1 = accuracy + R*energy;
@@ -85,7 +85,7 @@ equation
   Omega = Omega_centre;
   annotation(experiment(StartTime = 0, StopTime = 0.4579, Interval = 0.004579, Tolerance = 2e-10), Documentation(info = "<html>
 <p>The internal dynamics of the mechanism under perfect tracking of the virtual holonomic
-constraint y = r_y (SPEC sec. 5-6), kept by the feedforward torque tau = tau_0(x, xdot):</p>
+constraint y = r_y (docs/case_study.md sec. 5-6), kept by the feedforward torque tau = tau_0(x, xdot):</p>
 <pre>
   alpha(x) xdd + beta(x) xd^2 + gamma(x) = 0,   x(0) = x_c + amplitude, xd(0) = 0,
 </pre>

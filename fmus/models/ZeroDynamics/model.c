@@ -43,7 +43,8 @@ enum {
     N_VARS
 };
 
-#define ALPHA_MARGIN_DEFAULT 0.4 /* below it the costs at the default tolerance drift past 1e-6 (README) */
+/* below it the costs at the default tolerance drift past 1e-6 (docs/accuracy.md sec. 2) */
+#define ALPHA_MARGIN_DEFAULT 0.4
 
 static const VarInfo VARS[] = {
     LINKAGE_PARAM_VARS(VAR_FIXED),
