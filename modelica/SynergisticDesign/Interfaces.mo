@@ -34,13 +34,13 @@ package Interfaces "Partial classes: the parameters and the interface every mode
     final parameter SI.MomentOfInertia Jc[4] = {Jc_1, Jc_2, Jc_3_ref*delta_t/delta_ref, Jc_4_ref*delta_b/delta_ref} "Link inertias about their centres of mass (links 3 and 4 scaled by their depth)";
     final parameter Real c[4, 4] = Functions.inertiaCoefficients(l, m, Jc) "Inertia coefficients: M_th[j,k] = c[j,k] cos(th_j - th_k) (kg.m2)";
     annotation(Documentation(info = "<html>
-<p>The parameters of the C FMUs' shared table (<code>fmus/models/mechanism_params.h</code>): the
+<p>The parameters of the C FMUs' shared table (<code>fmus/mechanism/linkage_vars.h</code>): the
 design p = (k_b, k_t, delta_b, delta_t), the pivots, lengths, masses and inertias of paper
 Table 1 (links 3 and 4 given at the depth delta_ref and scaled linearly with their depth), and the
 spring rest angles, with the FMUs' names, defaults, units and ranges.</p>
 <p>The rest angles default to the pose of the stroke centre
-<a href=\"modelica://SynergisticDesign.Constants\">Constants.chi_centre</a> = (x_c, r_y) of SPEC
-sec. 6, computed from the geometry (so they follow a change of the geometry;
+<a href=\"modelica://SynergisticDesign.Constants\">Constants.chi_centre</a> = (x_c, r_y) of
+docs/case_study.md sec. 6.1, computed from the geometry (so they follow a change of the geometry;
 <a href=\"modelica://SynergisticDesign.ZeroDynamics\">ZeroDynamics</a> binds them to its own x_c
 and r_y). With the default geometry they are the FMUs' defaults
 theta4_rest = -1.7122506063179996 rad, q4_rest = -0.7929773792348672 rad.</p>

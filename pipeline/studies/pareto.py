@@ -261,10 +261,12 @@ def checkpoint_identity(config: Mapping[str, Any], problem: Problem) -> dict[str
     }
 
 
+# the config tables search_hash covers: every table of SCHEMA but NOT_IN_SEARCH_HASH
+SEARCH_HASH_TABLES = tuple(k for k in SCHEMA if k not in NOT_IN_SEARCH_HASH)
+
 IDENTITY_HINTS = {
-    "config hash": "a config table that decides the numbers differs: problem, search, front, "
-    "nsga2, termination, refine, verify, criticality, hypervolume, decision or "
-    "reference_designs",
+    "config hash": "a config table that decides the numbers differs: "
+    f"{', '.join(SEARCH_HASH_TABLES[:-1])} or {SEARCH_HASH_TABLES[-1]}",
     "FMU SHA-256": "the problem's FMU was rebuilt or changed since: resuming would mix the "
     "numbers of two FMUs",
     "Pareto state version": "written by another version of this study",
