@@ -254,6 +254,12 @@ class FmuComparison:
     torque: bool = False
 
 
+# FMU outputs that are the held input itself (the Mechanism's u_applied, the torque over the
+# last communication step): against the model's continuous input they differ by the hold, not
+# by the model, so the runs under the test torque do not compare them sample by sample (the
+# integral u_energy is compared: the midpoint hold makes it O(h^2), ~1e-7 of its peak)
+HELD_OUTPUTS = ("u_applied",)
+
 FMU_COMPARISONS = (
     FmuComparison("Examples.MechanismUnforced", "Mechanism", "mechanism"),
     FmuComparison("Examples.MechanismTestTorque", "Mechanism", "mechanism", torque=True),
@@ -331,7 +337,9 @@ def compare_with_fmu(
             if value is not None:  # bound to an expression rumoca does not fold: the default
                 fmu_params[name] = float(value)
     fmu_params.update({k: float(v) for k, v in params.items()})
-    signals = [n for n in fmu.outputs if n in modelica]
+    signals = [
+        n for n in fmu.outputs if n in modelica and not (comparison.torque and n in HELD_OUTPUTS)
+    ]
     inst = fmu.instantiate()
     try:
         if comparison.torque:

@@ -467,6 +467,45 @@ def sequence_cases(fmu: Fmu) -> list[Case]:
             *run(fmu, steps=2)[1:],
         ],
     )
+    if fmu.model == "Mechanism":  # the actuator limit u_max (issue 21)
+        u_max, u = fmu.vr("u_max"), fmu.vr("u")
+        limit_out = [fmu.vr("u_applied"), fmu.vr("t_saturated"), fmu.vr("u_energy")]
+        bad = {-1.0: "outside the allowed range [0, 10000] N.m", -DENORMAL: "outside the allowed "
+               "range", math.nan: "not a finite number", math.inf: "not a finite number",
+               -math.inf: "not a finite number", 2e4: "outside the allowed range"}  # fmt: skip
+        case(
+            "u_max: refused values, then fixed after initialisation",
+            [
+                op("instantiate", "ok"),
+                *init(fmu),
+                *[
+                    op("set", "error", vr=[u_max], values=[x], names=["u_max", why],
+                       category="badParameter")  # fmt: skip
+                    for x, why in bad.items()
+                ],
+                op("get", "ok", vr=[u_max], equals=[0.0]),
+                op("exit", "ok"),
+                op("set", "error", vr=[u_max], values=[0.01], names=["u_max"], category=seq),
+                op("step", "ok", h=fmu.step),
+            ],
+        )
+        # the torque that drives the plant out of its domain (the case below) is harmless
+        # when limited: 20 steps of 10 ms at the limit, the sums exact
+        case(
+            "u_max: a binding limit keeps the plant in its domain",
+            [
+                op("instantiate", "ok"),
+                *init(fmu),
+                op("set", "ok", vr=[u_max], values=[0.005]),
+                op("exit", "ok"),
+                op("set", "ok", vr=[u], values=[1.0]),
+                *[op("step", "ok", h=0.01) for _ in range(20)],
+                op("get", "ok", vr=limit_out, equals=[0.005, 0.2, 0.005**2 * 0.2], rtol=1e-12),
+                op("reset", "ok"),
+                *run(fmu, steps=2)[1:],
+                op("get", "ok", vr=limit_out[1:], equals=[0.0, 0.0]),
+            ],
+        )
     if fmu.model == "Mechanism":  # leaving the domain in a step: Error, stale outputs readable
         case(
             "after a failed step",

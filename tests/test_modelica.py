@@ -80,13 +80,15 @@ CLOSED_FORM_RTOL = 1e-9  # SPEC sec. 7: closed-form quantities
 
 CONCRETE_MODELS = {
     # model: number of continuous states after rumoca's index reduction and state selection
-    "Mechanism": 3,  # q[4], qd[4], rD[2] (array states, 10 scalars before the constraints)
-    "MechanismMinimalForm": 4,  # x, y, xdot, ydot
+    # q[4], qd[4], rD[2] (array states, 10 scalars before the constraints), and the actuator
+    # limit's integrals t_saturated, u_energy
+    "Mechanism": 5,
+    "MechanismMinimalForm": 6,  # x, y, xdot, ydot, t_saturated, u_energy
     "ZeroDynamics": 4,  # x, xdot, accuracy, energy
-    "Examples.MechanismUnforced": 3,
-    "Examples.MechanismTestTorque": 3,
-    "Examples.MechanismMinimalFormUnforced": 4,
-    "Examples.MechanismMinimalFormTestTorque": 4,
+    "Examples.MechanismUnforced": 5,
+    "Examples.MechanismTestTorque": 5,
+    "Examples.MechanismMinimalFormUnforced": 6,
+    "Examples.MechanismMinimalFormTestTorque": 6,
     "Examples.ZeroDynamicsOptimum": 4,
     "Examples.ZeroDynamicsJ2Design": 4,
 }
@@ -99,7 +101,8 @@ PARTIAL_MODELS = {
 MECHANISM_PARAMETERS = (
     "k_b k_t delta_b delta_t theta4_rest q4_rest x_start y_start xdot_start ydot_start".split()
 )
-MECHANISM_OUTPUTS = ["x", "y", "xdot", "ydot", "q1", "q2", "q3", "q4", "E"]
+MECHANISM_OUTPUTS = ["x", "y", "xdot", "ydot", "q1", "q2", "q3", "q4", "E", "u_applied"]
+MECHANISM_STATE_OUTPUTS = ["t_saturated", "u_energy"]  # outputs that are states
 ZD_PARAMETERS = "k_b k_t delta_b delta_t x_c amplitude T_r r_y Q_x Q_v R S_x S_v L_b L_t".split()
 ZD_PARAMETERS += ["delta_min", "theta4_rest", "q4_rest"]
 ZD_OUTPUTS = "x xdot tau r_x r_xdot accuracy energy J1 J2 mass m3 m4 Omega x0".split()
@@ -125,6 +128,10 @@ def test_interfaces_use_the_fmu_names_and_si_units() -> None:
     assert set(MECHANISM_PARAMETERS) <= set(mechanism.parameters.names)
     assert mechanism.inputs.names == ["u"]
     assert mechanism.outputs.names == MECHANISM_OUTPUTS
+    # rumoca lists an output that is also a state among the states only
+    assert set(MECHANISM_STATE_OUTPUTS) <= set(mechanism.states.names)
+    assert mechanism.parameters["u_max"].unit == "N.m"
+    assert mechanism.parameters["u_max"].value == 0.0
     assert mechanism.parameters["k_b"].unit == "N.m/rad"
     assert mechanism.inputs["u"].unit == "N.m"
     assert [mechanism.outputs[n].unit for n in ("x", "xdot", "q1", "E")] == ["m", "m/s", "rad", "J"]

@@ -176,3 +176,28 @@ def test_infeasible_zero_dynamics_fails_in_both(params, fmu_message):
     fmu = FMU(built("ZeroDynamics", 2)).instantiate()
     assert fmu_message in failure(lambda: fmu.run(params, 0.4579, ["J1"]))
     fmu.close()
+
+
+@pytest.mark.parametrize(
+    "model", ["Examples.MechanismTestTorque", "Examples.MechanismMinimalFormTestTorque"]
+)
+def test_the_actuator_limit_agrees_with_the_fmu(model):
+    """The test torque (amplitude 0.01 N.m) against the limit u_max = 0.006: both clip it
+    (Modelica the continuous torque, the FMU the torque held over 1e-4 s steps at their
+    midpoint values). The motion and u_energy to TOL; t_saturated to the hold (the FMU counts
+    whole steps: at most one step off at each of the crossings of |u| = u_max)."""
+    params = {"u_max": 0.006}
+    result = mo.compare_with_fmu(BY_MODEL[model], built("Mechanism", 2), params)
+    deviations = dict(result.deviations)
+    t_sat_fmu, t_sat_mo = result.fmu["t_saturated"], result.modelica["t_saturated"]
+    del deviations["t_saturated"]
+    worst = max(deviations, key=deviations.__getitem__)
+    assert deviations[worst] <= TOL, f"{worst}: {deviations[worst]:.3g}"
+    assert "u_energy" in deviations and "x" in deviations
+    # |sin| > 0.6 over a fraction 1 - 2 asin(0.6) / pi of each half period: 1 s is five of
+    # them, with ten crossings of |u| = u_max
+    exact = 1.0 - 2.0 * np.arcsin(0.6) / np.pi
+    assert t_sat_mo[-1] == pytest.approx(exact, abs=1e-6)
+    assert np.max(np.abs(t_sat_fmu - t_sat_mo)) <= 10 * mo.TORQUE_HOLD_STEP
+    assert t_sat_fmu[-1] == pytest.approx(exact, abs=10 * mo.TORQUE_HOLD_STEP)
+    assert t_sat_fmu[-1] > 0.3

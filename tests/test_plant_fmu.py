@@ -209,7 +209,7 @@ def misfit(kind: str, folder: Path) -> Path:
         ("ZeroDynamics", r"connection plant.y -> controller.y: plant \(ZeroDynamics.fmu\) has no "
                          r"output 'y'; its outputs: x, xdot, tau, "),
         ("no ydot", r"plant \(NoYdot.fmu\) has no output 'ydot'; its outputs: x, y, xdot, "
-                    r"ydot_renamed, q1, q2, q3, q4, E$"),
+                    r"ydot_renamed, q1, q2, q3, q4, E, u_applied, t_saturated, u_energy$"),
         ("no Jc_3_ref", r"plant \(NoJc3.fmu\) has no parameter 'Jc_3_ref'; its parameters: k_b,"),
         ("no q4", r"record plant.q4: plant \(NoQ4.fmu\) has no output or input or parameter 'q4'"),
     ],

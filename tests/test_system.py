@@ -108,7 +108,8 @@ def test_the_closed_loop_connections_come_from_the_model_descriptions(loop):
     [
         ("plant.ydot2 -> controller.ydot",
          "connection plant.ydot2 -> controller.ydot: plant \\(Mechanism.fmu\\) has no output "
-         "'ydot2'; its outputs: x, y, xdot, ydot, q1, q2, q3, q4, E$"),
+         "'ydot2'; its outputs: x, y, xdot, ydot, q1, q2, q3, q4, E, u_applied, t_saturated, "
+         "u_energy$"),
         ("controller.u -> plant.x", "plant \\(Mechanism.fmu\\) has no input 'x'; its inputs: u$"),
         ("plant.x -> controller.xdot", "unit 'm' to unit 'm/s'"),
         ("plant.x -> observer.x", "no component 'observer'; the system has: plant, controller"),

@@ -53,6 +53,7 @@ theta4_rest = -1.7122506063179996 rad, q4_rest = -0.7929773792348672 rad.</p>
     parameter SI.Position y_start(min = -10, max = 10) = 0.175 "Initial end-effector position y (joint D)";
     parameter SI.Velocity xdot_start(min = -100, max = 100) = 0 "Initial end-effector velocity x";
     parameter SI.Velocity ydot_start(min = -100, max = 100) = 0 "Initial end-effector velocity y";
+    parameter SI.Torque u_max(min = 0, max = 1e4) = 0 "Actuator limit: the torque applied is u clipped to [-u_max, u_max]; 0 = no limit";
     input SI.Torque u(start = 0, min = -1e4, max = 1e4) "Torque on the actuated joint 1 at A";
     output SI.Position x "End-effector position x (joint D)";
     output SI.Position y "End-effector position y (joint D)";
@@ -63,17 +64,32 @@ theta4_rest = -1.7122506063179996 rad, q4_rest = -0.7929773792348672 rad.</p>
     output SI.Angle q3 "Angle of link 3 relative to link 2";
     output SI.Angle q4 "Angle of link 4 relative to link 3";
     output SI.Energy E "Total mechanical energy: kinetic + spring (constant when u = 0)";
+    output SI.Torque u_applied "Torque applied on joint 1: u clipped to [-u_max, u_max] (u when u_max = 0)";
+    output SI.Time t_saturated(start = 0, fixed = true) "Time from the start during which |u| exceeded u_max > 0";
+    output Units.InputEnergy u_energy(start = 0, fixed = true) "Integral of u_applied^2 from the start to t";
   protected
+    final parameter SI.Torque u_limit = if u_max > 0 then u_max else 1e100 "The limit in force: u_max, or none (u_max = 0: beyond any u, |u| <= 1e4)";
     Real sin_q2 "|sin q2| of the dyad A-C-D (negative beyond reach)";
     Real sin_q4 "|sin q4| of the dyad B-E-D (negative beyond reach)";
   equation
+    // the actuator limit (the FMU holds u over a communication step and sums exactly over
+    // the steps; here u is continuous and the two are integrated)
+    u_applied = noEvent(min(max(u, -u_limit), u_limit));
+    der(t_saturated) = noEvent(if abs(u) > u_limit then 1 else 0);
+    der(u_energy) = u_applied^2;
     (sin_q2, sin_q4) = Functions.dyadSines({x, y}, rA, rB, l);
     assert(sin_q2 >= Constants.sinMin, "(x, y) = (" + String(x) + ", " + String(y) + ") leaves the minimal-form domain N: dyad A-C-D near singular, |sin q2| < " + String(Constants.sinMin));
     assert(sin_q4 >= Constants.sinMin, "(x, y) = (" + String(x) + ", " + String(y) + ") leaves the minimal-form domain N: dyad B-E-D near singular, |sin q4| < " + String(Constants.sinMin));
     annotation(Documentation(info = "<html>
 <p>The interface of the C FMU <code>Mechanism</code>: the shared parameters, the start state
-(x_start, y_start, xdot_start, ydot_start) of the end-effector D, the input u on joint 1 and the
-outputs x, y, xdot, ydot, q1..q4, E.</p>
+(x_start, y_start, xdot_start, ydot_start) of the end-effector D, the actuator limit u_max, the
+input u on joint 1 and the outputs x, y, xdot, ydot, q1..q4, E, u_applied, t_saturated,
+u_energy.</p>
+<p>The actuator limit: the torque on joint 1 is u_applied = u clipped to [-u_max, u_max] when
+u_max &gt; 0 (u itself when u_max = 0, the default). t_saturated is the time during which |u|
+exceeded u_max, u_energy the integral of u_applied^2, both from the start. The FMU holds u over
+each communication step and sums both exactly over the steps; with a continuous u here they are
+integrals, equal to the FMU's sums for a piecewise-constant u.</p>
 <p>The state must stay in the domain N of the minimal form: both dyads reachable and
 |sin q2|, |sin q4| &ge; <a href=\"modelica://SynergisticDesign.Constants\">Constants.sinMin</a>
 = 0.02, asserted from the start on (the FMU's start check and root functions).</p>

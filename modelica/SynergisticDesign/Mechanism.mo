@@ -51,7 +51,7 @@ equation
   M = transpose(S)*Mth*S;
   h = transpose(S)*Functions.velocityProductTheta(th, thd, c);
   G = transpose(S)*Functions.springGradientTheta(th, k_b, k_t, theta4_rest, q4_rest);
-  M*der(qd) + h + G = b*u + transpose(phi_q)*lambda;
+  M*der(qd) + h + G = b*u_applied + transpose(phi_q)*lambda;
   // outputs
   {x, y} = rD;
   {xdot, ydot} = der(rD);

@@ -13,7 +13,7 @@ equation
   der(x) = xdot;
   der(y) = ydot;
   (M_chi, n_chi, G_chi, B_chi) = Functions.minimalForm({x, y}, {xdot, ydot}, rA, rB, l, c, k_b, k_t, theta4_rest, q4_rest);
-  M_chi*{der(xdot), der(ydot)} + n_chi + G_chi = B_chi*u;
+  M_chi*{der(xdot), der(ydot)} + n_chi + G_chi = B_chi*u_applied;
   th = Functions.inverseKinematics({x, y}, rA, rB, l);
   thd = Functions.jacobianTheta(th, l)*{xdot, ydot};
   {q1, q2, q3, q4} = Functions.jointAngles(th);
