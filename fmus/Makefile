@@ -98,6 +98,7 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
   $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
   $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs \
+  $(OUT)/bin/closed_loop \
   $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
 
 check-sundials:
@@ -211,6 +212,10 @@ $(OUT)/bin/fmu_loop: $(OBJ)/tests/fmu_loop.o
 $(OUT)/bin/zd_designs: $(OBJ)/tests/zd_designs.o
 	@mkdir -p $(dir $@)
 	$(CC) $^ -ldl -o $@
+
+$(OUT)/bin/closed_loop: $(OBJ)/tests/closed_loop.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -ldl -lm -o $@
 
 $(OUT)/bin/fmi_run: $(OBJ)/tests/fmi_run.o
 	@mkdir -p $(dir $@)

@@ -20,7 +20,7 @@ static int plant_terms(Instance *inst, const LinkageParams *p, const double st[4
     return MODEL_OK;
 }
 
-int law_evaluate(Instance *inst, const Riccati *r, const double st[4], Law *o) {
+int law_evaluate(Instance *inst, const Riccati *r, const double st[4], int *node, Law *o) {
     const Orbit *orbit = r->orbit;
     LinkageState dyn;
     if (plant_terms(inst, orbit->p, st, &dyn) != MODEL_OK) return MODEL_ERROR;
@@ -33,7 +33,7 @@ int law_evaluate(Instance *inst, const Riccati *r, const double st[4], Law *o) {
         return inst_fail_as(inst, CAT_CONTROLLER_RANGE, "x = %.9g is outside the controller's range [%.9g, %.9g] (the orbit's "
                          "x range widened by Delta_1 / 2, within the domain N)", x, lo, hi);
     }
-    o->s = project(orbit, x, xd, &o->dist);
+    o->s = project(orbit, x, xd, node, &o->dist);
     riccati_at(r, o->s, o->P);
     const double z[3] = {o->Iv, o->e, o->ed};
     double Pz[3];
@@ -44,6 +44,7 @@ int law_evaluate(Instance *inst, const Riccati *r, const double st[4], Law *o) {
     o->v = -(b1 * Pz[0] + Pz[2]) / r->Rc;
     o->tau0 = -dyn.f[1] / dyn.g[1];
     o->u = o->tau0 + o->v / dyn.g[1];
+    o->f[0] = dyn.f[0], o->f[1] = dyn.f[1], o->g[0] = dyn.g[0], o->g[1] = dyn.g[1];
     return MODEL_OK;
 }
 
@@ -58,13 +59,20 @@ static int plant_rate(Instance *inst, const LinkageParams *p, const double st[4]
     return MODEL_OK;
 }
 
-int law_predict(Instance *inst, const LinkageParams *p, const double st[4], double u, double dt,
-                double out[4]) {
+int law_predict(Instance *inst, const LinkageParams *p, const double st[4], const Law *now,
+                double dt, double out[4]) {
     int n = (int)ceil(dt / 5e-4);
+    const double u = now->u;
     double h = dt / n, s[4], k1[4], k2[4], k3[4], k4[4], tmp[4];
     memcpy(s, st, sizeof s);
     for (int it = 0; it < n; it++) {
-        if (plant_rate(inst, p, s, u, k1) != MODEL_OK) return MODEL_ERROR;
+        if (it == 0) { /* at st: the law's own plant terms, the values plant_rate computes */
+            k1[0] = st[2], k1[1] = st[3];
+            k1[2] = now->f[0] + now->g[0] * u;
+            k1[3] = now->f[1] + now->g[1] * u;
+        } else if (plant_rate(inst, p, s, u, k1) != MODEL_OK) {
+            return MODEL_ERROR;
+        }
         for (int i = 0; i < 4; i++) tmp[i] = s[i] + 0.5 * h * k1[i];
         if (plant_rate(inst, p, tmp, u, k2) != MODEL_OK) return MODEL_ERROR;
         for (int i = 0; i < 4; i++) tmp[i] = s[i] + 0.5 * h * k2[i];

@@ -202,6 +202,15 @@ static int build(Instance *inst, Orbit *o, const char *springs) {
         lk_zd(o->p, y[0], o->ry, &zd);
         o->oa[k] = -(zd.beta * y[1] * y[1] + zd.gamma) / zd.alpha;
     }
+    for (int j = 0; j < ORBIT_NB; j++) {
+        const int k0 = j * ORBIT_BLOCK;
+        o->bx_lo[j] = o->bx_hi[j] = o->ox[k0];
+        o->bv_lo[j] = o->bv_hi[j] = o->ov[k0];
+        for (int k = k0 + 1; k < k0 + ORBIT_BLOCK; k++) {
+            o->bx_lo[j] = fmin(o->bx_lo[j], o->ox[k]), o->bx_hi[j] = fmax(o->bx_hi[j], o->ox[k]);
+            o->bv_lo[j] = fmin(o->bv_lo[j], o->ov[k]), o->bv_hi[j] = fmax(o->bv_hi[j], o->ov[k]);
+        }
+    }
     return MODEL_OK;
 }
 

@@ -35,7 +35,11 @@ struct Instance {
     double tolerance;
     int tolerance_defined;
     int needs_reinit; /* an input or tunable parameter changed since the last step */
+    int params_dirty; /* a tunable parameter changed since the last step (retune) */
     int inputs_dirty; /* an input changed since the outputs were computed */
+    int deferred_valid; /* the deferred outputs (ModelSpec.deferred_*) are up to date */
+    int *out_vrs;     /* the value references of the outputs, n_out of them */
+    int n_out;
     int initial_outputs_stale; /* Initialization Mode: a value was set since the initial
                                 * outputs were computed (or they never were) */
     char message[512];
@@ -291,11 +295,14 @@ static int stepper_create(Instance *inst) {
     return inst->stepper ? 0 : -1;
 }
 
-/* (Re)start the integrator at t from the state in stepper_y. */
-static int stepper_restart(Instance *inst, double t) {
+/* (Re)start the integrator at t from the state in stepper_y; h_comm > 0: at a communication
+ * point, before a step of that length (ModelSpec.comm_first_step). */
+static int stepper_restart(Instance *inst, double t, double h_comm) {
     double atol[64];
     for (int i = 0; i < MODEL.n_states && i < 64; i++) atol[i] = inst->tolerance * MODEL.state_scale[i];
-    stepper_first_step(inst->stepper, MODEL.first_step ? MODEL.first_step(inst) : 0.0);
+    double h0 = MODEL.first_step ? MODEL.first_step(inst) : 0.0;
+    if (MODEL.comm_first_step && h_comm > 0.0) h0 = h0 > 0.0 ? fmin(h0, h_comm) : h_comm;
+    stepper_first_step(inst->stepper, h0);
     return stepper_start(inst->stepper, t, inst->tolerance, atol);
 }
 
@@ -316,7 +323,9 @@ static void load_start_values(Instance *inst) {
     inst->stop_defined = 0;
     inst->stop_time = 0.0;
     inst->needs_reinit = 1;
+    inst->params_dirty = 0;
     inst->inputs_dirty = 0;
+    inst->deferred_valid = 0;
     inst->initial_outputs_stale = 1;
     inst->outputs_valid = 0;
     clear_message(inst);
@@ -341,7 +350,8 @@ Instance *inst_new(const char *function, const char *instance_name, const char *
     inst->values = calloc((size_t)model_n_refs(), sizeof(double));
     inst->out = calloc((size_t)model_n_refs(), sizeof(double));
     inst->data = MODEL.data_size ? calloc(1, MODEL.data_size) : NULL;
-    if (!inst->name || !inst->values || !inst->out || (MODEL.data_size && !inst->data)) {
+    inst->out_vrs = calloc((size_t)model_n_refs(), sizeof(int));
+    if (!inst->name || !inst->values || !inst->out || (MODEL.data_size && !inst->data) || !inst->out_vrs) {
         if (inst->name) strcpy(inst->name, instance_name ? instance_name : "");
         fail(inst, CAT_OUT_OF_MEMORY, "out of memory for the %s instance", MODEL.name);
         inst_free(inst);
@@ -365,6 +375,8 @@ Instance *inst_new(const char *function, const char *instance_name, const char *
         inst_free(inst);
         return NULL;
     }
+    for (int i = 0; i < model_n_refs(); i++)
+        if (model_var(i)->causality == CAUS_OUTPUT) inst->out_vrs[inst->n_out++] = i;
     inst->free_running = 1;
     for (int i = 0; i < model_n_refs(); i++) {
         const VarInfo *v = model_var(i);
@@ -385,6 +397,7 @@ void inst_free(Instance *inst) {
     if (MODEL.release && inst->data) MODEL.release(inst);
     stepper_free(inst->stepper);
     free(inst->data);
+    free(inst->out_vrs);
     free(inst->out);
     free(inst->values);
     free(inst->name);
@@ -473,15 +486,40 @@ static Status commit_outputs(Instance *inst, double t, const double *y) {
     if (MODEL.outputs(inst, t, y) != MODEL_OK)
         return fail(inst, model_category(inst, CAT_DOMAIN_LEFT), "outputs at t = %.9g%s: %s", t,
                     suspects(inst, why, sizeof why), inst->message);
-    for (int i = 0; i < model_n_refs(); i++) {
-        if (model_var(i)->causality == CAUS_OUTPUT && !isfinite(inst->out[i]))
+    for (int j = 0; j < inst->n_out; j++) {
+        int i = inst->out_vrs[j];
+        if (i >= MODEL.deferred_first && i < MODEL.deferred_end) continue;
+        if (!isfinite(inst->out[i]))
             return fail(inst, CAT_NON_FINITE, "output %s is not finite at t = %.9g%s", model_var(i)->name,
                         t, suspects(inst, why, sizeof why));
     }
-    for (int i = 0; i < model_n_refs(); i++) {
-        if (model_var(i)->causality == CAUS_OUTPUT) inst->values[i] = inst->out[i];
+    for (int j = 0; j < inst->n_out; j++) {
+        int i = inst->out_vrs[j];
+        if (i < MODEL.deferred_first || i >= MODEL.deferred_end) inst->values[i] = inst->out[i];
     }
     inst->outputs_valid = 1;
+    inst->deferred_valid = 0;
+    return ST_OK;
+}
+
+/* The deferred outputs of the last committed ones, if one of vr[0..n) is among them. */
+static Status deferred_outputs(Instance *inst, const unsigned *vr, size_t n) {
+    if (inst->deferred_valid || !inst->outputs_valid || !MODEL.deferred_outputs) return ST_OK;
+    int wanted = 0;
+    for (size_t i = 0; i < n && !wanted; i++)
+        wanted = (int)vr[i] >= MODEL.deferred_first && (int)vr[i] < MODEL.deferred_end;
+    if (!wanted) return ST_OK;
+    char why[400];
+    clear_message(inst);
+    if (MODEL.deferred_outputs(inst) != MODEL_OK)
+        return fail(inst, model_category(inst, CAT_DOMAIN_LEFT), "outputs at t = %.9g%s: %s",
+                    inst->time, suspects(inst, why, sizeof why), inst->message);
+    for (int i = MODEL.deferred_first; i < MODEL.deferred_end; i++)
+        if (!isfinite(inst->out[i]))
+            return fail(inst, CAT_NON_FINITE, "output %s is not finite at t = %.9g%s", model_var(i)->name,
+                        inst->time, suspects(inst, why, sizeof why));
+    for (int i = MODEL.deferred_first; i < MODEL.deferred_end; i++) inst->values[i] = inst->out[i];
+    inst->deferred_valid = 1;
     return ST_OK;
 }
 
@@ -497,7 +535,7 @@ Status inst_exit_initialization(Instance *inst) {
                     suspects(inst, why, sizeof why), inst->message);
     }
     if (MODEL.n_states) {
-        int flag = stepper_restart(inst, inst->time);
+        int flag = stepper_restart(inst, inst->time, 0.0);
         if (flag != 0) {
             inst->mode = MODE_ERROR;
             return fail(inst, CAT_SOLVER_FAILURE, "the integrator could not start (flag %d): %s",
@@ -505,6 +543,7 @@ Status inst_exit_initialization(Instance *inst) {
         }
     }
     inst->needs_reinit = 0;
+    inst->params_dirty = 0;
     Status st = commit_outputs(inst, inst->time, y0);
     inst->mode = (st == ST_OK) ? MODE_STEP : MODE_ERROR;
     return st;
@@ -566,6 +605,7 @@ Status inst_get_real(Instance *inst, const unsigned *vr, size_t n, double *value
         if (st != ST_OK) return st;
         inst->inputs_dirty = 0;
     }
+    if (deferred_outputs(inst, vr, n) != ST_OK) return ST_ERROR;
     for (size_t i = 0; i < n; i++) {
         if (model_var(vr[i])->causality == CAUS_OUTPUT && !inst->outputs_valid)
             return fail(inst, CAT_BAD_CALL_SEQUENCE, "output %s has no value %s%s", model_var(vr[i])->name,
@@ -602,6 +642,7 @@ Status inst_set_real(Instance *inst, const unsigned *vr, size_t n, const double 
         if (inst->mode == MODE_STEP && inst->values[vr[i]] != value[i]) {
             inst->needs_reinit = 1;
             if (model_var(vr[i])->causality == CAUS_INPUT) inst->inputs_dirty = 1;
+            else inst->params_dirty = 1;
         }
         inst->values[vr[i]] = value[i];
         inst->out[vr[i]] = value[i];
@@ -652,18 +693,24 @@ Status inst_do_step(Instance *inst, double t, double h) {
     double *y = MODEL.n_states ? stepper_y(inst->stepper) : NULL;
     char why[400];
     clear_message(inst);
+    /* the outputs of a model without states and time are those of the values at the step's
+     * start: where nothing was set since they were computed, they stay */
+    const int outputs_current = MODEL.n_states == 0 && MODEL.timeless_outputs &&
+                                inst->outputs_valid && !inst->inputs_dirty && !inst->params_dirty;
     if (inst->needs_reinit) {
-        if (MODEL.retune && MODEL.retune(inst) != MODEL_OK) {
+        /* derived data follow the parameters; a changed input only restarts the integrator */
+        if (inst->params_dirty && MODEL.retune && MODEL.retune(inst) != MODEL_OK) {
             inst->mode = MODE_ERROR;
             return fail(inst, model_category(inst, CAT_BAD_PARAMETER), "new parameter values "
                         "rejected%s: %s", suspects(inst, why, sizeof why), inst->message);
         }
-        if (MODEL.n_states && stepper_restart(inst, inst->time) != 0) {
+        if (MODEL.n_states && stepper_restart(inst, inst->time, t_end - inst->time) != 0) {
             inst->mode = MODE_ERROR;
             return fail(inst, CAT_SOLVER_FAILURE, "the integrator could not restart at t = %.9g: %s",
                         inst->time, stepper_message(inst->stepper));
         }
         inst->needs_reinit = 0;
+        inst->params_dirty = 0;
     }
     double dt = t_end - inst->time; /* the step as it can be represented */
     if (MODEL.n_states && dt > 0.0 && dt < TINY_STEP * fmax(1.0, fabs(inst->time))) {
@@ -712,6 +759,7 @@ Status inst_do_step(Instance *inst, double t, double h) {
     }
     inst->time = t_end;
     inst->inputs_dirty = 0;
+    if (outputs_current) return ST_OK;
     Status st = commit_outputs(inst, t_end, y);
     if (st != ST_OK) inst->mode = MODE_ERROR;
     return st;

@@ -73,6 +73,12 @@ typedef struct {
     int erk_table;            /* STEP_ERK: the ARKODE Butcher table (an ARKODE_ERKTableID) */
     double erk_safety;        /* STEP_ERK: 0 for ARKODE's step control, else the safety factor
                                * of an I controller (StepperConfig.erk_safety) */
+    int comm_first_step;      /* STEP_ERK: a restart between communication steps (an input or a
+                               * tunable parameter changed) tries the whole next communication
+                               * step as its first internal step (at most first_step, if given):
+                               * a one-step method under a held input that changes every step
+                               * then takes one internal step per communication step where the
+                               * tolerance allows, instead of growing from an estimate */
     size_t data_size;         /* bytes of model-private data per instance: zeroed once at
                                * instantiation, kept across Reset (initialize must set it up) */
     int feedthrough;          /* 1: outputs depend on the inputs directly, so GetReal after
@@ -94,6 +100,16 @@ typedef struct {
     int (*rhs)(Instance *inst, double t, const double *y, double *ydot);
     /* Fill the output variables at time t from the state y (into inst_out(inst)). */
     int (*outputs)(Instance *inst, double t, const double *y);
+    /* 1: the outputs depend on the parameters and inputs only, not on the time (a model
+     * without states): a step after which they would be computed again from the same values
+     * keeps them. */
+    int timeless_outputs;
+    /* Outputs computed only when read (diagnostics that cost more than the rest): value
+     * references deferred_first .. deferred_end - 1, filled (into inst_out) by
+     * deferred_outputs for the outputs of the last successful `outputs` call, at the first
+     * GetReal that asks for one of them after it. NULL with an empty range for none. */
+    int deferred_first, deferred_end;
+    int (*deferred_outputs)(Instance *inst);
     /* Root functions that end the run when they cross zero (leaving the model's domain),
      * evaluated by CVODE between steps. n_roots may be 0. */
     int n_roots;

@@ -7,6 +7,8 @@
 #include <stdio.h>
 #include <string.h>
 
+#include <arkode/arkode_butcher_erk.h>
+
 #include "../../linkage/linkage.h"
 #include "linkage_vars.h"
 
@@ -181,6 +183,18 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
                      y[1], lk_status_text(lk_margin_status(i)));
 }
 
+/* The integrator: explicit Runge-Kutta (ARKODE ERKStep), one step per communication step
+ * where the tolerance allows, since the held input changes at every communication point and
+ * a one-step method restarts there at no cost; the plant of old, CVODE Adams, which restarts
+ * at order 1 with a tiny step at every change of u, with -DMECH_METHOD=STEP_CVODE_ADAMS (the
+ * reference build of tests/test_plant_speed.py). */
+#ifndef MECH_METHOD
+#define MECH_METHOD STEP_ERK
+#endif
+#ifndef MECH_ERK_TABLE
+#define MECH_ERK_TABLE ARKODE_DORMAND_PRINCE_7_4_5
+#endif
+
 const ModelSpec MODEL = {
     .name = "Mechanism",
     .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
@@ -190,7 +204,9 @@ const ModelSpec MODEL = {
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
     .state_scale = SCALE,
-    .method = STEP_CVODE_ADAMS,
+    .method = MECH_METHOD,
+    .erk_table = MECH_ERK_TABLE,
+    .comm_first_step = 1,
     .data_size = sizeof(MechData),
     .default_stop = 1.0,
     .default_step = 1e-3,

@@ -125,6 +125,8 @@ typedef struct {
     LinkageParams p;
     Orbit orbit;
     Riccati riccati;
+    double s_last;   /* the phase of the last outputs, for the deferred ones */
+    int node_last;   /* the orbit table node nearest to the last measured state (projection) */
 } OSData;
 
 /* "k_b = 0.1283, k_t = 0": the linkage's springs (its parameters in N.m/rad), for messages */
@@ -154,6 +156,8 @@ static int initialize(Instance *inst, double t0, double *y0) {
     if (!(Rc > 0)) return inst_fail(inst, "Rc = %g must be > 0", Rc);
     if (v[VR_MAX_PASSES] != floor(v[VR_MAX_PASSES]))
         return inst_fail(inst, "max_passes = %.10g must be a whole number of passes", v[VR_MAX_PASSES]);
+    d->s_last = 0.0;
+    d->node_last = 0;
     if (orbit_create(&d->orbit) != 0 || riccati_create(&d->riccati) != 0)
         return inst_fail_as(inst, CAT_OUT_OF_MEMORY, "could not create the CVODE solver (out of memory?)");
     char buf[200];
@@ -174,23 +178,28 @@ static void release(Instance *inst) {
 static int outputs(Instance *inst, double t, const double *y) {
     (void)t, (void)y;
     const double *v = inst_values(inst);
-    const OSData *d = inst_data(inst);
+    OSData *d = inst_data(inst);
     const Orbit *o = &d->orbit;
     const Riccati *r = &d->riccati;
     double *out = inst_out(inst);
     const double st[4] = {v[VR_IN_X], v[VR_IN_Y], v[VR_IN_XDOT], v[VR_IN_YDOT]};
     Law now;
-    if (law_evaluate(inst, r, st, &now) != MODEL_OK) return MODEL_ERROR;
+    /* the projection starts its search at the node of the last state (the same phase) */
+    int node = d->node_last;
+    if (law_evaluate(inst, r, st, &node, &now) != MODEL_OK) return MODEL_ERROR;
     double u = now.u, vv = now.v;
     double dt = v[VR_DELAY];
     if (dt > 0) {
         /* the law at the state predicted dt ahead with the u of the measured state held */
         double ahead[4];
         Law later;
-        if (law_predict(inst, &d->p, st, now.u, dt, ahead) != MODEL_OK) return MODEL_ERROR;
-        if (law_evaluate(inst, r, ahead, &later) != MODEL_OK) return MODEL_ERROR;
+        int node_ahead = node;
+        if (law_predict(inst, &d->p, st, &now, dt, ahead) != MODEL_OK) return MODEL_ERROR;
+        if (law_evaluate(inst, r, ahead, &node_ahead, &later) != MODEL_OK) return MODEL_ERROR;
         u = later.u, vv = later.v;
     }
+    d->node_last = node;
+    d->s_last = now.s;
     out[VR_U] = u;
     out[VR_V] = vv;
     out[VR_TAU0] = now.tau0;
@@ -200,18 +209,6 @@ static int outputs(Instance *inst, double t, const double *y) {
     out[VR_PHASE] = now.s / o->T;
     out[VR_DIST] = now.dist;
     out[VR_T_Q] = o->T;
-    double xo, vo;
-    Transverse tr;
-    orbit_at(o, now.s, &xo, &vo);
-    if (transverse(&d->p, o->ry, xo, vo, &tr) != 0)
-        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the orbit point (%.9g, %.9g) at phase %.6g is outside "
-                            "the domain N", xo, vo, now.s / o->T);
-    out[VR_X_ORBIT] = xo;
-    out[VR_XDOT_ORBIT] = vo;
-    out[VR_G_E] = tr.g_e;
-    out[VR_G_EDOT] = tr.g_ed;
-    out[VR_G_V] = tr.g_v;
-    out[VR_ALPHA] = tr.alpha;
     for (int j = 0; j < 6; j++) {
         out[VR_P11 + j] = now.P[j];
         out[VR_P0_11 + j] = r->P[0][j];
@@ -232,6 +229,27 @@ static int outputs(Instance *inst, double t, const double *y) {
     out[VR_DELTA_2] = o->Delta2;
     out[VR_OMEGA] = o->Omega;
     out[VR_X0] = o->x0;
+    return MODEL_OK;
+}
+
+/* The orbit point at the phase of the last outputs and the transverse terms there
+ * (complex-step derivatives: more than the law itself costs): diagnostics, computed only
+ * when read. */
+static int orbit_outputs(Instance *inst) {
+    const OSData *d = inst_data(inst);
+    const Orbit *o = &d->orbit;
+    double *out = inst_out(inst), xo, vo;
+    Transverse tr;
+    orbit_at(o, d->s_last, &xo, &vo);
+    if (transverse(&d->p, o->ry, xo, vo, &tr) != 0)
+        return inst_fail_as(inst, CAT_DOMAIN_LEFT, "the orbit point (%.9g, %.9g) at phase %.6g is outside "
+                            "the domain N", xo, vo, d->s_last / o->T);
+    out[VR_X_ORBIT] = xo;
+    out[VR_XDOT_ORBIT] = vo;
+    out[VR_G_E] = tr.g_e;
+    out[VR_G_EDOT] = tr.g_ed;
+    out[VR_G_V] = tr.g_v;
+    out[VR_ALPHA] = tr.alpha;
     return MODEL_OK;
 }
 
@@ -257,6 +275,10 @@ const ModelSpec MODEL = {
     .retune = NULL,
     .rhs = NULL,
     .outputs = outputs,
+    .timeless_outputs = 1,
+    .deferred_first = VR_X_ORBIT,
+    .deferred_end = VR_ALPHA + 1,
+    .deferred_outputs = orbit_outputs,
     .n_roots = 0,
     .roots = NULL,
     .on_root = NULL,
