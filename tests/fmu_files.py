@@ -52,3 +52,34 @@ def member(path: Path, name: str) -> bytes:
     with zipfile.ZipFile(path) as z:
         assert name in z.namelist(), f"{path.name} has no {name}; it has {z.namelist()}"
         return z.read(name)
+
+
+# The reference paths beside the fast ones (issue 21): the Mechanism on CVODE Adams, the
+# stabilizer's projection by golden section. Built with them, the closed loop is bitwise that
+# of commit 97d5b84 (tests/test_closed_loop_step.py).
+REFERENCE_CFLAGS = "-O2 -DMECH_METHOD=STEP_CVODE_ADAMS -DPROJECTION_GOLDEN"
+REFERENCE_DIR = ROOT / "build" / "reference"
+
+
+def reference_build(name: str) -> Path:
+    """build/reference/fmi2/<name>.fmu, the FMU built with REFERENCE_CFLAGS (Linux only; make,
+    a no-op when up to date; objects of their own, the main build's are never touched)."""
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    stamp = REFERENCE_DIR / "cflags"
+    if not stamp.is_file() or stamp.read_text() != REFERENCE_CFLAGS:
+        shutil.rmtree(REFERENCE_DIR, ignore_errors=True)  # make does not see new flags
+    REFERENCE_DIR.mkdir(parents=True, exist_ok=True)
+    fmu = REFERENCE_DIR / "fmi2" / f"{name}.fmu"
+    env = {k: v for k, v in os.environ.items() if k not in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL")}
+    env["CFLAGS"] = REFERENCE_CFLAGS  # appended to by the Makefile's own flags
+    sundials = os.environ.get("SUNDIALS_DIR") or str(ROOT / "build" / "sundials")
+    cmd = ["make", "-s", "-C", str(ROOT / "fmus"), f"PYTHON={sys.executable}",
+           f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0", f"OUT={REFERENCE_DIR}", str(fmu)]  # fmt: skip
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, f"{' '.join(cmd)}:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
+    stamp.write_text(REFERENCE_CFLAGS)
+    return fmu

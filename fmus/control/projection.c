@@ -32,8 +32,9 @@ static int nearest_node(const Orbit *o, double x, double xd, double w1, double w
     scan_block(o, j0, x, xd, w1, w2, &best, &dbest);
     for (int j = 0; j < ORBIT_NB; j++) {
         if (j == j0) continue;
-        double a = fmax(0.0, fmax(o->bx_lo[j] - x, x - o->bx_hi[j]));
-        double b = fmax(0.0, fmax(o->bv_lo[j] - xd, xd - o->bv_hi[j]));
+        /* the box's distance in x and in xd (no libm fmax: it is not inlined) */
+        double a = x < o->bx_lo[j] ? o->bx_lo[j] - x : x > o->bx_hi[j] ? x - o->bx_hi[j] : 0.0;
+        double b = xd < o->bv_lo[j] ? o->bv_lo[j] - xd : xd > o->bv_hi[j] ? xd - o->bv_hi[j] : 0.0;
         if (a * a * w1 + b * b * w2 > dbest * (1.0 + 1e-9)) continue;
         scan_block(o, j, x, xd, w1, w2, &best, &dbest);
     }

@@ -52,6 +52,7 @@ typedef struct {
     LinkageParams p;
     double u_applied; /* over the last communication step */
     double t_saturated, u_energy;
+    double y_out[4];  /* the state of the last outputs, for the deferred ones */
 } MechData;
 
 static LinkageParams *params(Instance *inst) { return &((MechData *)inst_data(inst))->p; }
@@ -156,18 +157,29 @@ static int rhs(Instance *inst, double t, const double *y, double *ydot) {
 static int outputs(Instance *inst, double t, const double *y) {
     (void)t;
     double *out = inst_out(inst);
-    LinkageState s;
-    if (!state_ok(inst, params(inst), y, &s)) return MODEL_ERROR;
+    MechData *d = inst_data(inst);
     out[VR_X] = y[0];
     out[VR_Y] = y[1];
     out[VR_XDOT] = y[2];
     out[VR_YDOT] = y[3];
-    for (int i = 0; i < LINKAGE_N_JOINTS; i++) out[VR_Q1 + i] = s.q[i];
-    out[VR_E] = s.kinetic + s.potential;
-    const MechData *d = inst_data(inst);
+    memcpy(d->y_out, y, sizeof d->y_out);
     out[VR_U_APPLIED] = d->u_applied;
     out[VR_T_SATURATED] = d->t_saturated;
     out[VR_U_ENERGY] = d->u_energy;
+    return MODEL_OK;
+}
+
+/* The joint angles and the energy at the state of the last outputs: the minimal form's
+ * kinematics, as much as a right-hand side costs, so computed only when read (a closed loop
+ * that reads the end-effector state only does not pay for them). The parameters are those
+ * of that state's step (a tunable one set since takes effect at the next step). */
+static int joint_outputs(Instance *inst) {
+    const MechData *d = inst_data(inst);
+    double *out = inst_out(inst);
+    LinkageState s;
+    if (!state_ok(inst, &d->p, d->y_out, &s)) return MODEL_ERROR;
+    for (int i = 0; i < LINKAGE_N_JOINTS; i++) out[VR_Q1 + i] = s.q[i];
+    out[VR_E] = s.kinetic + s.potential;
     return MODEL_OK;
 }
 
@@ -215,6 +227,9 @@ const ModelSpec MODEL = {
     .retune = retune,
     .rhs = rhs,
     .outputs = outputs,
+    .deferred_first = VR_Q1,
+    .deferred_end = VR_E + 1,
+    .deferred_outputs = joint_outputs,
     .n_roots = LINKAGE_N_MARGINS,
     .roots = roots,
     .on_root = root_failure,
