@@ -7,7 +7,9 @@ sums over the held input's communication steps.
 Checked: a binding limit drives the plant exactly as the limit itself does (bitwise); the
 three outputs against independent Python sums over a run with varying u and varying step
 lengths (1e-12 relative); no limit is the plant of old bit for bit (numbers of commit
-97d5b84, before the limit, copied here); bad values are errors that name u_max.
+97d5b84, before the limit, copied here, against the build with the old integrator; the
+shipped build integrates with ERK since, and agrees to 1e-7); bad values are errors that
+name u_max.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ import math
 
 import numpy as np
 import pytest
-from fmu_files import built
+from fmu_files import built, reference_build
 
 from pipeline.fmu import FMU, FMUError
 
@@ -68,13 +70,28 @@ def sine_run(inst, params, n=300, h=1e-3):
 
 
 @pytest.mark.parametrize("params", [{}, {"u_max": 0.0}], ids=["default", "u_max=0"])
-def test_no_limit_is_the_plant_of_old_bit_for_bit(plant, params):
-    out = sine_run(plant, params)
+def test_no_limit_is_the_plant_of_old_bit_for_bit(params):
+    """The plant of old: the build with its integrator (CVODE Adams, the reference build of
+    tests/test_closed_loop_step.py)."""
+    inst = FMU(reference_build("Mechanism")).instantiate()
+    try:
+        out = sine_run(inst, params)
+    finally:
+        inst.close()
     assert [float(v).hex() for v in out[: len(STATE)]] == BEFORE_THE_LIMIT
     applied, saturated, energy = out[len(STATE) :]
     assert applied == 0.01 * math.sin(2 * math.pi * 299.5e-3 / 0.4)  # the last step's u
     assert saturated == 0.0
     assert energy > 0.0
+
+
+def test_no_limit_in_the_shipped_build(plant):
+    """u_max = 0 and u_max unset: the same run bit for bit; and the plant of old to its
+    integrator's accuracy (the shipped ERK is the closer to SciPy, test_closed_loop_step)."""
+    default, zero = sine_run(plant, {}), sine_run(plant, {"u_max": 0.0})
+    np.testing.assert_array_equal(default, zero)
+    old = np.array([float.fromhex(v) for v in BEFORE_THE_LIMIT])
+    np.testing.assert_allclose(default[: len(STATE)], old, rtol=1e-7, atol=0)
 
 
 def constant_run(inst, params, u, n=200, h=1e-3):
