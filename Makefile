@@ -94,6 +94,7 @@ valgrind: fmus
 	bash tools/valgrind_check.sh
 	bash tools/valgrind_stabilizer.sh
 	bash tools/valgrind_mechanism.sh
+	bash tools/valgrind_closed_loop.sh
 
 study-stiffness: fmus
 	$(PY) -m pipeline stiffness --config $(or $(CONFIG),configs/stiffness.toml) $(RESUME_FLAG)

@@ -32,3 +32,19 @@ def test_mechanism_fmu_is_clean_under_valgrind():
     assert run.returncode == 0, run.stdout + run.stderr
     assert "no errors, no leaks" in run.stdout
     assert "fmi2: 1001 rows" in run.stdout and "fmi3: 1001 rows" in run.stdout
+
+
+def test_closed_loop_is_clean_under_valgrind():
+    """The raw C closed loop over the plant and the controller (fmus/tests/closed_loop.c):
+    300 steps twice with Reset, without and with the delay compensation, the deferred
+    outputs read, FreeInstance."""
+    run = subprocess.run(
+        ["bash", str(ROOT / "tools" / "valgrind_closed_loop.sh")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "no errors, no leaks" in run.stdout
+    lines = run.stdout.splitlines()[:2]
+    assert len(lines) == 2 and all(len(line.split()) == 5 for line in lines), run.stdout

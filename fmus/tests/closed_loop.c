@@ -108,6 +108,8 @@ int main(int argc, char **argv) {
     const fmi2ValueReference c_out[2] = {vref(cdir, "u"), vref(cdir, "dist")};
     const fmi2ValueReference c_orbit[2] = {vref(cdir, "r_y"), vref(cdir, "x_start")};
     const fmi2ValueReference c_delay = vref(cdir, "delay_compensation");
+    const fmi2ValueReference p_deferred[2] = {vref(pdir, "q1"), vref(pdir, "E")};
+    const fmi2ValueReference c_deferred[2] = {vref(cdir, "x_orbit"), vref(cdir, "g_e")};
     double best_p = HUGE_VAL, best_c = HUGE_VAL, dist = 0.0, u_end = 0.0, u_peak = 0.0;
     long k = -1;
     for (long r = 0; r < repeats; r++) {
@@ -149,6 +151,13 @@ int main(int argc, char **argv) {
             line(f, (double)(k + 1) * h, st, cu);
         }
         if (f) fclose(f);
+        /* the outputs computed only when read (not timed): the plant's joint angles and
+         * energy, the controller's orbit point and transverse terms */
+        double deferred[4];
+        CHECK(P.GetReal(p, p_deferred, 2, deferred));
+        CHECK(C.GetReal(c, c_deferred, 2, deferred + 2));
+        for (int i = 0; i < 4; i++)
+            if (!isfinite(deferred[i])) return fprintf(stderr, "deferred output %d not finite\n", i), 1;
         best_p = fmin(best_p, tp), best_c = fmin(best_c, tc);
         dist = cu[1], u_end = cu[0];
     }
