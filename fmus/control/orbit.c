@@ -211,6 +211,15 @@ static int build(Instance *inst, Orbit *o, const char *springs) {
             o->bv_lo[j] = fmin(o->bv_lo[j], o->ov[k]), o->bv_hi[j] = fmax(o->bv_hi[j], o->ov[k]);
         }
     }
+    for (int g = 0; g < ORBIT_NG; g++) {
+        const int j0 = g * ORBIT_GROUP;
+        o->gx_lo[g] = o->bx_lo[j0], o->gx_hi[g] = o->bx_hi[j0];
+        o->gv_lo[g] = o->bv_lo[j0], o->gv_hi[g] = o->bv_hi[j0];
+        for (int j = j0 + 1; j < j0 + ORBIT_GROUP; j++) {
+            o->gx_lo[g] = fmin(o->gx_lo[g], o->bx_lo[j]), o->gx_hi[g] = fmax(o->gx_hi[g], o->bx_hi[j]);
+            o->gv_lo[g] = fmin(o->gv_lo[g], o->bv_lo[j]), o->gv_hi[g] = fmax(o->gv_hi[g], o->bv_hi[j]);
+        }
+    }
     return MODEL_OK;
 }
 

@@ -16,9 +16,11 @@
 #include "../linkage/linkage.h"
 
 #define ORBIT_N 2048       /* intervals of the orbit table over one period */
-#define ORBIT_BLOCK 32     /* table nodes per bounding box of the projection's search */
+#define ORBIT_BLOCK 16     /* table nodes per bounding box of the projection's search */
 #define ORBIT_NB (ORBIT_N / ORBIT_BLOCK)
-_Static_assert(ORBIT_N % ORBIT_BLOCK == 0, "the blocks tile the table");
+#define ORBIT_GROUP 8      /* blocks per bounding box of the level above */
+#define ORBIT_NG (ORBIT_NB / ORBIT_GROUP)
+_Static_assert(ORBIT_N % (ORBIT_BLOCK * ORBIT_GROUP) == 0, "the blocks and groups tile the table");
 #define ORBIT_NX 1024      /* intervals of the table of I in x: [x_start - Delta_1/2, x_turn + Delta_1/2] */
 #define ORBIT_RHS 100000L  /* each of the two orbit integrations */
 #define INTEGRAL_RHS 100000L /* each side of the table of I */
@@ -31,8 +33,10 @@ typedef struct {
     /* the orbit */
     double T, h, t_turn, x_turn, Delta1, Delta2;
     double ox[ORBIT_N + 1], ov[ORBIT_N + 1], oa[ORBIT_N + 1];
-    /* the bounding box of the nodes j ORBIT_BLOCK .. (j + 1) ORBIT_BLOCK - 1 in (x, xd) */
+    /* the bounding box of the nodes j ORBIT_BLOCK .. (j + 1) ORBIT_BLOCK - 1 in (x, xd), and
+     * of the blocks g ORBIT_GROUP .. (g + 1) ORBIT_GROUP - 1 */
     double bx_lo[ORBIT_NB], bx_hi[ORBIT_NB], bv_lo[ORBIT_NB], bv_hi[ORBIT_NB];
+    double gx_lo[ORBIT_NG], gx_hi[ORBIT_NG], gv_lo[ORBIT_NG], gv_hi[ORBIT_NG];
     /* I(x, xd) = xd^2 - exp(-2 L(x)) (xd_s^2 - 2 In(x)), L' = beta/alpha, In' = exp(2L) gamma/alpha */
     double xg0, hx;
     int k_lo, k_hi;

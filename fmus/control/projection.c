@@ -19,24 +19,37 @@ static void scan_block(const Orbit *o, int j, double x, double xd, double w1, do
     }
 }
 
+/* A lower bound of the squared normalized distance of (x, xd) to the points of a box: the
+ * distance to the box in x and in xd (no libm fmax: it is not inlined). */
+static inline double box_d2(double x, double xd, double x_lo, double x_hi, double v_lo, double v_hi,
+                            double w1, double w2) {
+    double a = x < x_lo ? x_lo - x : x > x_hi ? x - x_hi : 0.0;
+    double b = xd < v_lo ? v_lo - xd : xd > v_hi ? xd - v_hi : 0.0;
+    return a * a * w1 + b * b * w2;
+}
+
 /* The nearest of the ORBIT_N table nodes, exactly as the scan of every node in order finds
  * it, but looking only into the blocks whose bounding box comes near enough: first the
- * block of *hint (the node of the last state), then every block whose box is not farther
- * than the nearest node so far. A box's distance is a lower bound of its nodes' (rounding
- * is monotonic; the margin covers a compiler's fused multiply-adds), so a block it skips
- * holds no node as near as the one found. */
+ * block of hint (the node of the last state), then, group by group (the boxes of ORBIT_GROUP
+ * blocks), every block whose box is not farther than the nearest node so far. A box's
+ * distance is a lower bound of its points' (rounding is monotonic; the margin covers a
+ * compiler's fused multiply-adds), so a block or group it skips holds no node as near as
+ * the one found. */
 static int nearest_node(const Orbit *o, double x, double xd, double w1, double w2, int hint,
                         double *d2) {
     int best = ORBIT_N, j0 = hint >= 0 && hint < ORBIT_N ? hint / ORBIT_BLOCK : 0;
     double dbest = HUGE_VAL;
     scan_block(o, j0, x, xd, w1, w2, &best, &dbest);
-    for (int j = 0; j < ORBIT_NB; j++) {
-        if (j == j0) continue;
-        /* the box's distance in x and in xd (no libm fmax: it is not inlined) */
-        double a = x < o->bx_lo[j] ? o->bx_lo[j] - x : x > o->bx_hi[j] ? x - o->bx_hi[j] : 0.0;
-        double b = xd < o->bv_lo[j] ? o->bv_lo[j] - xd : xd > o->bv_hi[j] ? xd - o->bv_hi[j] : 0.0;
-        if (a * a * w1 + b * b * w2 > dbest * (1.0 + 1e-9)) continue;
-        scan_block(o, j, x, xd, w1, w2, &best, &dbest);
+    for (int g = 0; g < ORBIT_NG; g++) {
+        if (box_d2(x, xd, o->gx_lo[g], o->gx_hi[g], o->gv_lo[g], o->gv_hi[g], w1, w2) >
+            dbest * (1.0 + 1e-9))
+            continue;
+        for (int j = g * ORBIT_GROUP; j < (g + 1) * ORBIT_GROUP; j++) {
+            if (j == j0 || box_d2(x, xd, o->bx_lo[j], o->bx_hi[j], o->bv_lo[j], o->bv_hi[j], w1, w2) >
+                               dbest * (1.0 + 1e-9))
+                continue;
+            scan_block(o, j, x, xd, w1, w2, &best, &dbest);
+        }
     }
     *d2 = dbest;
     return best;

@@ -53,6 +53,12 @@ typedef struct {
     double u_applied; /* over the last communication step */
     double t_saturated, u_energy;
     double y_out[4];  /* the state of the last outputs, for the deferred ones */
+    /* the last right-hand side's state and its f, g (chi_dd = f + g u): the first stage of a
+     * step after a new input is the last stage of the step before, at the same state, for a
+     * pair with the FSAL property (Dormand-Prince), and the minimal form does not depend on
+     * u; cached: valid until the parameters change */
+    int cached;
+    double y_rhs[4], f_rhs[2], g_rhs[2];
 } MechData;
 
 static LinkageParams *params(Instance *inst) { return &((MechData *)inst_data(inst))->p; }
@@ -104,6 +110,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
     d->u_applied = applied(v);
     d->t_saturated = 0.0;
     d->u_energy = 0.0;
+    d->cached = 0;
     lk_params_from_values(v, p);
     y0[0] = v[VR_X_START];
     y0[1] = v[VR_Y_START];
@@ -128,6 +135,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
 
 static int retune(Instance *inst) {
     lk_params_from_values(inst_values(inst), params(inst));
+    ((MechData *)inst_data(inst))->cached = 0;
     return MODEL_OK;
 }
 
@@ -144,13 +152,20 @@ static int on_comm_step(Instance *inst, double t, double t_end) {
 
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     (void)t;
-    LinkageState s;
-    if (!state_ok(inst, params(inst), y, &s)) return MODEL_RECOVERABLE;
+    MechData *d = inst_data(inst);
+    if (!d->cached || memcmp(y, d->y_rhs, sizeof d->y_rhs) != 0) {
+        LinkageState s;
+        d->cached = 0;
+        if (!state_ok(inst, &d->p, y, &s)) return MODEL_RECOVERABLE;
+        memcpy(d->y_rhs, y, sizeof d->y_rhs);
+        d->f_rhs[0] = s.f[0], d->f_rhs[1] = s.f[1], d->g_rhs[0] = s.g[0], d->g_rhs[1] = s.g[1];
+        d->cached = 1;
+    }
     double u = applied(inst_values(inst));
     ydot[0] = y[2];
     ydot[1] = y[3];
-    ydot[2] = s.f[0] + s.g[0] * u;
-    ydot[3] = s.f[1] + s.g[1] * u;
+    ydot[2] = d->f_rhs[0] + d->g_rhs[0] * u;
+    ydot[3] = d->f_rhs[1] + d->g_rhs[1] * u;
     return MODEL_OK;
 }
 
@@ -206,12 +221,21 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
 #ifndef MECH_ERK_TABLE
 #define MECH_ERK_TABLE ARKODE_DORMAND_PRINCE_7_4_5
 #endif
+/* for the model description */
+#define MECH_IS_ERK_STEP_ERK 1
+#define MECH_IS_ERK_(m) MECH_IS_ERK_##m
+#define MECH_IS_ERK(m) MECH_IS_ERK_(m)
+#if MECH_IS_ERK(MECH_METHOD) == 1
+#define MECH_INTEGRATOR "Integrated with ARKODE ERKStep (explicit Runge-Kutta, Dormand-Prince 5(4))"
+#else
+#define MECH_INTEGRATOR "Integrated with CVODE (Adams, dense Newton)"
+#endif
 
 const ModelSpec MODEL = {
     .name = "Mechanism",
     .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
     .description = LINKAGE_DESCRIPTION " Actuator limit u_max (0 = none) on the "
-                   "torque u. Integrated with CVODE (Adams, dense Newton).",
+                   "torque u. " MECH_INTEGRATOR ".",
     .vars = VARS,
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
