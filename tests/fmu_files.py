@@ -78,7 +78,8 @@ def reference_build(name: str) -> Path:
     env["CFLAGS"] = REFERENCE_CFLAGS  # appended to by the Makefile's own flags
     sundials = os.environ.get("SUNDIALS_DIR") or str(ROOT / "build" / "sundials")
     cmd = ["make", "-s", "-C", str(ROOT / "fmus"), f"PYTHON={sys.executable}",
-           f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0", f"OUT={REFERENCE_DIR}", str(fmu)]  # fmt: skip
+           f"SUNDIALS_DIR={sundials}", "WINDOWS=0", "MACOS=0", f"OUT={REFERENCE_DIR}",
+           str(fmu)]  # fmt: skip
     done = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, f"{' '.join(cmd)}:\n{done.stdout[-2000:]}{done.stderr[-2000:]}"
     stamp.write_text(REFERENCE_CFLAGS)

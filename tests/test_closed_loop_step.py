@@ -73,8 +73,16 @@ def builds(tmp_path_factory) -> dict[str, tuple[Path, Path]]:
     return out
 
 
-def loop(build, steps=STEPS, delay=0, repeats=1, design=DEFAULT, start=(0.002, 0.001), file=None,
-         rtol=None):
+def loop(
+    build,
+    steps=STEPS,
+    delay=0,
+    repeats=1,
+    design=DEFAULT,
+    start=(0.002, 0.001),
+    file=None,
+    rtol=None,
+):
     """Run the C closed loop: (plant us/step, controller us/step, final d, final u, max |u|)
     as the driver prints them, and the trajectory (t, x, y, xdot, ydot, u, d) if file; rtol:
     the plant's tolerance (default 1e-10)."""
@@ -178,7 +186,10 @@ def test_fast_against_reference_over_designs_and_starts(builds, tmp_path):
             assert u < 5e-8 and x < 1e-6, (design, delay, pairs)
             for i in (0, 1):
                 assert pairs["fast-converged"][i] <= pairs["reference-converged"][i] + 1e-9, (
-                    design, delay, pairs)
+                    design,
+                    delay,
+                    pairs,
+                )
             for key, value in pairs.items():
                 worst[key] = (max(worst[key][0], value[0]), max(worst[key][1], value[1]))
             compared += 1

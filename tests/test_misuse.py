@@ -479,8 +479,14 @@ def sequence_cases(fmu: Fmu) -> list[Case]:
                 op("instantiate", "ok"),
                 *init(fmu),
                 *[
-                    op("set", "error", vr=[u_max], values=[x], names=["u_max", why],
-                       category="badParameter")  # fmt: skip
+                    op(
+                        "set",
+                        "error",
+                        vr=[u_max],
+                        values=[x],
+                        names=["u_max", why],
+                        category="badParameter",
+                    )  # fmt: skip
                     for x, why in bad.items()
                 ],
                 op("get", "ok", vr=[u_max], equals=[0.0]),
