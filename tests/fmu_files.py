@@ -57,7 +57,7 @@ def member(path: Path, name: str) -> bytes:
 # The reference paths beside the fast ones (issue 21): the Mechanism on CVODE Adams, the
 # stabilizer's projection by golden section. Built with them, the closed loop is bitwise that
 # of commit 97d5b84 (tests/test_closed_loop_step.py).
-REFERENCE_CFLAGS = "-O2 -DMECH_METHOD=STEP_CVODE_ADAMS -DPROJECTION_GOLDEN"
+REFERENCE_CFLAGS = "-O2 -DPLANT_METHOD=STEP_CVODE_ADAMS -DPROJECTION_GOLDEN"
 REFERENCE_DIR = ROOT / "build" / "reference"
 
 

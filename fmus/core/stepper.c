@@ -219,6 +219,7 @@ static int start_cvode(Stepper *s, double t) {
 
 /* The Butcher table of the configuration on an ERKStep memory. */
 static int set_table(const Stepper *s, void *mem) {
+    if (s->cfg.erk_table == STEPPER_ERK_DP54) return ERKStepSetTableNum(mem, ARKODE_DORMAND_PRINCE_7_4_5);
     if (s->cfg.erk_table >= 0) return ERKStepSetTableNum(mem, (ARKODE_ERKTableID)s->cfg.erk_table);
     ARKodeButcherTable table =
         s->cfg.erk_table == STEPPER_ERK_PD87

@@ -33,6 +33,9 @@ typedef enum {
  * with its 5th-order embedding. */
 #define STEPPER_ERK_PD87 (-2)
 #define STEPPER_ERK_DOP853 (-3)
+/* ARKODE's Dormand-Prince 5(4) (ARKODE_DORMAND_PRINCE_7_4_5), for a model that names no
+ * SUNDIALS header */
+#define STEPPER_ERK_DP54 (-4)
 
 /* Return codes of the callbacks (as SUNDIALS: > 0 asks for a smaller step). */
 enum { STEPPER_CB_OK = 0, STEPPER_CB_RECOVERABLE = 1, STEPPER_CB_FAIL = -1 };

@@ -7,8 +7,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#include <arkode/arkode_butcher_erk.h>
-
 #include "../../linkage/linkage.h"
 #include "linkage_vars.h"
 
@@ -213,35 +211,35 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
 /* The integrator: explicit Runge-Kutta (ARKODE ERKStep), one step per communication step
  * where the tolerance allows, since the held input changes at every communication point and
  * a one-step method restarts there at no cost; the plant of old, CVODE Adams, which restarts
- * at order 1 with a tiny step at every change of u, with -DMECH_METHOD=STEP_CVODE_ADAMS (the
- * reference build of tests/test_plant_speed.py). */
-#ifndef MECH_METHOD
-#define MECH_METHOD STEP_ERK
+ * at order 1 with a tiny step at every change of u, with -DPLANT_METHOD=STEP_CVODE_ADAMS (the
+ * reference build of tests/test_closed_loop_step.py). */
+#ifndef PLANT_METHOD
+#define PLANT_METHOD STEP_ERK
 #endif
-#ifndef MECH_ERK_TABLE
-#define MECH_ERK_TABLE ARKODE_DORMAND_PRINCE_7_4_5
+#ifndef PLANT_ERK_TABLE
+#define PLANT_ERK_TABLE STEPPER_ERK_DP54
 #endif
 /* for the model description */
-#define MECH_IS_ERK_STEP_ERK 1
-#define MECH_IS_ERK_(m) MECH_IS_ERK_##m
-#define MECH_IS_ERK(m) MECH_IS_ERK_(m)
-#if MECH_IS_ERK(MECH_METHOD) == 1
-#define MECH_INTEGRATOR "Integrated with ARKODE ERKStep (explicit Runge-Kutta, Dormand-Prince 5(4))"
+#define PLANT_IS_ERK_STEP_ERK 1
+#define PLANT_IS_ERK_(m) PLANT_IS_ERK_##m
+#define PLANT_IS_ERK(m) PLANT_IS_ERK_(m)
+#if PLANT_IS_ERK(PLANT_METHOD) == 1
+#define PLANT_INTEGRATOR "Integrated with ARKODE ERKStep (explicit Runge-Kutta, Dormand-Prince 5(4))"
 #else
-#define MECH_INTEGRATOR "Integrated with CVODE (Adams, dense Newton)"
+#define PLANT_INTEGRATOR "Integrated with CVODE (Adams, dense Newton)"
 #endif
 
 const ModelSpec MODEL = {
     .name = "Mechanism",
     .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
     .description = LINKAGE_DESCRIPTION " Actuator limit u_max (0 = none) on the "
-                   "torque u. " MECH_INTEGRATOR ".",
+                   "torque u. " PLANT_INTEGRATOR ".",
     .vars = VARS,
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
     .state_scale = SCALE,
-    .method = MECH_METHOD,
-    .erk_table = MECH_ERK_TABLE,
+    .method = PLANT_METHOD,
+    .erk_table = PLANT_ERK_TABLE,
     .comm_first_step = 1,
     .data_size = sizeof(MechData),
     .default_stop = 1.0,
