@@ -50,6 +50,13 @@ typedef struct {
     LinkageParams p;
     double u_applied; /* over the last communication step */
     double t_saturated, u_energy;
+    double y_out[4];  /* the state of the last outputs, for the deferred ones */
+    /* the last right-hand side's state and its f, g (chi_dd = f + g u): the first stage of a
+     * step after a new input is the last stage of the step before, at the same state, for a
+     * pair with the FSAL property (Dormand-Prince), and the minimal form does not depend on
+     * u; cached: valid until the parameters change */
+    int cached;
+    double y_rhs[4], f_rhs[2], g_rhs[2];
 } MechData;
 
 static LinkageParams *params(Instance *inst) { return &((MechData *)inst_data(inst))->p; }
@@ -101,6 +108,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
     d->u_applied = applied(v);
     d->t_saturated = 0.0;
     d->u_energy = 0.0;
+    d->cached = 0;
     lk_params_from_values(v, p);
     y0[0] = v[VR_X_START];
     y0[1] = v[VR_Y_START];
@@ -125,6 +133,7 @@ static int initialize(Instance *inst, double t0, double *y0) {
 
 static int retune(Instance *inst) {
     lk_params_from_values(inst_values(inst), params(inst));
+    ((MechData *)inst_data(inst))->cached = 0;
     return MODEL_OK;
 }
 
@@ -141,31 +150,49 @@ static int on_comm_step(Instance *inst, double t, double t_end) {
 
 static int rhs(Instance *inst, double t, const double *y, double *ydot) {
     (void)t;
-    LinkageState s;
-    if (!state_ok(inst, params(inst), y, &s)) return MODEL_RECOVERABLE;
+    MechData *d = inst_data(inst);
+    if (!d->cached || memcmp(y, d->y_rhs, sizeof d->y_rhs) != 0) {
+        LinkageState s;
+        d->cached = 0;
+        if (!state_ok(inst, &d->p, y, &s)) return MODEL_RECOVERABLE;
+        memcpy(d->y_rhs, y, sizeof d->y_rhs);
+        d->f_rhs[0] = s.f[0], d->f_rhs[1] = s.f[1], d->g_rhs[0] = s.g[0], d->g_rhs[1] = s.g[1];
+        d->cached = 1;
+    }
     double u = applied(inst_values(inst));
     ydot[0] = y[2];
     ydot[1] = y[3];
-    ydot[2] = s.f[0] + s.g[0] * u;
-    ydot[3] = s.f[1] + s.g[1] * u;
+    ydot[2] = d->f_rhs[0] + d->g_rhs[0] * u;
+    ydot[3] = d->f_rhs[1] + d->g_rhs[1] * u;
     return MODEL_OK;
 }
 
 static int outputs(Instance *inst, double t, const double *y) {
     (void)t;
     double *out = inst_out(inst);
-    LinkageState s;
-    if (!state_ok(inst, params(inst), y, &s)) return MODEL_ERROR;
+    MechData *d = inst_data(inst);
     out[VR_X] = y[0];
     out[VR_Y] = y[1];
     out[VR_XDOT] = y[2];
     out[VR_YDOT] = y[3];
-    for (int i = 0; i < LINKAGE_N_JOINTS; i++) out[VR_Q1 + i] = s.q[i];
-    out[VR_E] = s.kinetic + s.potential;
-    const MechData *d = inst_data(inst);
+    memcpy(d->y_out, y, sizeof d->y_out);
     out[VR_U_APPLIED] = d->u_applied;
     out[VR_T_SATURATED] = d->t_saturated;
     out[VR_U_ENERGY] = d->u_energy;
+    return MODEL_OK;
+}
+
+/* The joint angles and the energy at the state of the last outputs: the minimal form's
+ * kinematics, as much as a right-hand side costs, so computed only when read (a closed loop
+ * that reads the end-effector state only does not pay for them). The parameters are those
+ * of that state's step (a tunable one set since takes effect at the next step). */
+static int joint_outputs(Instance *inst) {
+    const MechData *d = inst_data(inst);
+    double *out = inst_out(inst);
+    LinkageState s;
+    if (!state_ok(inst, &d->p, d->y_out, &s)) return MODEL_ERROR;
+    for (int i = 0; i < LINKAGE_N_JOINTS; i++) out[VR_Q1 + i] = s.q[i];
+    out[VR_E] = s.kinetic + s.potential;
     return MODEL_OK;
 }
 
@@ -181,16 +208,39 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
                      y[1], lk_status_text(lk_margin_status(i)));
 }
 
+/* The integrator: explicit Runge-Kutta (ARKODE ERKStep), one step per communication step
+ * where the tolerance allows, since the held input changes at every communication point and
+ * a one-step method restarts there at no cost; the plant of old, CVODE Adams, which restarts
+ * at order 1 with a tiny step at every change of u, with -DPLANT_METHOD=STEP_CVODE_ADAMS (the
+ * reference build of tests/test_closed_loop_step.py). */
+#ifndef PLANT_METHOD
+#define PLANT_METHOD STEP_ERK
+#endif
+#ifndef PLANT_ERK_TABLE
+#define PLANT_ERK_TABLE STEPPER_ERK_DP54
+#endif
+/* for the model description */
+#define PLANT_IS_ERK_STEP_ERK 1
+#define PLANT_IS_ERK_(m) PLANT_IS_ERK_##m
+#define PLANT_IS_ERK(m) PLANT_IS_ERK_(m)
+#if PLANT_IS_ERK(PLANT_METHOD) == 1
+#define PLANT_INTEGRATOR "Integrated with ARKODE ERKStep (explicit Runge-Kutta, Dormand-Prince 5(4))"
+#else
+#define PLANT_INTEGRATOR "Integrated with CVODE (Adams, dense Newton)"
+#endif
+
 const ModelSpec MODEL = {
     .name = "Mechanism",
     .token = "{5b1f0e2a-8c1d-4f3e-9a61-7d2c0b9e4a01}",
     .description = LINKAGE_DESCRIPTION " Actuator limit u_max (0 = none) on the "
-                   "torque u. Integrated with CVODE (Adams, dense Newton).",
+                   "torque u. " PLANT_INTEGRATOR ".",
     .vars = VARS,
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
     .state_scale = SCALE,
-    .method = STEP_CVODE_ADAMS,
+    .method = PLANT_METHOD,
+    .erk_table = PLANT_ERK_TABLE,
+    .comm_first_step = 1,
     .data_size = sizeof(MechData),
     .default_stop = 1.0,
     .default_step = 1e-3,
@@ -199,6 +249,9 @@ const ModelSpec MODEL = {
     .retune = retune,
     .rhs = rhs,
     .outputs = outputs,
+    .deferred_first = VR_Q1,
+    .deferred_end = VR_E + 1,
+    .deferred_outputs = joint_outputs,
     .n_roots = LINKAGE_N_MARGINS,
     .roots = roots,
     .on_root = root_failure,
