@@ -14,7 +14,7 @@ from ..paths import CONFIGS, ROOT, fmu_path
 from ..report.plots import orbit_figure
 from ..runner import StudyRun, output_dir
 
-STUDIES = ("stiffness", "geometry", "pareto", "stabilize", "crosscheck")
+STUDIES = ("stiffness", "geometry", "pareto", "codesign", "stabilize", "crosscheck")
 
 SCHEMA = {
     "output": string("demo", doc="results folder (relative to results/ or absolute)"),
