@@ -22,6 +22,7 @@ def fronts_figure(
     audit: Mapping[str, np.ndarray],
     periods: int,
     title: str,
+    marks: Sequence[tuple[str, float, float]] = (),
 ) -> list[Path]:
     """Accuracy against energy per period: the open-loop front (the structure alone, tau_0
     on the orbit over T_r), the closed-loop front (energy_cl / periods: u applied, feedback
@@ -40,10 +41,13 @@ def fronts_figure(
         "in closed loop",
     )  # fmt: skip
     sc = ax.scatter(
-        closed_loop["accuracy_cl"], closed_loop["energy_cl"] / periods, s=14,
-        c=closed_loop["mass"], cmap="viridis",
+        closed_loop["accuracy_cl"], closed_loop["energy_cl"] / periods,
+        c=closed_loop["mass"], cmap="viridis", s=6,
         label=f"closed-loop front ({len(closed_loop['mass'])} designs): mean over the scenarios",
     )  # fmt: skip
+    for (label, acc, energy), marker in zip(marks, ("*", "D", "P"), strict=False):
+        ax.scatter([acc], [energy / periods], marker=marker, s=160, c="tab:red",
+                   edgecolors="k", zorder=5, label=label)  # fmt: skip
     fig.colorbar(sc, ax=ax, label="moving mass [kg]")
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -56,13 +60,14 @@ def fronts_figure(
         hidden = int(np.sum((open_loop["energy"] < low) | (open_loop["energy"] > high)))
         ax.set_ylim(low, high)
         ax.text(
-            0.01, 0.01, f"{hidden} open-loop designs lie outside these energy axes",
+            0.99, 0.01, f"{hidden} open-loop designs lie outside these energy axes",
+            ha="right",
             transform=ax.transAxes, fontsize=7, color="0.4",
         )  # fmt: skip
     ax.set_xlabel("accuracy functional over T_r (closed loop: accuracy_cl)")
     ax.set_ylabel("input energy per period [N^2 m^2 s] (closed loop: energy_cl / periods)")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="lower left")
     ax.set_title(title, fontsize=9)
     return save(fig, base)
 
@@ -102,14 +107,15 @@ def robustness_cost_figure(
     limits: Sequence[float],
     limit_energy: Sequence[float],
     limit_converged: Sequence[float],
+    unlimited_energy: float,
     title: str,
 ) -> list[Path]:
     """energy_cl (and the converged share) of one design against the spread of the plant
-    perturbation and against the actuator limit."""
+    perturbation and against the actuator limit (the dotted line: no limit)."""
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10.0, 4.2), layout="constrained")
     for ax, x, e, conv, xlabel in (
         (a1, 100 * np.asarray(spreads), spread_energy, spread_converged, "spread [+- %]"),
-        (a2, limits, limit_energy, limit_converged, "u_max [N m] (0: no limit)"),
+        (a2, limits, limit_energy, limit_converged, "u_max [N m]"),
     ):
         ax.plot(x, e, "o-", color="tab:blue")
         ax.set_xlabel(xlabel)
@@ -119,5 +125,7 @@ def robustness_cost_figure(
         twin.plot(x, 100 * np.asarray(conv), "s--", color="tab:green")
         twin.set_ylabel("scenarios converged [%]", color="tab:green")
         twin.set_ylim(-5, 105)
+    a2.axhline(unlimited_energy, color="tab:blue", ls=":", lw=1, label="no limit")
+    a2.legend(fontsize=7, loc="center right")
     fig.suptitle(title, fontsize=9)
     return save(fig, base)

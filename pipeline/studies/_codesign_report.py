@@ -231,17 +231,32 @@ def write(
     if not len(rows):
         return summary
     f = np.column_stack([values[o] for o in OBJECTIVES])
-    best = compromise(f, config["log_scale"])
+    bound = config["picks"]["max_accuracy"]
+    tracking = np.flatnonzero(values["accuracy_cl"] <= bound)
+    among = tracking if len(tracking) else np.arange(len(rows))
+    best = int(among[compromise(f[among], config["log_scale"])])
     pick = _row_dict(values, best)
     summary["compromise"] = pick
+    summary["compromise_rule"] = {
+        "max_accuracy": bound,
+        "designs_within": int(len(tracking)),
+        "note": compromise.__doc__
+        + (" Among the front designs with accuracy_cl <= max_accuracy (the task done)."
+           if len(tracking) else " No front design meets max_accuracy: among all."),
+    }  # fmt: skip
     summary["trade_offs"] = trade_offs(values)
     summary["saturation"] = _saturation(values, spec)
     summary["versus_open_loop"] = _versus_open_loop(config, front, f, pick, spec)
     design = {n: pick[n] for n in problem.names}
     point = [math.log10(design[n]) if n in config["log10"] else design[n] for n in problem.names]
     summary["robustness_cost"] = _robustness_cost(run, config, spec, point, pick)
-    run.write_json("picks.json", {"compromise": pick, "rule": compromise.__doc__})
-    _figures(run, config, spec, front, values, point, pick)
+    run.write_json("picks.json", {"compromise": pick, "rule": summary["compromise_rule"]})
+    ol = summary["versus_open_loop"]["open_loop_compromise"]
+    marks = [("the compromise design", pick["accuracy_cl"], pick["energy_cl"])]
+    if ol["feasible_in_closed_loop"]:
+        marks.append(("the open-loop compromise, nominal weights, in closed loop",
+                      ol["accuracy_cl"], ol["energy_cl"]))  # fmt: skip
+    _figures(run, config, spec, front, values, point, pick, marks)
     return summary
 
 
@@ -275,13 +290,25 @@ def _versus_open_loop(
     e = evaluate_design(spec, point)
     ol = {**structure, **{w: float(ctrl[w]) for w in WEIGHTS}}
     ol.update({n: float(e.values[n]) for n in OUTPUTS if n in e.values})
-    return {
+    out: dict[str, Any] = {
         "open_loop_compromise": {**ol, "feasible_in_closed_loop": e.feasible, "reason": e.reason},
         "closed_loop_compromise": dict(pick),
-        "structure_change": {n: pick[n] - structure[n] for n in DESIGN_KEYS},
-        "dominated_by_closed_loop_front": e.feasible
-        and dominated_share(f, np.array([[e.values[o] for o in OBJECTIVES]]))[0] == 1,
     }
+    if e.feasible:
+        # the closed-loop front designs that beat it in every objective, and the one that
+        # beats it by the largest margin (its least relative improvement)
+        target = np.array([e.values[o] for o in OBJECTIVES])
+        better = np.flatnonzero(np.all(f <= target, axis=1) & np.any(f < target, axis=1))
+        out["front_designs_dominating_it"] = int(len(better))
+        if len(better):
+            gain = np.min(1.0 - f[better] / target, axis=1)
+            j = int(better[np.argmax(gain)])
+            out["best_dominating"] = {
+                "row": j,
+                "least_relative_improvement": float(gain.max()),
+                **{o: float(f[j, i]) for i, o in enumerate(OBJECTIVES)},
+            }
+    return out
 
 
 def _robustness_cost(
@@ -294,9 +321,7 @@ def _robustness_cost(
     """The compromise design against the spread and the actuator limit."""
     fig = config["figures"]
     s = config["scenarios"]
-    spreads, limits = list(fig["spreads"]), list(fig["u_max"])
-    if spec.u_max not in limits:
-        limits.append(spec.u_max)
+    spreads, limits = list(fig["spreads"]), sorted(set(fig["u_max"]) | {spec.u_max} - {0.0})
     out: dict[str, Any] = {"spread": [], "u_max": []}
     for spread in spreads:
         e = evaluate_design(
@@ -309,7 +334,7 @@ def _robustness_cost(
                 "converged": e.values["converged"],
             }
         )
-    for u_max in sorted(limits):
+    for u_max in [*limits, 0.0]:  # 0: no limit
         e = evaluate_design(replace(spec, u_max=u_max), point)
         out["u_max"].append(
             {"u_max": u_max, "energy_cl": e.values["energy_cl"], "converged": e.values["converged"]}
@@ -320,9 +345,10 @@ def _robustness_cost(
         spreads,
         [r["energy_cl"] for r in out["spread"]],
         [r["converged"] for r in out["spread"]],
-        [r["u_max"] for r in out["u_max"]],
-        [r["energy_cl"] for r in out["u_max"]],
-        [r["converged"] for r in out["u_max"]],
+        limits,
+        [r["energy_cl"] for r in out["u_max"][:-1]],
+        [r["converged"] for r in out["u_max"][:-1]],
+        out["u_max"][-1]["energy_cl"],
         f"what robustness costs, the compromise design (k_b = {pick['k_b']:.4g}, delta_b = "
         f"{pick['delta_b']:.4g}, delta_t = {pick['delta_t']:.4g}): {s['count']} plants per point",
     )
@@ -338,6 +364,7 @@ def _figures(
     values: Mapping[str, np.ndarray],
     point: Sequence[float],
     pick: Mapping[str, float],
+    marks: Sequence[tuple[str, float, float]],
 ) -> None:
     audit_path = run.out / "open_loop_in_closed_loop.csv"
     audit = read_front(audit_path) if audit_path.is_file() else {}
@@ -352,6 +379,7 @@ def _figures(
         f"+-{100 * config['scenarios']['spread']:g} %, start off the orbit by "
         f"{spec.start_offset[0] * 1e3:g}, {spec.start_offset[1] * 1e3:g} mm, u_max = "
         f"{spec.u_max:g} N m)",
+        marks,
     )
     run.add_files(paths)
     d = design_runs(spec, spec.values(point), keep_series=True)

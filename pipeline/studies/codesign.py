@@ -67,7 +67,10 @@ from ..search.nsga2 import FrontTracker, State, optimize
 from . import _codesign_report as report
 from . import _common as c
 
-NOT_IN_SEARCH_HASH = ("output", "workers", "progress", "dask", "checkpoint", "figures", "fresh")
+# tables that do not change the search's numbers (a checkpoint stays valid across them)
+NOT_IN_SEARCH_HASH = (
+    "output", "workers", "progress", "dask", "checkpoint", "figures", "fresh", "picks",
+)  # fmt: skip
 OBJECTIVES = ("accuracy_cl", "energy_cl", "mass")
 WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")
 #: front.csv's variables: the structure and the four weights, by their FMU names
@@ -124,6 +127,11 @@ SCHEMA: dict[str, Any] = {
         "ftol": number(0.0, min=0.0),
         "period": integer(50, min=1),
     },
+    "picks": {
+        "max_accuracy": number(
+            0.05, min=0.0, doc="the compromise among designs that track to this accuracy_cl"
+        ),
+    },
     "fresh": {
         "seed": integer(2027, min=0, doc="fresh scenarios for the front check"),
         "max_designs": integer(40, min=0, doc="front designs checked (a spread subset)"),
@@ -131,7 +139,7 @@ SCHEMA: dict[str, Any] = {
     "hypervolume": {"reference": vector(3, [10.0, 1000.0, 0.52], doc="raw objectives")},
     "figures": {
         "spreads": vector(None, [0.0, 0.025, 0.05, 0.1, 0.15], doc="robustness cost sweep"),
-        "u_max": vector(None, [0.0], doc="actuator limits of the sweep [N m] (0: none)"),
+        "u_max": vector(None, [0.05], doc="actuator limits of the sweep [N m] (> 0)"),
     },
     "checkpoint": {
         "every": integer(5, min=0, doc="generations between checkpoints (0: never)"),
@@ -228,8 +236,8 @@ def check(config: dict[str, Any]) -> None:
         )
     if config["seeds"]["count"] > config["nsga2"]["pop_size"]:
         raise ConfigError("seeds.count must be <= nsga2.pop_size")
-    if any(u < 0 or not math.isfinite(u) for u in config["figures"]["u_max"]):
-        raise ConfigError(f"figures.u_max = {config['figures']['u_max']}: limits >= 0")
+    if any(not 0 < u < math.inf for u in config["figures"]["u_max"]):
+        raise ConfigError(f"figures.u_max = {config['figures']['u_max']}: limits > 0 [N m]")
     if any(not 0.0 <= x <= 0.5 for x in config["figures"]["spreads"]):
         raise ConfigError(f"figures.spreads = {config['figures']['spreads']}: in [0, 0.5]")
     name = config["checkpoint"]["file"]
