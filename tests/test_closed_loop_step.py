@@ -22,9 +22,8 @@ Checked, with the tolerances measured:
 * the projection, fast against golden section, at states around the orbit: the distance to
   rounding, the phase to 2e-9 of the period, u to 5e-8 (measured 7e-10, 2.1e-8: golden
   section resolves a flat minimum only to ~sqrt(eps) of the function's scale);
-* the step's cost (least of repeats): the fast loop below 10 us a step (measured 3.8 us, 5.4
-  with the delay compensation) and the fast plant at least 3 times cheaper than the
-  reference one (measured 6x).
+The step's cost is measured by `make bench` (tools/bench.py, part 5, and docs/speed.md sec. 6),
+not asserted here: a shared machine makes a timing bound either loose or flaky.
 """
 
 from __future__ import annotations
@@ -233,17 +232,3 @@ def test_fast_projection_against_golden_section():
     finally:
         fast.close()
         ref.close()
-
-
-def test_a_closed_loop_step_is_cheap(builds):
-    """Least over 5 repeats of the 2280 steps; generous bounds (a shared machine)."""
-    times = {}
-    for kind in ("fast", "reference"):
-        for delay in (0, 1):
-            fields, _ = loop(builds[kind], delay=delay, repeats=5)
-            times[kind, delay] = (float(fields[0]), float(fields[1]))
-    for delay in (0, 1):
-        plant, controller = times["fast", delay]
-        assert plant + controller < 10.0, times
-        assert times["reference", delay][0] > 3 * plant, times
-    print({f"{k[0]}, delay {k[1]}": v for k, v in times.items()})

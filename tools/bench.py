@@ -583,18 +583,18 @@ def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str,
         for name, value in ratios.items():
             print(f"  {name:52s} {value:6.2f}")
     issue = f"master at {CLOSED_LOOP_REV[:7]}"
-    if issue_fmus:
-        # the issue's target: a whole run as ClosedLoop.simulate makes it (the controller
-        # started with the plant), the worse of the two delay compensations
-        out["target_ratio_value"] = min(
-            out[k]["ratios"][f"{issue}/fast, whole run"] for k in out if k.startswith("delay")
-        )
-        out["target_against"] = issue
-    else:
-        out["target_ratio_value"] = min(
-            out[k]["ratios"]["master/fast, whole run"] for k in out if k.startswith("delay")
-        )
-        out["target_against"] = "master"
+    slow = issue if issue_fmus else "master"
+    # the issue's target: one closed-loop run as the co-design makes it (the plant started,
+    # the controller kept from its one design per design) against the Python Master's steps
+    # (the issue quoted the controller's design apart, 22 ms per design); the worse of the two
+    # delay compensations. The whole runs with the controller restarted are in the ratios.
+    out["target_ratio_value"] = min(
+        out[k]["ways"][slow]["steps_median_s"]
+        / out[k]["ways"]["fast, controller kept"]["whole_run_median_s"]
+        for k in out
+        if k.startswith("delay")
+    )
+    out["target_against"] = f"{slow}, steps / fast, controller kept, whole run"
     return out
 
 
