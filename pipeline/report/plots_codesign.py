@@ -60,8 +60,8 @@ def fronts_figure(
         hidden = int(np.sum((open_loop["energy"] < low) | (open_loop["energy"] > high)))
         ax.set_ylim(low, high)
         ax.text(
-            0.99, 0.01, f"{hidden} open-loop designs lie outside these energy axes",
-            ha="right",
+            0.01, 0.99, f"{hidden} open-loop designs lie outside these energy axes",
+            va="top",
             transform=ax.transAxes, fontsize=7, color="0.4",
         )  # fmt: skip
     ax.set_xlabel("accuracy functional over T_r (closed loop: accuracy_cl)")
