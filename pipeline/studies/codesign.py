@@ -529,7 +529,9 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     summary["closed_loop_runs"] = state.closed_loop_runs
     summary["counts"] = _counts(state.counts)
     summary["audit"] = state.audit
-    summary["wall_s"] = run.elapsed()
+    summary["wall_s"] = run.elapsed()  # this session's
+    summary["search_time_s"] = state.optimization_time_s  # NSGA-II over every session
+    summary["sessions"] = state.sessions
     run.finish(summary)
     print(
         f"front {len(rows)} designs from {state.counts.evaluations} designs, "
