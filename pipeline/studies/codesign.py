@@ -72,9 +72,6 @@ NOT_IN_SEARCH_HASH = (
     "output", "workers", "progress", "dask", "checkpoint", "figures", "fresh", "picks",
 )  # fmt: skip
 OBJECTIVES = ("accuracy_cl", "energy_cl", "mass")
-WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")
-#: front.csv's variables: the structure and the four weights, by their FMU names
-FRONT_VARIABLES = (*DESIGN_KEYS, *WEIGHTS)
 #: the plant FMU must have these (the actuator limit and what it reports)
 PLANT_NEEDS = ("u_max", "u_applied", "u_energy", "t_saturated")
 
@@ -102,7 +99,9 @@ SCHEMA: dict[str, Any] = {
         "spread": number(0.05, min=0.0, max=0.5, doc="uniform relative perturbation (+-)"),
         "start_offset": vector(2, [0.002, 0.001], doc="(dx, dy) from (x_start, r_y) [m]"),
         "step": number(1e-3, min=1e-5, max=0.02, doc="communication step [s]"),
-        "periods": integer(3, min=1, max=50, doc="horizon in orbit periods T_q"),
+        "periods": integer(
+            3, min=2, max=50, doc="horizon in orbit periods T_q (>= 2: it must cover T_r)"
+        ),
         "tolerance": number(1e-10, min=1e-14, max=1e-4, doc="plant relative tolerance"),
         "u_max": number(0.0, min=0.0, doc="actuator limit [N m] (0: none)"),
         "delay_compensation": boolean(True, doc="the controller predicts half a step"),
@@ -122,7 +121,7 @@ SCHEMA: dict[str, Any] = {
         "snap_width": number(0.02, min=0.0, max=0.5),
     },
     "termination": {
-        "n_gen": integer(45, min=1),
+        "n_gen": integer(48, min=1),
         "n_eval": integer(0, min=0),
         "ftol": number(0.0, min=0.0),
         "period": integer(50, min=1),
@@ -225,7 +224,6 @@ def check(config: dict[str, Any]) -> None:
     for name in config["cost"]:
         if name not in zd.parameters:
             raise ConfigError(f"cost.{name}: {zd.name} has no parameter {name!r}")
-    s = config["scenarios"]
     missing = [p for p in PERTURBED if p not in plant.parameters]
     if missing:
         raise ConfigError(f"the plant has no parameter {missing[0]!r} the scenarios perturb")
@@ -243,7 +241,6 @@ def check(config: dict[str, Any]) -> None:
     name = config["checkpoint"]["file"]
     if Path(name).name != name or not name.endswith(".npz"):
         raise ConfigError(f"checkpoint.file = {name!r}: a file name ending in .npz")
-    del s
 
 
 def load(path: str | Path) -> dict[str, Any]:
