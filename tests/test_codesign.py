@@ -457,7 +457,9 @@ def test_dask_gives_the_same_front(small):
     pytest.importorskip("distributed")
     tmp = small["tmp"]
     path = write_small(tmp, "dask", dask="local")
-    codesign.run(path)
+    summary = codesign.run(path)
+    assert summary["evaluated_on"] == "dask local (2 workers)"
+    assert small["summary"]["evaluated_on"] == "fork pool (2 workers)"
     front = report.read_front(tmp / "dask" / "front.csv")
     for k in front:
         assert front[k].tobytes() == small["front"][k].tobytes(), k

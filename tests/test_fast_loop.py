@@ -118,11 +118,11 @@ FAILURES = {  # start -> (failing component in gauss-seidel, in jacobi, what the
         "doStep from t = ",
     ),
     "plant set": (plant_at(DESIGN, -0.032, 0.175), "plant", "plant", "setting u failed: [ERROR] "),
-    # Jacobi holds the controller's u a step longer: the plant fails first
+    # 1 cm above the orbit: the state leaves the controller's range at t = 0.222 s
     "controller doStep": (
-        plant_at(DESIGN, -0.03, 0.175, xdot=-1.0),
+        plant_at(DESIGN, -0.0235, 0.185),
         "controller",
-        "plant",
+        "controller",
         "doStep from t = ",
     ),
 }
@@ -196,7 +196,7 @@ def test_keep_is_refused_where_it_cannot_hold(system):
             "plant": FAILURES["controller doStep"][0],
             "controller": {**DESIGN, **CONTROLLER},
         }
-        result = fast.run(0.1, 1e-3, parameters, TOLERANCES)
+        result = fast.run(0.3, 1e-3, parameters, TOLERANCES)
         assert result.failed_component == "controller"
         with pytest.raises(ValueError, match="'controller' is kept, it takes no parameters"):
             fast.start(parameters, keep=["controller"])
@@ -207,7 +207,7 @@ def test_keep_is_refused_where_it_cannot_hold(system):
         fast.start({"plant": plant_at(DESIGN, -0.0215, 0.176)}, TOLERANCES, keep=["controller"])
         assert fast.simulate(0.01, 1e-3).ok
         # the controller alone started again (ClosedLoop.design's way) can be kept too
-        assert fast.run(0.1, 1e-3, parameters, TOLERANCES).failed_component == "controller"
+        assert fast.run(0.3, 1e-3, parameters, TOLERANCES).failed_component == "controller"
         controller = fast.instances["controller"]
         assert controller.failed and not fast.instances["plant"].failed
         controller.start(system.components["controller"].values({**DESIGN, **CONTROLLER}))
@@ -232,7 +232,7 @@ def test_the_call_times_add_up_to_the_loop(system):
     with FastMaster(system) as fast:
         fast.time_calls = True
         parameters = {"plant": plant_at(DESIGN, -0.0215, 0.176), "controller": DESIGN}
-        assert fast.run(0.1, 1e-3, parameters, TOLERANCES).ok
+        assert fast.run(0.3, 1e-3, parameters, TOLERANCES).ok
         seconds = fast.call_seconds
         assert seconds.shape == (2, 3) and np.all(seconds >= 0.0)
         assert seconds[:, 1].min() > 0.0 and 0.5 * fast.loop_seconds < seconds.sum()

@@ -55,7 +55,15 @@ from ..config import (
 from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import OUTPUTS, RobustSpec, evaluate_batch, evaluate_design
 from ..cosim.scenarios import PERTURBED, draw
-from ..evaluate import Backend, Counts, Evaluation, batch_size, chunks, make_backend
+from ..evaluate import (
+    Backend,
+    Counts,
+    DaskBackend,
+    Evaluation,
+    batch_size,
+    chunks,
+    make_backend,
+)
 from ..fmu import FMU, extracted
 from ..io import config_hash
 from ..paths import RESULTS, ROOT, fmu_path
@@ -481,6 +489,10 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     spec = spec_of(config)
     ev = RobustEvaluator(spec)
     backend = make_backend_of(config)
+    if isinstance(backend, DaskBackend):
+        where = f"dask {backend.address} ({backend.workers} workers)"
+    else:
+        where = f"fork pool ({backend.workers} workers)" if backend.workers > 1 else "serial"
     try:
         with run.phase("open-loop front"):
             front = open_loop_front(config)
@@ -529,6 +541,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     summary["wall_s"] = run.elapsed()  # this session's
     summary["search_time_s"] = state.optimization_time_s  # NSGA-II over every session
     summary["sessions"] = state.sessions
+    summary["evaluated_on"] = where
     run.finish(summary)
     print(
         f"front {len(rows)} designs from {state.counts.evaluations} designs, "
