@@ -15,10 +15,10 @@ import sys
 from pathlib import Path
 
 from . import studies
-from .checkpoint import CheckpointError
 from .config import ConfigError
-from .evaluate import WorkerLostError
+from .fmi.evaluate import WorkerLostError
 from .paths import CONFIGS
+from .search.checkpoint import CheckpointError
 
 
 def available() -> list[str]:

@@ -7,7 +7,7 @@ opens a `StudyRun`, which owns
   `$SYNERGY_RESULTS`) unless absolute, created on entry;
 * the clock: `wall_time_s` from entry, and `phase_times_s` from `with run.phase("name"):`;
 * the files: every write goes through `write_json` / `write_csv` / `write_npz` (atomic,
-  with the mode the umask gives: pipeline/io.py) or is registered with `add_files`
+  with the mode the umask gives: pipeline/files.py) or is registered with `add_files`
   (figures, pages written by their own modules), and the summary lists them;
 * provenance: the FMUs a study used (`uses`), the config, its hash, the code and packages;
 * resume: `resume` (the CLI's `--resume`) and `checkpoint_path`, the checkpoint file of
@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from .io import (
+from .files import (
     provenance,
     write_csv_atomic,
     write_json_atomic,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 from pipeline.paths import FMU_DIR, fmu_path
 
 DATA = Path(__file__).parent / "data"

@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 from fmu_files import built, reference_build
 
-from pipeline.fmu import FMU, FMUError
+from pipeline.fmi.fmu import FMU, FMUError
 
 STATE = ["x", "y", "xdot", "ydot", "q1", "q2", "q3", "q4", "E"]
 LIMIT = ["u_applied", "t_saturated", "u_energy"]

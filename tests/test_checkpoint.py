@@ -1,4 +1,4 @@
-"""Data-only checkpoints (pipeline/checkpoint.py): the NSGA-II state restored from arrays and
+"""Data-only checkpoints (pipeline/search/checkpoint.py): the NSGA-II state restored from arrays and
 JSON continues bitwise like the uninterrupted algorithm (for each kind of termination), the
 file needs no pickle, and every kind of bad file - truncated, corrupt, another program's,
 a pickle, another config, another FMU, another version - is a CheckpointError that says
@@ -21,10 +21,11 @@ import numpy as np
 import pytest
 from pymoo.problems.static import StaticProblem
 
-from pipeline import checkpoint, cli
-from pipeline.checkpoint import CheckpointError
-from pipeline.fmu import sha256
+from pipeline import cli
+from pipeline.fmi.fmu import sha256
 from pipeline.paths import CONFIGS, fmu_path
+from pipeline.search import checkpoint
+from pipeline.search.checkpoint import CheckpointError
 from pipeline.studies import pareto
 from pipeline.studies._common import problem_of
 

@@ -39,7 +39,7 @@ import reference_model as rm
 from fmu_files import built, reference_build
 from scipy.integrate import solve_ivp
 
-from pipeline.fmu import FMU, FMUError
+from pipeline.fmi.fmu import FMU, FMUError
 from pipeline.paths import FMU_DIR
 
 DRIVER = FMU_DIR / "bin" / "closed_loop"

@@ -34,7 +34,7 @@ from pipeline.cosim import robust
 from pipeline.cosim.closed_loop_costs import Task, accuracy, held_energy, last_period_max
 from pipeline.cosim.robust import RobustSpec, design_runs, evaluate_design
 from pipeline.paths import fmu_path
-from pipeline.rule import Rule
+from pipeline.search.rule import Rule
 from pipeline.studies import _codesign_report as report
 from pipeline.studies import codesign
 

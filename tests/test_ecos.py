@@ -21,7 +21,7 @@ from pipeline.cosim import ecos
 from pipeline.cosim.closed_loop import closed_loop_system
 from pipeline.cosim.ecos import max_relative_deviation
 from pipeline.cosim.system import Master, System, component
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 from pipeline.paths import fmu_path
 
 TOL = 1e-6

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 import reference_model as rm
 
-from pipeline.evaluate import Evaluation, Evaluator, PoolBackend, SerialBackend, as_arrays
-from pipeline.failures import words
+from pipeline.fmi.evaluate import Evaluation, Evaluator, PoolBackend, SerialBackend, as_arrays
+from pipeline.fmi.failures import words
 from pipeline.paths import fmu_path
-from pipeline.rule import Constraint, Rule
+from pipeline.search.rule import Constraint, Rule
 
 NAMES4 = ("k_b", "k_t", "delta_b", "delta_t")
 REL = 1e-6  # docs/case_study.md sec. 7: J1, J2, accuracy, energy

@@ -22,7 +22,7 @@ from pipeline.cosim import fast_loop
 from pipeline.cosim.closed_loop import ClosedLoop, closed_loop_system
 from pipeline.cosim.fast_loop import FastMaster
 from pipeline.cosim.system import ORDERS, InvalidSystem, Master, System, SystemResult
-from pipeline.fmu import FMUError
+from pipeline.fmi.fmu import FMUError
 
 DESIGN = {"k_b": 0.128323, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
 CONTROLLER = {"r_y": 0.175, "x_start": -0.0235, "Qc_I": 100.0, "Qc_e": 500.0, "Qc_edot": 100.0,

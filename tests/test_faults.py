@@ -26,8 +26,8 @@ import pytest
 from test_pareto import GENS, NSGA_EVALS, POP, read_front, reduced, write_config
 
 from pipeline import cli
-from pipeline import evaluate as evaluate_module
-from pipeline.evaluate import (
+from pipeline.fmi import evaluate as evaluate_module
+from pipeline.fmi.evaluate import (
     Evaluator,
     PoolBackend,
     WorkerLostError,
@@ -214,7 +214,7 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
     workers waiting on the task queue forever: they exit within a second or so."""
     code = (
         "import os, signal\n"
-        "from pipeline.evaluate import PoolBackend\n"
+        "from pipeline.fmi.evaluate import PoolBackend\n"
         "pool = PoolBackend(2)\n"
         "assert pool.map_batches(sum, [[1], [2]]) == [1, 2]\n"
         "print(*pool.pids(), flush=True)\n"
@@ -377,7 +377,7 @@ def test_dask_lost_scheduler_stops_with_a_clear_error(tmp_path):
     import dask
     from distributed import LocalCluster
 
-    from pipeline.evaluate import DaskBackend
+    from pipeline.fmi.evaluate import DaskBackend
 
     rng = np.random.default_rng(5)
     designs = [tuple(d) for d in rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], (3000, 4))]

@@ -20,7 +20,7 @@ from fmpy.validation import validate_fmu
 from fmu_files import BINARY_DIR, MODELS, VERSIONS, built, co_simulation_functions, member
 
 from pipeline.cosim.closed_loop import ClosedLoop
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 
 RTOL = 1e-10
 

@@ -11,7 +11,7 @@ import pytest
 import reference_model as rm
 from conftest import probe
 
-from pipeline.fmu import FMUError
+from pipeline.fmi.fmu import FMUError
 
 CLOSED = dict(rtol=1e-9, atol=1e-12)
 P_REF = (0.1283, 0.0, 0.02, 0.02)

@@ -25,7 +25,7 @@ import pytest
 
 from pipeline import toml_write
 from pipeline.config import load_config
-from pipeline.io import write_csv_atomic
+from pipeline.files import write_csv_atomic
 from pipeline.paths import CONFIGS
 from pipeline.report import front_page
 from pipeline.studies import pareto, stabilize

@@ -1,4 +1,4 @@
-"""Results files honour the user's umask (issue 12, item 7): what goes through pipeline/io.py
+"""Results files honour the user's umask (issue 12, item 7): what goes through pipeline/files.py
 (atomic writes from a 0600 temporary file) gets 0666 & ~umask, like a plain open(), so
 colleagues sharing a results folder can read it; no temporary file is left behind.
 """
@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from test_pareto import reduced, write_config
 
-from pipeline import io
+from pipeline import files
 from pipeline.studies import pareto
 
 MODES = {0o022: 0o644, 0o077: 0o600, 0o002: 0o664, 0o027: 0o640}
@@ -34,11 +34,11 @@ def mode(path) -> int:
 
 @pytest.mark.parametrize("umask", sorted(MODES), indirect=True, ids=oct)
 def test_every_writer_gives_the_umask_mode(umask, tmp_path):
-    assert io.umask() == umask
-    io.write_json_atomic(tmp_path / "a.json", {"x": 1})
-    io.write_csv_atomic(tmp_path / "b.csv", {"x": [1.0, 2.0]}, ["a comment"])
-    io.write_bytes_atomic(tmp_path / "c.bin", b"\x00\x01")
-    io.write_npz_atomic(tmp_path / "d.npz", {"x": np.arange(3.0)})
+    assert files.umask() == umask
+    files.write_json_atomic(tmp_path / "a.json", {"x": 1})
+    files.write_csv_atomic(tmp_path / "b.csv", {"x": [1.0, 2.0]}, ["a comment"])
+    files.write_bytes_atomic(tmp_path / "c.bin", b"\x00\x01")
+    files.write_npz_atomic(tmp_path / "d.npz", {"x": np.arange(3.0)})
     (tmp_path / "e.txt").write_text("plain open()")  # the reference
     assert {p.name: mode(p) for p in tmp_path.iterdir()} == {
         name: MODES[umask] for name in ("a.json", "b.csv", "c.bin", "d.npz", "e.txt")
@@ -52,10 +52,10 @@ def test_replacing_a_file_gives_the_current_umask_mode(tmp_path):
     path = tmp_path / "summary.json"
     old = os.umask(0o077)
     try:
-        io.write_json_atomic(path, {"run": 1})
+        files.write_json_atomic(path, {"run": 1})
         assert mode(path) == 0o600
         os.umask(0o022)
-        io.write_json_atomic(path, {"run": 2})
+        files.write_json_atomic(path, {"run": 2})
         assert mode(path) == 0o644 and json.loads(path.read_text()) == {"run": 2}
     finally:
         os.umask(old)

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 
 ROOT = Path(__file__).resolve().parent.parent
 FMUS = ROOT / "fmus"

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import rumoca
 
-from pipeline.modelica import classes, load_file, load_model, simulate
+from pipeline.crosstools.modelica import classes, load_file, load_model, simulate
 
 # ---------------------------------------------------------------------------------------
 # reference values (docs/case_study.md sec. 7)

@@ -10,8 +10,8 @@ Units: the FMUs keep the unit names of fmus/core/describe.c ("1/m2", "1/s2", "kg
 library writes the MSL's style ("m-2", "s-2", "kg.m2"). Both are unit expressions of the
 Modelica Language Specification (sec. 19.1); they match when their exponents of the base
 units (kg, m, s, rad; N = kg.m.s-2, J = N.m) are equal. An FMU variable without a unit
-matches a Modelica unit "" or "1" (dimensionless). pipeline.modelica.unit_dimensions reads
-them, and the test checks that reading against the FMUs' own UnitDefinitions.
+matches a Modelica unit "" or "1" (dimensionless). pipeline.crosstools.modelica.unit_dimensions
+reads them, and the test checks that reading against the FMUs' own UnitDefinitions.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ import rumoca
 from fmpy import read_model_description
 from fmu_files import built
 
-from pipeline import modelica as mo
+from pipeline.crosstools import modelica as mo
 
 # The Modelica model of each FMU (MechanismMinimalForm has the plant's interface too).
 COUNTERPARTS = {

@@ -1,5 +1,5 @@
-"""The Modelica library (rumoca, pipeline/modelica.py) against the C FMUs: every model that
-can be simulated, at its experiment (the examples' designs) and at other designs, and the
+"""The Modelica library (rumoca, pipeline/crosstools/modelica.py) against the C FMUs: every model
+that can be simulated, at its experiment (the examples' designs) and at other designs, and the
 domain checks (the same condition ends both runs at the same point).
 
 Two independent implementations: the Modelica Mechanism is the constrained index-3 DAE in the
@@ -23,8 +23,8 @@ import pytest
 import rumoca
 from fmu_files import built
 
-from pipeline import modelica as mo
-from pipeline.fmu import FMU, FMUError
+from pipeline.crosstools import modelica as mo
+from pipeline.fmi.fmu import FMU, FMUError
 
 TOL = 1e-6
 K_B_OPT = 0.12832292992290736

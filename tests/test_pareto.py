@@ -26,12 +26,12 @@ import pandas as pd
 import pytest
 
 from pipeline import cli, toml_write
-from pipeline.checkpoint import CheckpointError
 from pipeline.config import ConfigError
-from pipeline.evaluate import Evaluator
+from pipeline.fmi.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
 from pipeline.search import refine
 from pipeline.search.archive import Archive
+from pipeline.search.checkpoint import CheckpointError
 from pipeline.studies import pareto
 
 NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
@@ -364,7 +364,7 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
     import dask
     from distributed import LocalCluster
 
-    from pipeline.evaluate import DaskBackend
+    from pipeline.fmi.evaluate import DaskBackend
 
     rng = np.random.default_rng(3)
     designs = rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], size=(60, 4))

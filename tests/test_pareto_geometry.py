@@ -16,7 +16,7 @@ import pytest
 from pymoo.indicators.hv import HV
 
 from pipeline import toml_write
-from pipeline.evaluate import Evaluator
+from pipeline.fmi.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
 from pipeline.studies import pareto
 

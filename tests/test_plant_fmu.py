@@ -22,7 +22,7 @@ from fmu_files import built
 
 from pipeline.config import ConfigError, load_config
 from pipeline.cosim.closed_loop import ClosedLoop, controller_parameters
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 from pipeline.paths import CONFIGS
 from pipeline.studies import stabilize
 

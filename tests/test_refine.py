@@ -10,7 +10,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.evaluate import SerialBackend, evaluate_batch
+from pipeline.fmi.evaluate import SerialBackend, evaluate_batch
 from pipeline.paths import CONFIGS
 from pipeline.search import refine, verify
 from pipeline.search.nsga2 import SnapToBounds
@@ -167,7 +167,7 @@ def test_the_evaluation_budget_trims_the_last_round_and_then_stops():
 def test_evaluate_on_gives_the_same_numbers_in_slices_with_a_progress_bar(problem):
     """The re-verification and the criticality probes show progress by evaluating in slices:
     the same evaluations, in the same order, bitwise, as in one go."""
-    from pipeline.evaluate import PROGRESS_SLICES, evaluate_on
+    from pipeline.fmi.evaluate import PROGRESS_SLICES, evaluate_on
 
     rng = np.random.default_rng(3)
     lo, hi = problem.bounds[:, 0], problem.bounds[:, 1]

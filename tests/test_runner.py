@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from pipeline import runner
-from pipeline.fmu import FMU
+from pipeline.fmi.fmu import FMU
 from pipeline.paths import fmu_path
 
 

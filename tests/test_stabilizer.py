@@ -14,7 +14,7 @@ import reference_model as rm
 import reference_stabilizer as rs
 
 from pipeline.cosim.closed_loop import ClosedLoop, ClosedLoopResult
-from pipeline.fmu import FMU, FMUError
+from pipeline.fmi.fmu import FMU, FMUError
 from pipeline.paths import fmu_path
 
 DESIGN = {"k_b": 0.128323, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}

@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from pipeline.config import ConfigError
-from pipeline.evaluate import Evaluator
-from pipeline.fmu import FMU
+from pipeline.fmi.evaluate import Evaluator
+from pipeline.fmi.fmu import FMU
 from pipeline.paths import CONFIGS, fmu_path
 from pipeline.studies import _common, geometry, stiffness
 

@@ -17,7 +17,7 @@ from fmu_files import built
 
 from pipeline.cosim.closed_loop import closed_loop_system
 from pipeline.cosim.system import Connection, InvalidSystem, Master, System, component
-from pipeline.fmu import FMU, FMUError
+from pipeline.fmi.fmu import FMU, FMUError
 
 DESIGN = {"k_b": 0.12832292992290736, "k_t": 0.0, "delta_b": 0.02, "delta_t": 0.02}
 START = {"x_start": -0.02, "y_start": 0.176, "xdot_start": 0.0, "ydot_start": 0.0}

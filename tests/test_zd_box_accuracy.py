@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 import reference_model as rm
 
-from pipeline.fmu import FMU, FMUError
+from pipeline.fmi.fmu import FMU, FMUError
 from pipeline.paths import fmu_path
 
 DATA = json.loads((Path(__file__).parent / "data" / "zd_box_reference.json").read_text())

@@ -15,7 +15,7 @@ make when stale), and what that makes of the Pareto study.
                    densification, the re-verification, the criticality, the figures) with
                    today's FMU
   4. ways          one design four ways with today's FMU: the reused instance
-                   (pipeline.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
+                   (pipeline.fmi.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
                    fmpy.simulate_fmu per call, the SciPy model (tests/reference_model.py);
                    the resident memory over 10 000 reset/evaluate cycles
   5. closed loop   one plant + controller run (Mechanism, OrbitalStabilizer; 5 periods at
@@ -58,8 +58,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_model as rm  # noqa: E402
 
-from pipeline.fmu import FMU, extracted  # noqa: E402
-from pipeline.io import provenance, write_json_atomic  # noqa: E402
+from pipeline.files import provenance, write_json_atomic  # noqa: E402
+from pipeline.fmi.fmu import FMU, extracted  # noqa: E402
 from pipeline.paths import CONFIGS, FMU_DIR, RESULTS, fmu_path  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 from pipeline.toml_write import value as toml_value  # noqa: E402

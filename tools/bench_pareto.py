@@ -41,12 +41,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from pipeline.evaluate import Backend, DaskBackend, Evaluation, Evaluator  # noqa: E402
-from pipeline.fmu import extracted  # noqa: E402
-from pipeline.io import provenance, write_json_atomic  # noqa: E402
+from pipeline.files import provenance, write_json_atomic  # noqa: E402
+from pipeline.fmi.evaluate import Backend, DaskBackend, Evaluation, Evaluator  # noqa: E402
+from pipeline.fmi.fmu import extracted  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS, fmu_path  # noqa: E402
-from pipeline.problem import Problem  # noqa: E402
 from pipeline.search.nsga2 import max_generations, optimize  # noqa: E402
+from pipeline.search.problem import Problem  # noqa: E402
 from pipeline.studies import _common as c  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 

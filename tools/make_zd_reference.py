@@ -36,8 +36,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import reference_model as rm  # noqa: E402
 
-from pipeline.fmu import FMU, FMUError  # noqa: E402
-from pipeline.io import write_json_atomic  # noqa: E402
+from pipeline.files import write_json_atomic  # noqa: E402
+from pipeline.fmi.fmu import FMU, FMUError  # noqa: E402
 from pipeline.paths import fmu_path  # noqa: E402
 
 OUT = ROOT / "tests" / "data" / "zd_box_reference.json"

@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pipeline import toml_write  # noqa: E402
-from pipeline.io import write_json_atomic  # noqa: E402
+from pipeline.files import write_json_atomic  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS  # noqa: E402
 from pipeline.report.plots import save  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..fmu import FMU
+from ..fmi.fmu import FMU
 from .system import InvalidSystem, Master, System, SystemResult, component
 
 #: what the loop records besides the measured signals: the plant's joint angles (the

@@ -5,7 +5,7 @@ Everything but the steps is the Master's Python: `start` (reset, parameters, ini
 `keep`), the initial exchange and row 0, the result. The steps 1..n then run in one C call,
 over the instances fmpy loaded: each component's fmi2SetReal/fmi2GetReal/fmi2DoStep (FMI 2)
 or fmi3SetFloat64/fmi3GetFloat64/fmi3DoStep (FMI 3) called through their addresses with its
-component pointer (`pipeline.fmu.Instance.raw`), so any FMU with the FMI interface can be a
+component pointer (`pipeline.fmi.fmu.Instance.raw`), so any FMU with the FMI interface can be a
 component. The values travel on a bus of doubles, one slot per output a component reads;
 each component's slots are contiguous, so a read lands where the others read it.
 
@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
-from ..fmu import setting, stepping
+from ..fmi.fmu import setting, stepping
 from ..paths import ROOT
 from .system import Master, System, _Failure
 

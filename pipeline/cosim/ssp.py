@@ -40,8 +40,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from ..fmu import FMU
-from ..io import write_bytes_atomic
+from ..files import write_bytes_atomic
+from ..fmi.fmu import FMU
 from .system import Component, Master, System, component
 
 SSD_NS = (

@@ -48,7 +48,7 @@ from typing import Any
 import numpy as np
 from fmpy.model_description import ScalarVariable
 
-from ..fmu import FMU, FMUError, Instance, extracted
+from ..fmi.fmu import FMU, FMUError, Instance, extracted
 
 ORDERS = ("gauss-seidel", "jacobi")
 _CONNECTION = re.compile(r"\s*([^.\s]+)\.(\S+)\s*->\s*([^.\s]+)\.(\S+)\s*")

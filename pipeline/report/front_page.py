@@ -28,7 +28,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from ..io import write_bytes_atomic
+from ..files import write_bytes_atomic
 
 #: units of this project's columns (shown on axes, in the hover and the filter labels)
 UNITS: dict[str, str] = {

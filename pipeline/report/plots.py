@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from ..io import write_bytes_atomic  # noqa: E402
+from ..files import write_bytes_atomic  # noqa: E402
 
 REFERENCE_COLOR = "tab:red"
 DESIGN_COLORS = ("tab:blue", "goldenrod", "tab:green", "tab:purple")

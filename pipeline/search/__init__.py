@@ -1,2 +1,2 @@
-"""Searches over a declared problem (pipeline/problem.py): the nondominated archive, NSGA-II,
+"""Searches over a declared problem (pipeline/search/problem.py): the nondominated archive, NSGA-II,
 local refinement of a front, and the decisions taken on a front."""

@@ -27,8 +27,8 @@ import numpy as np
 from scipy.optimize import nnls
 from threadpoolctl import threadpool_limits
 
-from .. import evaluate
-from ..evaluate import Backend, EvaluatorSpec
+from ..fmi import evaluate
+from ..fmi.evaluate import Backend, EvaluatorSpec
 
 
 def probes(u: np.ndarray, h: float, scheme: str = "central") -> tuple[np.ndarray, np.ndarray]:

@@ -29,11 +29,11 @@ from pymoo.termination.max_eval import MaximumFunctionCallTermination
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from tqdm import tqdm
 
-from ..evaluate import Backend, Counts, Evaluation, Evaluator
-from ..problem import Problem
+from ..fmi.evaluate import Backend, Counts, Evaluation, Evaluator
 from .archive import Archive
+from .problem import Problem
 
-CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (pipeline/checkpoint.py); 4: refinement;
+CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (checkpoint.py); 4: refinement;
 # 5: densification
 
 
@@ -50,7 +50,7 @@ class History:
 
 @dataclass
 class State:
-    """Everything a resumed run needs. pipeline/checkpoint.py stores each field by its type:
+    """Everything a resumed run needs. pipeline/search/checkpoint.py stores each field by its type:
     a new field must be plain data (numbers, strings, lists of them, arrays, JSON-like
     dicts, dataclasses of those)."""
 

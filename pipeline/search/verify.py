@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import evaluate
-from ..evaluate import Backend, Evaluation, EvaluatorSpec
+from ..fmi import evaluate
+from ..fmi.evaluate import Backend, Evaluation, EvaluatorSpec
 
 FLOOR = 1e-6
 

@@ -15,12 +15,12 @@ from scipy.stats import spearmanr
 from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import OUTPUTS, RobustSpec, design_runs, evaluate_design
 from ..cosim.scenarios import PERTURBED, draw
-from ..evaluate import Evaluation
-from ..problem import Problem
+from ..fmi.evaluate import Evaluation
 from ..report import plots_codesign
 from ..runner import StudyRun
 from ..search.archive import Archive
 from ..search.nsga2 import State
+from ..search.problem import Problem
 
 OBJECTIVES = ("accuracy_cl", "energy_cl", "mass")
 WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")

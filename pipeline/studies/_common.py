@@ -3,7 +3,7 @@
 An optimizer never knows how an evaluation is computed: it sees a pymoo `Problem` whose
 `_evaluate` hands the population to `Evaluator.evaluate_many` and turns each `Evaluation`
 into an objective value (and the problem's constraint values for the GA). What is evaluated,
-over which box, under which constraints, is the config's [problem] (pipeline/problem.py).
+over which box, under which constraints, is the config's [problem] (pipeline/search/problem.py).
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ from scipy.optimize import minimize as scipy_minimize
 from tqdm import tqdm
 
 from ..config import boolean, integer, number, string
-from ..evaluate import Evaluation, Evaluator
-from ..problem import SCHEMA as PROBLEM_TABLE
-from ..problem import Problem
+from ..fmi.evaluate import Evaluation, Evaluator
+from ..search.problem import SCHEMA as PROBLEM_TABLE
+from ..search.problem import Problem
 
 # ----------------------------------------------------------------------------- config tables
 

@@ -11,11 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from ..evaluate import Evaluation
-from ..problem import Problem
+from ..fmi.evaluate import Evaluation
 from ..report import plots_pareto
 from ..search import decision
 from ..search.nsga2 import State
+from ..search.problem import Problem
 
 
 def _accuracy_line(v: Mapping[str, Any]) -> str:

@@ -39,7 +39,6 @@ from typing import Any
 
 import numpy as np
 
-from .. import checkpoint as checkpoints
 from ..config import (
     ConfigError,
     boolean,
@@ -55,15 +54,16 @@ from ..config import (
 from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import OUTPUTS, RobustSpec, evaluate_batch, evaluate_design
 from ..cosim.scenarios import PERTURBED, draw
-from ..evaluate import Backend, Counts, Evaluation, batch_size, chunks, make_backend
-from ..fmu import FMU, extracted
-from ..io import config_hash
+from ..files import config_hash
+from ..fmi.evaluate import Backend, Counts, Evaluation, batch_size, chunks, make_backend
+from ..fmi.fmu import FMU, extracted
 from ..paths import RESULTS, ROOT, fmu_path
-from ..problem import Problem, Variable
-from ..rule import Constraint, Rule
 from ..runner import StudyRun
+from ..search import checkpoint as checkpoints
 from ..search.archive import Archive
 from ..search.nsga2 import FrontTracker, State, optimize
+from ..search.problem import Problem, Variable
+from ..search.rule import Constraint, Rule
 from . import _codesign_report as report
 from . import _common as c
 

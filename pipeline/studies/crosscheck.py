@@ -32,8 +32,8 @@ from ..cosim import ecos as ecos_engine
 from ..cosim.closed_loop import PLANT_START, closed_loop_system
 from ..cosim.ecos import max_relative_deviation
 from ..cosim.system import Master, System, component
-from ..fmu import FMU
-from ..modelica import FMU_COMPARISONS, FmuComparison
+from ..crosstools.modelica import FMU_COMPARISONS, FmuComparison
+from ..fmi.fmu import FMU
 from ..paths import ROOT, fmu_path
 from ..runner import StudyRun
 
@@ -207,7 +207,7 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
 
     def modelica(comparison: FmuComparison) -> Comparison:
         def compare() -> tuple[float, str]:
-            from ..modelica import compare_with_fmu
+            from ..crosstools.modelica import compare_with_fmu
 
             if comparison.fmu == "Mechanism":  # the examples' plant at the config's start
                 params, t_end, dt = mech, mech_t, mech_dt

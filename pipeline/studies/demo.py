@@ -9,7 +9,7 @@ import tomllib
 from pathlib import Path
 
 from ..config import integer, load_config, number, string, strings
-from ..evaluate import Evaluator
+from ..fmi.evaluate import Evaluator
 from ..paths import CONFIGS, ROOT, fmu_path
 from ..report.plots import orbit_figure
 from ..runner import StudyRun, output_dir

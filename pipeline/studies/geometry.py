@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..config import ConfigError, integer, load_config, number_table, texts
-from ..evaluate import Evaluation, Evaluator
+from ..fmi.evaluate import Evaluation, Evaluator
 from ..report import plots
 from ..runner import StudyRun
 from . import _common as c

@@ -15,7 +15,7 @@ provenance lines, the reference designs, the figures) is in _pareto_report.py.
 
 The whole state (the algorithm's population, random generator and counters, the archive,
 the counts, the histories) is saved atomically every `checkpoint.every` generations as a
-data-only .npz (`pipeline/checkpoint.py`: arrays and JSON, no pickle), and `--resume`
+data-only .npz (`pipeline/search/checkpoint.py`: arrays and JSON, no pickle), and `--resume`
 continues from it to the same front as an uninterrupted run with the same seed, after
 checking that it belongs to this config and FMU.
 
@@ -40,7 +40,6 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from .. import checkpoint as checkpoints
 from ..config import (
     ConfigError,
     boolean,
@@ -52,12 +51,11 @@ from ..config import (
     vector,
     vector_table,
 )
-from ..evaluate import Backend, DaskBackend, Evaluator, evaluate_on
-from ..io import config_hash
-from ..problem import SCHEMA as PROBLEM_TABLE
-from ..problem import Problem
+from ..files import config_hash
+from ..fmi.evaluate import Backend, DaskBackend, Evaluator, evaluate_on
 from ..report.front_page import write_front_page
 from ..runner import StudyRun
+from ..search import checkpoint as checkpoints
 from ..search import criticality, decision, densify, refine, verify
 from ..search.archive import Archive
 from ..search.nsga2 import (
@@ -70,6 +68,8 @@ from ..search.nsga2 import (
     population_front,
     progress_postfix,
 )
+from ..search.problem import SCHEMA as PROBLEM_TABLE
+from ..search.problem import Problem
 from . import _common as c
 from ._pareto_report import csv_header, reference_designs_report
 from ._pareto_report import figures as _figures  # a name the tests can replace

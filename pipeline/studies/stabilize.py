@@ -37,8 +37,8 @@ from ..cosim.closed_loop import (
 )
 from ..cosim.scenarios import PERTURBED  # the Monte Carlo's masses, inertias, stiffnesses
 from ..cosim.system import InvalidSystem
-from ..fmu import FMU
-from ..io import write_csv_atomic
+from ..files import write_csv_atomic
+from ..fmi.fmu import FMU
 from ..paths import ROOT, fmu_path
 from ..report.plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
 from ..runner import StudyRun

@@ -22,10 +22,10 @@ from scipy.optimize import minimize as scipy_minimize
 from tqdm import tqdm
 
 from ..config import ConfigError, bounds, integer, load_config, number, vector
-from ..evaluate import Evaluation, Evaluator, as_arrays
-from ..problem import Problem
+from ..fmi.evaluate import Evaluation, Evaluator, as_arrays
 from ..report import plots
 from ..runner import StudyRun
+from ..search.problem import Problem
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {

@@ -14,7 +14,7 @@ description before anything runs.
     [problem.fixed]                      # other FMU parameters for every evaluation
     delta_b = 0.02
 
-The feasibility rule is pipeline/rule.py's, applied where the FMU runs. `Problem.pymoo()` is
+The feasibility rule is pipeline/search/rule.py's, applied where the FMU runs. `Problem.pymoo()` is
 the same problem as a pymoo `Problem` with named variables (pymoo's `vars`), for the map, GA,
 PSO, NSGA-II and the local solvers alike.
 """
@@ -31,10 +31,10 @@ import numpy as np
 from pymoo.core.problem import Problem as PymooProblem
 from pymoo.core.variable import Real
 
-from .config import ConfigError, bound_table, number, number_table, string, texts, vector
-from .evaluate import Evaluation, Evaluator
-from .fmu import FMU, extracted
-from .paths import fmu_path
+from ..config import ConfigError, bound_table, number, number_table, string, texts, vector
+from ..fmi.evaluate import Evaluation, Evaluator
+from ..fmi.fmu import FMU, extracted
+from ..paths import fmu_path
 from .rule import Constraint, Rule, parse_constraints
 
 SCHEMA: dict[str, Any] = {

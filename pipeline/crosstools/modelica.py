@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .paths import ROOT
+from ..paths import ROOT
 
 if TYPE_CHECKING:
     import rumoca
@@ -316,7 +316,7 @@ def compare_with_fmu(
     and the FMU with the same parameters: every FMU parameter the model declares gets the
     model's value (its defaults and the example's modifications), then ``params`` on both.
     The signals compared are the FMU's outputs the model has."""
-    from .fmu import FMU
+    from ..fmi.fmu import FMU
 
     compiled = load_model(comparison.model)
     exp = experiment(comparison.model)

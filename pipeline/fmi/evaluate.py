@@ -2,7 +2,7 @@
 
 An `Evaluator` knows the FMU, the names of the design variables (e.g. k_b, k_t), the
 parameters held fixed (weights, depths, ...), the outputs to read and the feasibility `Rule`
-(pipeline/rule.py). Calling it on a design runs one `doStep` over the horizon on this
+(pipeline/search/rule.py). Calling it on a design runs one `doStep` over the horizon on this
 process's reused FMU instance and returns an `Evaluation`: every output read by name, whether
 the FMU computed them, and whether the design is feasible under the rule. A design the FMU
 rejects is infeasible with the FMU's reason kept; an infeasible design is a value, never an
@@ -44,9 +44,9 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 from tqdm import tqdm
 
+from ..search.rule import Rule
 from .failures import words
 from .fmu import FMUError, extracted, process_instance
-from .rule import Rule
 
 TRAJECTORY_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
 
@@ -64,7 +64,7 @@ class Evaluation:
     feasible: bool  # ... and the rule holds
     reason: str = ""
     #: what kind of failure, without the numbers: the FMU's failure category in words
-    #: (pipeline/failures.py), or the rule that failed
+    #: (pipeline/fmi/failures.py), or the rule that failed
     kind: str = ""
     #: the constraint outputs at the start (after initialisation): what is known of a design
     #: whose run failed (e.g. Omega, a property of the design, not of the run)

@@ -54,7 +54,7 @@ from pymoo.core.individual import Individual
 from pymoo.core.population import Population
 from pymoo.core.termination import Termination
 
-from .io import write_bytes_atomic
+from ..files import write_bytes_atomic
 
 FORMAT = "synergistic-design checkpoint"
 FORMAT_VERSION = 2  # version 1 was a pickle of the whole state: no longer read
