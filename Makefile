@@ -114,7 +114,7 @@ study-geometry: fmus
 pareto: fmus
 	$(PY) -m pipeline pareto --config $(or $(CONFIG),configs/pareto.toml) $(RESUME_FLAG)
 
-# the best-known front the default Pareto study is tested against (tests/data), and the
+# the best-known front the default Pareto study is tested against (tests/support/data), and the
 # default study over 5 seeds against it (results/pareto_reference): long, not part of CI
 pareto-reference: fmus
 	$(PY) tools/pareto_reference.py

@@ -1,16 +1,20 @@
 """Shared fixtures: the built FMUs (see `make fmus`) and the reference values of
-docs/case_study.md sec. 7."""
+docs/case_study.md sec. 7. The tests by layer: fmus/ (the FMUs and the C side), pipeline/ (the
+pipeline's units), studies/ (the studies); support/ holds their helpers (imported by name: it is
+put on sys.path here) and the reference data (support/data/)."""
 
 import json
-import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from pipeline.fmi.fmu import FMU
-from pipeline.paths import FMU_DIR, fmu_path
+from pipeline.paths import fmu_path
 
-DATA = Path(__file__).parent / "data"
+SUPPORT = Path(__file__).parent / "support"
+sys.path.insert(0, str(SUPPORT))
+DATA = SUPPORT / "data"
 
 
 @pytest.fixture(scope="session")
@@ -40,11 +44,3 @@ def mech(mech_fmu):
     inst = mech_fmu.instantiate()
     yield inst
     inst.close()
-
-
-def probe(k_b, k_t, delta_b, delta_t, x, y, xd=0.0, yd=0.0) -> dict:
-    """The C mechanism library's closed-form values (fmus/tests/mechanism_probe.c)."""
-    exe = FMU_DIR / "bin" / "mechanism_probe"
-    args = [str(v) for v in (k_b, k_t, delta_b, delta_t, x, y, xd, yd)]
-    out = subprocess.run([str(exe), *args], check=True, capture_output=True, text=True).stdout
-    return json.loads(out)

@@ -7,7 +7,7 @@ make when stale), and what that makes of the Pareto study.
 
   1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, every
                    build: the FMU's default design, the 1000 random designs of
-                   tests/data/zd_box_reference.json, and each build's worst relative errors
+                   tests/support/data/zd_box_reference.json, and each build's worst relative errors
                    against its SciPy references (rtol 1e-12) on the designs all accept
   2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, every
                    build on the fork pool of 2 (tools/bench_pareto.py)
@@ -16,7 +16,7 @@ make when stale), and what that makes of the Pareto study.
                    today's FMU
   4. ways          one design four ways with today's FMU: the reused instance
                    (pipeline.fmi.fmu.Instance.run), the raw C loop (fmus/tests/fmu_loop.c),
-                   fmpy.simulate_fmu per call, the SciPy model (tests/reference_model.py);
+                   fmpy.simulate_fmu per call, the SciPy model (tests/support/reference_model.py);
                    the resident memory over 10 000 reset/evaluate cycles
   5. closed loop   one plant + controller run (Mechanism, OrbitalStabilizer; 5 periods at
                    1 ms, delay compensation 0 and h/2): the Python Master against the
@@ -54,7 +54,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "support"))
 
 import reference_model as rm  # noqa: E402
 
@@ -67,11 +67,11 @@ from tools import bench_pareto  # noqa: E402
 
 T_R = 0.4579
 TOLERANCE = float(pareto.load(CONFIGS / "pareto.toml")["problem"]["tolerance"])  # 2e-10
-BOX = ROOT / "tests" / "data" / "zd_box_reference.json"
+BOX = ROOT / "tests" / "support" / "data" / "zd_box_reference.json"
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 OUTPUTS = ("accuracy", "energy", "J1", "tau_peak", "alpha_margin", "dyad_margin")  # zd_designs
 COMPARED = ("accuracy", "energy", "J1", "tau_peak")
-# tests/test_zd_box_accuracy.py: relative error |v - ref| / |ref| <= 1e-6 (energy: or
+# tests/fmus/test_zd_box_accuracy.py: relative error |v - ref| / |ref| <= 1e-6 (energy: or
 # |v - ref| <= 1e-12), tau_peak within 1e-6 relative
 REL, ENERGY_ABS = 1e-6, 1e-12
 TARGETS: dict[str, tuple[str, float]] = {
@@ -143,7 +143,7 @@ def accuracy_against(
     rows: Sequence[Mapping[str, Any]], values: np.ndarray, both: np.ndarray
 ) -> dict[str, Any]:
     """Worst relative errors over the designs `both` builds accept (and that have a
-    reference), as tests/test_zd_box_accuracy.py defines them."""
+    reference), as tests/fmus/test_zd_box_accuracy.py defines them."""
     worst = dict.fromkeys(COMPARED, 0.0)
     energy_beyond_abs = 0.0  # the worst energy error the test's absolute floor does not cover
     within = True

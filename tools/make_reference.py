@@ -5,7 +5,7 @@ usage: make_reference.py FMU OUTPUT_CSV
 Like the `<Name>_ref.csv` of the Modelica Association's Reference FMUs: a header
 `"time","<output>",...` and one row per communication point of the default experiment
 (start, stop, step size and tolerance of the model description), every output at full
-precision. tests/test_reference_results.py re-simulates and compares.
+precision. tests/fmus/test_reference_results.py re-simulates and compares.
 """
 
 from __future__ import annotations

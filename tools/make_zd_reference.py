@@ -1,6 +1,7 @@
-"""Build tests/data/zd_box_reference.json: the costs of designs over the whole 4-parameter box,
-computed by the independent SciPy model (tests/reference_model.py) at a tight tolerance, for
-the test that holds the ZeroDynamics FMU to them (tests/test_zd_box_accuracy.py).
+"""Build tests/support/data/zd_box_reference.json: the costs of designs over the whole 4-parameter
+box, computed by the independent SciPy model (tests/support/reference_model.py) at a tight
+tolerance, for the test that holds the ZeroDynamics FMU to them
+(tests/fmus/test_zd_box_accuracy.py).
 
 Designs (seeded):
 * 1000 uniform in [0, 1]^2 x [0.01, 0.03]^2,
@@ -32,7 +33,7 @@ from scipy.optimize import minimize_scalar
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "support"))
 
 import reference_model as rm  # noqa: E402
 
@@ -40,7 +41,7 @@ from pipeline.files import write_json_atomic  # noqa: E402
 from pipeline.fmi.fmu import FMU, FMUError  # noqa: E402
 from pipeline.paths import fmu_path  # noqa: E402
 
-OUT = ROOT / "tests" / "data" / "zd_box_reference.json"
+OUT = ROOT / "tests" / "support" / "data" / "zd_box_reference.json"
 SEED = 20261216
 N_RANDOM = 1000
 LO = np.array([0.0, 0.0, 0.01, 0.01])

@@ -5,9 +5,9 @@ Each of --seeds runs the Pareto study with a larger population, more generations
 rounds of local refinement (without the default's budget) and more densification; the fronts
 of all seeds are merged (the nondominated set of their union, with --keep FILE: and of a
 previous full front). Its hypervolume, best values and provenance go to
-tests/data/pareto_reference.json, its extremes and a seeded sample of --stored designs to
-tests/data/pareto_reference_front.csv (tests/test_pareto_reference.py holds the default
-front to both), the whole merged front to results/pareto_reference/front_full.csv. Then
+tests/support/data/pareto_reference.json, its extremes and a seeded sample of --stored designs to
+tests/support/data/pareto_reference_front.csv (tests/studies/test_pareto_reference.py holds the
+default front to both), the whole merged front to results/pareto_reference/front_full.csv. Then
 the default study runs with each of --default-seeds; its hypervolume ratio (to the whole
 merged front's hypervolume), IGD+ and additive epsilon (against the stored sample;
 pipeline/search/indicators.py), best values, evaluations and times go to
@@ -40,8 +40,8 @@ from pipeline.paths import CONFIGS, RESULTS  # noqa: E402
 from pipeline.search import indicators  # noqa: E402
 from pipeline.studies import _common, pareto  # noqa: E402
 
-DATA = ROOT / "tests" / "data" / "pareto_reference_front.csv"
-DATA_SUMMARY = ROOT / "tests" / "data" / "pareto_reference.json"
+DATA = ROOT / "tests" / "support" / "data" / "pareto_reference_front.csv"
+DATA_SUMMARY = ROOT / "tests" / "support" / "data" / "pareto_reference.json"
 OUT = RESULTS / "pareto_reference"
 
 
@@ -181,13 +181,17 @@ def main() -> None:
     parser.add_argument("--inside", type=int, default=200)
     parser.add_argument("--passes", type=int, default=4, help="densification passes per seed")
     parser.add_argument("--densify", type=int, default=200_000, help="their designs per seed")
-    parser.add_argument("--stored", type=int, default=8000, help="designs kept in tests/data")
+    parser.add_argument(
+        "--stored", type=int, default=8000, help="designs kept in tests/support/data"
+    )
     parser.add_argument("--keep", type=Path, help="a previous full front to merge in too")
     parser.add_argument(
         "--merge-only", action="store_true", help="merge the seeds' fronts already in results/"
     )
     parser.add_argument(
-        "--compare-only", action="store_true", help="only the default seeds, against tests/data"
+        "--compare-only",
+        action="store_true",
+        help="only the default seeds, against tests/support/data",
     )
     parser.add_argument("--default-seeds", type=int, nargs="*", default=[1, 2, 3, 4, 5])
     args = parser.parse_args()

@@ -1,5 +1,5 @@
 /* Fits core/chebyshev.c's table to six closed-form functions and prints, as JSON, how well
- * each evaluation path reproduces them, for tests/test_chebyshev.py:
+ * each evaluation path reproduces them, for tests/fmus/test_chebyshev.py:
  *   cheb_probe a b n
  * fits the first n (1..6) of exp(x), 1/(3 - x), sin(5 x), atan(x), sqrt(2 + x), 1/(1 + x^2)
  * on [a, b] and evaluates at 2001 points across it (the ends included): for each function

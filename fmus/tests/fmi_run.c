@@ -4,7 +4,7 @@
  * DoStep from t_k to start + (k+1) step, Terminate), then sets one bad parameter value in
  * Initialization Mode, then runs the default experiment again after Reset.
  * The same source is compiled for Linux (it loads binaries/linux64 or x86_64-linux) and, with
- * mingw-w64, for Windows (binaries/win64 or x86_64-windows), so that tests/test_platforms.py
+ * mingw-w64, for Windows (binaries/win64 or x86_64-windows), so that tests/fmus/test_platforms.py
  * can run the Windows binary of an archive under Wine and compare it with the Linux one.
  *   fmi_run UNZIPPED_FMU_DIR [NAME=VALUE]
  * prints one JSON object:

@@ -10,7 +10,7 @@ output is known only at the communication points t_k = k h:
   the trapezoid rule on the samples (the last, partial interval up to T_r and the terminal
   values by linear interpolation), an error O(h^2) next to the zero-order hold's O(h).
   With no perturbation, no limit and a start on the orbit it is the ZeroDynamics FMU's
-  `accuracy` up to the hold error (tests/test_closed_loop_costs.py shows it shrink with h).
+  `accuracy` up to the hold error (tests/studies/test_codesign.py shows it shrink with h).
 * `held_energy`: int u^2 dt of a zero-order-held input, exact: sum of u_k^2 h over the
   steps inside [t0, t1] (a step cut by t1 counts the part inside).
 * `last_period_max`: the largest value of a signal over the last `period` of the run (the

@@ -13,7 +13,7 @@ each design, on this process's instances (reused from design to design):
 3. the nominal plant and each scenario's perturbed plant run from the documented start
    (x_start + dx, r_y + dy, 0, 0) for `periods` orbit periods at a fixed step under the
    actuator limit `u_max`. The controller is started once and kept across the runs (it has
-   no states: tests/test_codesign.py checks a kept controller against a restarted one);
+   no states: tests/studies/test_codesign.py checks a kept controller against a restarted one);
 4. the objectives are means over the scenarios: `accuracy_cl` (the accuracy functional on
    the closed loop's end-effector, pipeline/cosim/closed_loop_costs.py) and `energy_cl`
    (int u_applied^2 dt over the whole horizon, the plant's own `u_energy`), with `mass`;

@@ -1,7 +1,7 @@
 """The Modelica library modelica/SynergisticDesign: compile and simulate it with rumoca, read
 its declarations and annotations with pymoca, and compare its simulations with the C FMUs.
 
-The independent reference for the C FMUs (`make crosscheck`, tests/test_modelica*.py);
+The independent reference for the C FMUs (`make crosscheck`, tests/fmus/test_modelica*.py);
 rumoca and pymoca are dev dependencies, imported when first needed.
 
 The library is a directory package (``SynergisticDesign/package.mo`` with ``package.order``,

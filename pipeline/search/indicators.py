@@ -55,7 +55,8 @@ def additive_epsilon(front: np.ndarray, reference: np.ndarray) -> float:
 
 def igd_plus(front: np.ndarray, reference: np.ndarray) -> float:
     """IGD+: the mean over reference points of the distance to the front counted only where
-    the front is worse (pymoo's IGDPlus, in blocks; equal to it, tests/test_indicators.py)."""
+    the front is worse (pymoo's IGDPlus, in blocks; equal to it,
+    tests/pipeline/test_indicators.py)."""
     return float(np.mean(_per_reference(front, reference, "igd+")))
 
 

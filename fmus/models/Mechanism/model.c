@@ -212,7 +212,7 @@ static int root_failure(Instance *inst, double t, const double *y, int i) {
  * where the tolerance allows, since the held input changes at every communication point and
  * a one-step method restarts there at no cost; the plant of old, CVODE Adams, which restarts
  * at order 1 with a tiny step at every change of u, with -DPLANT_METHOD=STEP_CVODE_ADAMS (the
- * reference build of tests/test_closed_loop_step.py). */
+ * reference build of tests/fmus/test_closed_loop_step.py). */
 #ifndef PLANT_METHOD
 #define PLANT_METHOD STEP_ERK
 #endif

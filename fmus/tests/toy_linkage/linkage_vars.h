@@ -1,4 +1,4 @@
-/* A second kernel for the tests (tests/test_linkage.py): a point mass m at chi = (x, y) on two
+/* A second kernel for the tests (tests/fmus/test_linkage.py): a point mass m at chi = (x, y) on two
  * springs k_x, k_y (rest at (x_r, y_r)), pushed by the input along B_chi = (b, 1), in a disc
  * of radius R. Its zero dynamics on y = r_y is a harmonic oscillator in x, Omega = k_x / m,
  * period 2 pi sqrt(m / k_x), centre x0 = x_r + b k_y (r_y - y_r) / k_x: the FMUs built on it

@@ -1,5 +1,5 @@
 """The OrbitalStabilizer FMU against docs/case_study.md sec. 10, an independent SciPy design
-of the same controller (tests/reference_stabilizer.py), and the closed loop with the
+of the same controller (tests/support/reference_stabilizer.py), and the closed loop with the
 Mechanism FMU.
 
 Reference values copied from docs/case_study.md sec. 10 (computed by an independent
@@ -310,7 +310,7 @@ def test_controller_fmu_is_clean_under_valgrind():
     import subprocess
     from pathlib import Path
 
-    script = Path(__file__).resolve().parent.parent / "tools" / "valgrind_stabilizer.sh"
+    script = Path(__file__).resolve().parents[2] / "tools" / "valgrind_stabilizer.sh"
     run = subprocess.run(["bash", str(script)], capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stdout + run.stderr
     assert "no errors, no leaks" in run.stdout

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from test_pareto import GENS, NSGA_EVALS, POP, read_front, reduced, write_config
+from reduced_pareto import GENS, NSGA_EVALS, POP, read_front, reduced, write_config
 
 from pipeline import cli
 from pipeline.fmi import evaluate as evaluate_module
@@ -220,7 +220,7 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
         "print(*pool.pids(), flush=True)\n"
         "os.kill(os.getpid(), signal.SIGKILL)\n"
     )
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     log = tmp_path / "pids"
     with open(log, "w") as f:  # a file, not a pipe: the workers would hold a pipe open
         done = subprocess.run([sys.executable, "-c", code], cwd=root, stdout=f, timeout=60)

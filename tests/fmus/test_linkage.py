@@ -23,7 +23,7 @@ import pytest
 
 from pipeline.fmi.fmu import FMU
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 FMUS = ROOT / "fmus"
 TOY = FMUS / "tests" / "toy_linkage"
 SUNDIALS = ROOT / "build" / "sundials"

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pipeline.paths import fmu_path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MODELS_DIR = ROOT / "fmus" / "models"
 HEADERS = ROOT / "fmus" / "include"  # the vendored FMI headers
 MODELS = sorted(p.parent.name for p in MODELS_DIR.glob("*/model.c"))
@@ -56,7 +56,7 @@ def member(path: Path, name: str) -> bytes:
 
 # The reference paths beside the fast ones (issue 21): the Mechanism on CVODE Adams, the
 # stabilizer's projection by golden section. Built with them, the closed loop is bitwise that
-# of commit 97d5b84 (tests/test_closed_loop_step.py).
+# of commit 97d5b84 (tests/fmus/test_closed_loop_step.py).
 REFERENCE_CFLAGS = "-O2 -DPLANT_METHOD=STEP_CVODE_ADAMS -DPROJECTION_GOLDEN"
 REFERENCE_DIR = ROOT / "build" / "reference"
 

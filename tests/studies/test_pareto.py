@@ -8,8 +8,8 @@ reduced run already reaches the J2 design's region.
 The reduced run: population 60, 30 generations (1800 evaluations), then 2 refinement rounds
 of 10 inner weights and 2 densification passes of 500 designs, seed 1, the default
 config otherwise. The default run (100 x 40, 12 rounds of 40 inner weights, 3 passes up to
-60 000 evaluations) is `make pareto`; tests/test_pareto_reference.py holds it to the best-known
-front.
+60 000 evaluations) is `make pareto`; tests/studies/test_pareto_reference.py holds it to the
+best-known front.
 """
 
 from __future__ import annotations
@@ -24,8 +24,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from reduced_pareto import (
+    DENSIFY,
+    GENS,
+    NSGA_EVALS,
+    PASSES,
+    POP,
+    ROUNDS,
+    read_front,
+    reduced,
+    write_config,
+)
 
-from pipeline import cli, toml_write
+from pipeline import cli
 from pipeline.config import ConfigError
 from pipeline.fmi.evaluate import Evaluator
 from pipeline.paths import CONFIGS, fmu_path
@@ -39,44 +50,11 @@ OBJ = ["accuracy", "energy", "mass"]
 OUTPUTS = ["J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
 COLUMNS = [*NAMES, *OBJ, *OUTPUTS, "estimated_error", "criticality"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
-POP, GENS, ROUNDS, PASSES = 60, 30, 2, 2
-DENSIFY = 1000  # designs the reduced study's densification passes evaluate
 TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
-NSGA_EVALS = POP * GENS
 # what the reduced run reaches of the J2 design: a front design within this relative margin
 # in every objective (measured +1.91 %; the full default run gets below +1 %, see
 # docs/pareto.md sec. 5)
 REDUCED_J2_MARGIN = 0.03
-
-
-def write_config(path: Path, config: dict) -> Path:
-    return toml_write.write(path, config)
-
-
-def reduced(out: Path, **tables) -> dict:
-    """The default config, reduced: population POP, GENS generations, checkpoint every 4,
-    ROUNDS refinement rounds of 10 inner weights and 6 SLSQP iterations without a budget,
-    PASSES densification passes of DENSIFY designs in all."""
-    config = tomllib.loads((CONFIGS / "pareto.toml").read_text())
-    config.update(output=str(out), progress=False, workers=2)
-    config["nsga2"]["pop_size"] = POP
-    config["termination"]["n_gen"] = GENS
-    config["checkpoint"]["every"] = 4
-    # no study budget: the passes then evaluate densify.evaluations designs
-    config["refine"].update(
-        rounds=ROUNDS, inside=10, maxiter=6, max_evals_per_solve=60, max_evaluations=0
-    )
-    config["densify"].update(passes=PASSES, evaluations=DENSIFY)
-    for table, values in tables.items():
-        if isinstance(values, dict):
-            config[table] = {**config.get(table, {}), **values}
-        else:
-            config[table] = values
-    return config
-
-
-def read_front(out: Path) -> pd.DataFrame:
-    return pd.read_csv(out / "front.csv", comment="#")
 
 
 @pytest.fixture(scope="module")

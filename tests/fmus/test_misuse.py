@@ -1,7 +1,7 @@
 """Misuse of every FMU, as a demanding FMI importer would try it (issue 12).
 
 Every FMU (Mechanism, ZeroDynamics, OrbitalStabilizer), FMI 2 and FMI 3, through the raw
-ctypes importer tests/misuse_driver.py (it makes the calls fmpy would refuse: NULL tokens,
+ctypes importer tests/support/misuse_driver.py (it makes the calls fmpy would refuse: NULL tokens,
 NULL arrays, a NULL instance). Classes of cases:
 
   values     NaN, +-inf, +-1e300, just outside the range, denormals for every parameter and
@@ -52,11 +52,11 @@ from typing import Any
 
 import pytest
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 from pipeline.paths import fmu_path  # noqa: E402
 
-DRIVER = Path(__file__).with_name("misuse_driver.py")
+DRIVER = Path(__file__).parents[1] / "support" / "misuse_driver.py"
 MODELS = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
 VERSIONS = (2, 3)
 BINARY_DIR = {2: "linux64", 3: "x86_64-linux"}

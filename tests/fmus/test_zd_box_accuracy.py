@@ -1,6 +1,6 @@
 """The ZeroDynamics FMU over the whole 4-parameter box against the independent SciPy model.
 
-tests/data/zd_box_reference.json (tools/make_zd_reference.py) holds 1000 seeded random
+tests/support/data/zd_box_reference.json (tools/make_zd_reference.py) holds 1000 seeded random
 designs of [0, 1]^2 x [0.01, 0.03]^2, the four corners of the delta box (each with two
 stiffnesses), and 24 designs bisected to the border of what the FMU accepts (alpha_margin at
 alpha_margin_min), with the SciPy model's costs at rtol 1e-12 for every accepted design.
@@ -23,7 +23,9 @@ import reference_model as rm
 from pipeline.fmi.fmu import FMU, FMUError
 from pipeline.paths import fmu_path
 
-DATA = json.loads((Path(__file__).parent / "data" / "zd_box_reference.json").read_text())
+DATA = json.loads(
+    (Path(__file__).parents[1] / "support" / "data" / "zd_box_reference.json").read_text()
+)
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 COSTS = ("accuracy", "energy", "J1", "J2")
 REL, ENERGY_ABS, TAU_REL = 1e-6, 1e-12, 1e-6

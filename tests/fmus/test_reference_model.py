@@ -1,5 +1,5 @@
 """Tests of the independent SciPy reference model against the reference values of
-docs/case_study.md sec. 7 (tests/data/spec_values.json).
+docs/case_study.md sec. 7 (tests/support/data/spec_values.json).
 
 Tolerances (docs/case_study.md sec. 7):
 * closed-form quantities (kinematics, Jacobians, minimal form, alpha/beta/gamma, Omega):
@@ -19,7 +19,7 @@ import pytest
 import reference_model as rm
 from scipy.optimize import brentq
 
-SPEC = json.loads((Path(__file__).parent / "data" / "spec_values.json").read_text())
+SPEC = json.loads((Path(__file__).parents[1] / "support" / "data" / "spec_values.json").read_text())
 
 REL_CLOSED = 1e-9
 REL_INTEGRATED = 1e-6

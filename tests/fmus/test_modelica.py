@@ -1,7 +1,7 @@
 """The Modelica package modelica/SynergisticDesign, compiled and simulated with rumoca.
 
-Reference numbers are copied at full precision from tests/data/spec_values.json (the reference
-values of docs/case_study.md sec. 7); nothing here reads them at run time.
+Reference numbers are copied at full precision from tests/support/data/spec_values.json (the
+reference values of docs/case_study.md sec. 7); nothing here reads them at run time.
 """
 
 from __future__ import annotations

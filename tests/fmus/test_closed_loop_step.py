@@ -2,7 +2,7 @@
 Runge-Kutta pair (ARKODE ERKStep, Dormand-Prince 5(4), one internal step per 1 ms step),
 the stabilizer's projection by an exact nearest-node search over bounding boxes and Newton's
 method on the orbit's interpolant, diagnostics computed only when read. Beside them the
-reference paths (tests/fmu_files.reference_build: the Mechanism on CVODE Adams, the
+reference paths (tests/support/fmu_files.reference_build: the Mechanism on CVODE Adams, the
 projection by golden section), which give the closed loop of commit 97d5b84 bit for bit.
 
 The loop is the raw C driver fmus/tests/closed_loop.c (the pipeline's Gauss-Seidel exchange

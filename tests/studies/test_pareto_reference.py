@@ -1,7 +1,7 @@
 """The project's convergence check: the default Pareto study (configs/pareto.toml as shipped,
 seed 1) against the best-known front that `make pareto-reference` built with ~20x its budget
-(tests/data/pareto_reference.json: its hypervolume and best values; pareto_reference_front.csv:
-its extremes and a seeded sample, for IGD+ and the additive epsilon).
+(tests/support/data/pareto_reference.json: its hypervolume and best values;
+pareto_reference_front.csv: its extremes and a seeded sample, for IGD+ and the additive epsilon).
 
 Issue 10's targets, held here: hypervolume >= 0.998 of the best-known (measured 0.99859 for
 seed 1; 0.99763-0.99860 over seeds 1-5, results/pareto_reference), best accuracy within 2 %,
@@ -24,7 +24,7 @@ from pipeline.paths import CONFIGS
 from pipeline.search import indicators
 from pipeline.studies import _common, pareto
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "support" / "data"
 HV_RATIO_MIN = 0.998  # the target; measured 0.99859
 ACCURACY_MARGIN = 0.02
 MASS_MARGIN = 0.001

@@ -396,7 +396,7 @@ def test_a_checkpoint_of_another_config_names_both_hashes(saved):
 def test_cli_reports_a_corrupt_checkpoint_with_exit_code_2_and_no_fresh_start(tmp_path, capsys):
     """RESUME=1 on a truncated checkpoint: one line on stderr, exit code 2, no traceback,
     no evaluation, the file left as it was for whoever wants to look at it."""
-    from test_pareto import reduced, write_config
+    from reduced_pareto import reduced, write_config
 
     out = tmp_path / "out"
     out.mkdir()
@@ -413,7 +413,7 @@ def test_cli_reports_a_corrupt_checkpoint_with_exit_code_2_and_no_fresh_start(tm
 def test_resume_with_only_an_old_pickled_checkpoint_is_an_error(tmp_path, capsys):
     """The checkpoint.pkl of an older version is never unpickled: resuming says so (exit
     code 2) instead of running its code or silently starting over."""
-    from test_pareto import reduced, write_config
+    from reduced_pareto import reduced, write_config
 
     out = tmp_path / "out"
     out.mkdir()

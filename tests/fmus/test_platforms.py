@@ -8,7 +8,7 @@ and SUNDIALS configuration) and macOS dylibs (zig cc) into every archive. Here:
   (`fmpy validate` runs on every archive in test_fmi3.py);
 * each DLL imports only Windows system DLLs (no libgcc or winpthread beside it) and exports
   exactly the fmi2* / fmi3* functions (the mingw objdump);
-* each macOS binary (read with tests/macho.py) is a dylib for the right CPUs (darwin64: one
+* each macOS binary (read with tests/support/macho.py) is a dylib for the right CPUs (darwin64: one
   universal file with x86_64 and arm64), links only libSystem, exports the fmi2* / fmi3*
   functions and the two symbols the linker defines in every dylib, needs macOS 11, and is
   code-signed on arm64. The macOS binaries are built, not run;
@@ -64,7 +64,7 @@ from fmu_files import (
 
 from pipeline.paths import FMU_DIR
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 WINDOWS_BUILT = os.environ.get("SYNERGY_WINDOWS", "1") not in ("0", "no", "false")
 MACOS_BUILT = os.environ.get("SYNERGY_MACOS", "1") not in ("0", "no", "false")
 windows_only = pytest.mark.skipif(

@@ -16,7 +16,7 @@ import pytest
 from fmpy import read_model_description
 from fmu_files import MODELS, VERSIONS, built, member
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "tools"))
 from make_reference import default_experiment, simulate_default  # noqa: E402
 
 RTOL = 1e-12

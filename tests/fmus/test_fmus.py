@@ -1,6 +1,6 @@
 """The C mechanism library and the Mechanism / ZeroDynamics FMUs against the reference
 values of docs/case_study.md sec. 7 and against the independent SciPy model
-(tests/reference_model.py).
+(tests/support/reference_model.py).
 
 Tolerances are those of docs/case_study.md sec. 7: closed-form quantities 1e-9 relative
 (1e-12 absolute at zero), integrated quantities 1e-6 relative at rtol 1e-10.
@@ -9,7 +9,7 @@ Tolerances are those of docs/case_study.md sec. 7: closed-form quantities 1e-9 r
 import numpy as np
 import pytest
 import reference_model as rm
-from conftest import probe
+from mechanism_probe import probe
 
 from pipeline.fmi.fmu import FMUError
 

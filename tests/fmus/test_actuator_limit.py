@@ -72,7 +72,7 @@ def sine_run(inst, params, n=300, h=1e-3):
 @pytest.mark.parametrize("params", [{}, {"u_max": 0.0}], ids=["default", "u_max=0"])
 def test_no_limit_is_the_plant_of_old_bit_for_bit(params):
     """The plant of old: the build with its integrator (CVODE Adams, the reference build of
-    tests/test_closed_loop_step.py)."""
+    tests/fmus/test_closed_loop_step.py)."""
     inst = FMU(reference_build("Mechanism")).instantiate()
     try:
         out = sine_run(inst, params)

@@ -11,7 +11,7 @@ import stat
 
 import numpy as np
 import pytest
-from test_pareto import reduced, write_config
+from reduced_pareto import reduced, write_config
 
 from pipeline import files
 from pipeline.studies import pareto

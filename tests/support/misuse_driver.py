@@ -1,4 +1,4 @@
-"""A raw ctypes FMI 2 / FMI 3 importer for the misuse suite (tests/test_misuse.py).
+"""A raw ctypes FMI 2 / FMI 3 importer for the misuse suite (tests/fmus/test_misuse.py).
 
     python misuse_driver.py HEADER_JSON CASES_JSONL
 
