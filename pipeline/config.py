@@ -24,10 +24,10 @@ class ConfigError(ValueError):
 
 @dataclass(frozen=True)
 class Field:
-    # "number", "integer", "string", "strings", "boolean", "vector", "bounds", "texts"
-    # (strings of the user's choosing), and tables whose keys are the user's names (FMU
-    # variables, kept in the order written): "number_table" (name = number), "bound_table"
-    # (name = [low, high]), "vector_table" (name = [numbers])
+    # "number", "integer", "string", "choice_list" (names from `choices`), "boolean", "vector",
+    # "bounds", "string_list" (strings of the user's choosing), and tables whose keys are the
+    # user's names (FMU variables, kept in the order written): "number_table" (name = number),
+    # "bound_table" (name = [low, high]), "vector_table" (name = [numbers])
     kind: str
     default: Any = REQUIRED
     min: float | None = None
@@ -45,12 +45,12 @@ class Field:
             return f"one of {list(self.choices)}" if self.choices else "a string"
         if self.kind == "boolean":
             return "true or false"
-        if self.kind == "strings":
+        if self.kind == "choice_list":
             return f"a list of names from {list(self.choices or ())}"
         if self.kind == "vector":
             n = f"{self.length} " if self.length else ""
             return f"a list of {n}numbers"
-        if self.kind == "texts":
+        if self.kind == "string_list":
             return "a non-empty list of strings"
         if self.kind == "number_table":
             return "a table of name = number"
@@ -77,14 +77,14 @@ def string(default: Any = REQUIRED, choices: tuple[str, ...] | None = None, doc:
     return Field("string", default, choices=choices, doc=doc)
 
 
-def strings(choices: tuple[str, ...], default: Any = REQUIRED, doc: str = "") -> Field:
+def choice_list(choices: tuple[str, ...], default: Any = REQUIRED, doc: str = "") -> Field:
     """A list of names, each one of `choices`."""
-    return Field("strings", default, choices=choices, doc=doc)
+    return Field("choice_list", default, choices=choices, doc=doc)
 
 
-def texts(default: Any = REQUIRED, doc: str = "") -> Field:
+def string_list(default: Any = REQUIRED, doc: str = "") -> Field:
     """A list of strings of the user's choosing (names, expressions), at least one."""
-    return Field("texts", default, doc=doc)
+    return Field("string_list", default, doc=doc)
 
 
 def boolean(default: Any = REQUIRED, doc: str = "") -> Field:
@@ -140,7 +140,7 @@ def _check(f: Field, key: str, v: Any) -> Any:
         if not isinstance(v, bool):
             raise bad()
         return v
-    if f.kind == "strings":
+    if f.kind == "choice_list":
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise bad()
         unknown = [x for x in v if x not in (f.choices or ())]
@@ -167,7 +167,7 @@ def _check(f: Field, key: str, v: Any) -> Any:
             if not lo < hi:
                 raise bad(f" (pair {i} is empty: low {lo:g} is not below high {hi:g})")
         return [[float(lo), float(hi)] for lo, hi in v]
-    if f.kind == "texts":
+    if f.kind == "string_list":
         if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
             raise bad()
         return list(v)

@@ -46,7 +46,7 @@ from pipeline.fmi.evaluate import Backend, DaskBackend, Evaluation, Evaluator  #
 from pipeline.fmi.fmu import extracted  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS, fmu_path  # noqa: E402
 from pipeline.search.nsga2 import max_generations, optimize  # noqa: E402
-from pipeline.search.problem import Problem  # noqa: E402
+from pipeline.search.problem import ProblemSpec  # noqa: E402
 from pipeline.studies import _common as c  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 
@@ -166,13 +166,13 @@ def study_config(n_gen: int, fmu: Path) -> dict[str, Any]:
     config = copy.deepcopy(pareto.load(CONFIGS / "pareto.toml"))
     config["termination"]["n_gen"] = n_gen
     config["refine"]["rounds"] = 0
-    config["problem"]["fmu"] = str(fmu)  # a path: Problem.from_config takes it as is
+    config["problem"]["fmu"] = str(fmu)  # a path: ProblemSpec.from_config takes it as is
     config["progress"] = False
     return config
 
 
-def timed_evaluator(problem: Problem, workers: int, outputs: Sequence[str]) -> TimedEvaluator:
-    """What Problem.evaluator builds, with the timing."""
+def timed_evaluator(problem: ProblemSpec, workers: int, outputs: Sequence[str]) -> TimedEvaluator:
+    """What ProblemSpec.evaluator builds, with the timing."""
     return TimedEvaluator(
         problem.fmu.path,
         problem.names,

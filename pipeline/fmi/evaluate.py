@@ -70,13 +70,6 @@ class Evaluation:
     #: whose run failed (e.g. Omega, a property of the design, not of the run)
     initial: Mapping[str, float] = field(default_factory=dict)
 
-    def __getattr__(self, name: str) -> float:
-        # e.J1 for e.values["J1"]: the outputs read as attributes
-        values = self.__dict__.get("values")
-        if values is not None and name in values:
-            return float(values[name])
-        raise AttributeError(name)
-
     def __getstate__(self) -> dict[str, Any]:
         return dict(self.__dict__)
 

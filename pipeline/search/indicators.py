@@ -68,7 +68,7 @@ def compare(
     reference_hypervolume: float | None = None,
 ) -> dict[str, float]:
     """Indicators of `front` against `reference` (raw objectives; `scale` maps them to the
-    search's space, e.g. Problem.scaled). `reference_hypervolume`: that of the whole
+    search's space, e.g. ProblemSpec.scaled). `reference_hypervolume`: that of the whole
     reference front, when `reference` is a sample of it."""
     s_front, s_ref = scale(front), scale(reference)
     hv = HV(ref_point=scale(np.asarray(hv_reference, dtype=float)))

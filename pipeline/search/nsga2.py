@@ -31,7 +31,7 @@ from tqdm import tqdm
 
 from ..fmi.evaluate import Backend, Counts, Evaluation, Evaluator
 from .archive import Archive
-from .problem import Problem
+from .problem import ProblemSpec
 
 CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (checkpoint.py); 4: refinement;
 # 5: densification
@@ -118,7 +118,7 @@ class SnapToBounds(Repair):
 
 
 def new_algorithm(
-    problem: Problem,
+    problem: ProblemSpec,
     settings: Mapping[str, Any],
     termination: Mapping[str, Any],
     sampling: np.ndarray | None = None,
@@ -154,7 +154,7 @@ class FrontTracker:
 
     def __init__(
         self,
-        problem: Problem,
+        problem: ProblemSpec,
         columns: Sequence[str],
         reference: Sequence[float],
         penalty: float,

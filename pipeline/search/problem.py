@@ -14,9 +14,9 @@ description before anything runs.
     [problem.fixed]                      # other FMU parameters for every evaluation
     delta_b = 0.02
 
-The feasibility rule is pipeline/search/rule.py's, applied where the FMU runs. `Problem.pymoo()` is
-the same problem as a pymoo `Problem` with named variables (pymoo's `vars`), for the map, GA,
-PSO, NSGA-II and the local solvers alike.
+The feasibility rule is pipeline/search/rule.py's, applied where the FMU runs.
+`ProblemSpec.pymoo()` is the same problem as a pymoo `Problem` (imported as `PymooProblem`) with
+named variables (pymoo's `vars`), for the map, GA, PSO, NSGA-II and the local solvers alike.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import numpy as np
 from pymoo.core.problem import Problem as PymooProblem
 from pymoo.core.variable import Real
 
-from ..config import ConfigError, bound_table, number, number_table, string, texts, vector
+from ..config import ConfigError, bound_table, number, number_table, string, string_list, vector
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..fmi.fmu import FMU, extracted
 from ..paths import fmu_path
@@ -41,9 +41,9 @@ SCHEMA: dict[str, Any] = {
     "fmu": string("ZeroDynamics", doc="a built FMU by name, or a path to an .fmu file"),
     "variables": bound_table(doc="design variables: FMU parameter = [low, high]"),
     "fixed": number_table({}, doc="FMU parameters held at these values"),
-    "objectives": texts(doc="outputs to minimise"),
+    "objectives": string_list(doc="outputs to minimise"),
     "log_scale": vector(default=[], doc="per objective: rank log(1 + f/s); 0: f"),
-    "constraints": texts(default=[], doc="'output <= number' or 'output >= number'"),
+    "constraints": string_list(default=[], doc="'output <= number' or 'output >= number'"),
     "constraint_scale": vector(default=[], doc="per constraint: G is divided by it"),
     "horizon": number(0.0, min=0.0, doc="stop time; 0: T_r if the FMU has it, else its default"),
     "tolerance": number(0.0, min=0.0, max=1e-3, doc="relative tolerance; 0: the FMU's default"),
@@ -67,7 +67,7 @@ class Variable:
     high: float
 
 
-class Problem:
+class ProblemSpec:
     """A problem from a validated [problem] table (see `from_config`)."""
 
     def __init__(
@@ -94,7 +94,7 @@ class Problem:
     # ------------------------------------------------------------------ construction
 
     @classmethod
-    def from_config(cls, table: Mapping[str, Any], key: str = "problem") -> Problem:
+    def from_config(cls, table: Mapping[str, Any], key: str = "problem") -> ProblemSpec:
         """Check every name against the FMU's model description; ConfigError names the key."""
         path = resolve_fmu(table["fmu"])
         if not path.is_file():

@@ -20,7 +20,7 @@ from ..report import plots_codesign
 from ..runner import StudyRun
 from ..search.archive import Archive
 from ..search.nsga2 import State
-from ..search.problem import Problem
+from ..search.problem import ProblemSpec
 
 OBJECTIVES = ("accuracy_cl", "energy_cl", "mass")
 WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")
@@ -138,7 +138,7 @@ def audit_columns(
 
 
 def fmu_values(
-    rows: np.ndarray, problem: Problem, config: Mapping[str, Any]
+    rows: np.ndarray, problem: ProblemSpec, config: Mapping[str, Any]
 ) -> dict[str, np.ndarray]:
     """The eight variables of front rows by their FMU names (10 ** x for log10 variables;
     the weights the search does not vary at their [controller] values)."""
@@ -196,7 +196,7 @@ def write(
     run: StudyRun,
     config: Mapping[str, Any],
     state: State,
-    problem: Problem,
+    problem: ProblemSpec,
     spec: RobustSpec,
     rows: np.ndarray,
     front: Mapping[str, np.ndarray],

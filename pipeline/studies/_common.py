@@ -26,7 +26,7 @@ from tqdm import tqdm
 from ..config import boolean, integer, number, string
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..search.problem import SCHEMA as PROBLEM_TABLE
-from ..search.problem import Problem
+from ..search.problem import ProblemSpec
 
 # ----------------------------------------------------------------------------- config tables
 
@@ -68,9 +68,9 @@ COMMON_SCHEMA = {
 }
 
 
-def problem_of(config: Mapping[str, Any]) -> Problem:
+def problem_of(config: Mapping[str, Any]) -> ProblemSpec:
     """The config's [problem], checked against its FMU (ConfigError names the key)."""
-    return Problem.from_config(config["problem"])
+    return ProblemSpec.from_config(config["problem"])
 
 
 # ----------------------------------------------------------------------------- objectives
@@ -87,7 +87,7 @@ class Objective:
     cost `penalty`.
     """
 
-    problem: Problem
+    problem: ProblemSpec
     cost: str
     penalty: float = 1e4
     barrier_c: float = 0.0
@@ -348,7 +348,7 @@ POLISH_NOTES = [
 
 def summary_header(
     study: str,
-    problem: Problem,
+    problem: ProblemSpec,
     ev: Evaluator,
     config: Mapping[str, Any],
     phases: Mapping[str, float],

@@ -15,7 +15,7 @@ from ..fmi.evaluate import Evaluation
 from ..report import plots_pareto
 from ..search import decision
 from ..search.nsga2 import State
-from ..search.problem import Problem
+from ..search.problem import ProblemSpec
 
 
 def _accuracy_line(v: Mapping[str, Any]) -> str:
@@ -37,7 +37,7 @@ def _criticality_line(c: Mapping[str, Any]) -> str:
 
 
 def csv_header(
-    problem: Problem,
+    problem: ProblemSpec,
     cols: Sequence[str],
     config: Mapping[str, Any],
     state: State,
@@ -74,7 +74,7 @@ def reference_designs_report(
     rows: np.ndarray,
     front: np.ndarray,
     columns: Sequence[str],
-    problem: Problem,
+    problem: ProblemSpec,
     margin_allowed: float,
 ) -> dict[str, Any]:
     """Each reference design's objectives and its dominance margin against the front: the
@@ -100,7 +100,7 @@ def reference_designs_report(
 
 def figures(
     out: Path,
-    problem: Problem,
+    problem: ProblemSpec,
     state: State,
     front: np.ndarray,
     reference: Mapping[str, Any],

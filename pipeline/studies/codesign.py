@@ -48,7 +48,7 @@ from ..config import (
     number,
     number_table,
     string,
-    texts,
+    string_list,
     vector,
 )
 from ..cosim.closed_loop import DESIGN_KEYS
@@ -62,7 +62,7 @@ from ..runner import StudyRun
 from ..search import checkpoint as checkpoints
 from ..search.archive import Archive
 from ..search.nsga2 import FrontTracker, State, optimize
-from ..search.problem import Problem, Variable
+from ..search.problem import ProblemSpec, Variable
 from ..search.rule import Constraint, Rule
 from . import _codesign_report as report
 from . import _common as c
@@ -86,7 +86,7 @@ SCHEMA: dict[str, Any] = {
     "open_loop_front": string("pareto/front.csv", doc="relative to the results folder"),
     "open_loop_config": string("configs/pareto.toml", doc="makes the front if it is missing"),
     "variables": bound_table(doc="design variables: FMU parameter = [low, high]"),
-    "log10": texts([], doc="variables searched as log10 of the value (bounds stay values)"),
+    "log10": string_list([], doc="variables searched as log10 of the value (bounds stay values)"),
     "controller": {
         "r_y": number(0.175, doc="height of the virtual constraint [m]"),
         "x_start": number(-0.0235, doc="orbit start x [m]"),
@@ -292,14 +292,14 @@ def constraint_of(config: Mapping[str, Any]) -> Constraint:
     return Constraint("worst_distance", "<=", config["scenarios"]["converged_distance"])
 
 
-def problem_of(config: Mapping[str, Any]) -> Problem:
+def problem_of(config: Mapping[str, Any]) -> ProblemSpec:
     """The search space as the searches see it (log10 coordinates for the log10 variables)."""
     plant = extracted(fmus(config)["plant"])
     variables = [
         Variable(n, math.log10(lo), math.log10(hi)) if n in config["log10"] else Variable(n, lo, hi)
         for n, (lo, hi) in config["variables"].items()
     ]
-    return Problem(
+    return ProblemSpec(
         plant, variables, {}, OBJECTIVES, config["log_scale"], (constraint_of(config),), 0.0, None
     )
 
@@ -333,7 +333,7 @@ class RunCounter(FrontTracker):
         super().record(state, results, phase)
 
 
-def columns(problem: Problem) -> tuple[str, ...]:
+def columns(problem: ProblemSpec) -> tuple[str, ...]:
     return (*problem.names, *OBJECTIVES, *(n for n in OUTPUTS if n not in OBJECTIVES))
 
 
@@ -395,7 +395,7 @@ def nominal_points(
     return np.array(pts, dtype=float).reshape(len(pts), len(config["variables"]))
 
 
-def new_state(config: Mapping[str, Any], problem: Problem, seeds: np.ndarray) -> CodesignState:
+def new_state(config: Mapping[str, Any], problem: ProblemSpec, seeds: np.ndarray) -> CodesignState:
     """NSGA-II set up, its first population the seeds and random designs."""
     from ..search.nsga2 import new_algorithm
 
@@ -448,7 +448,7 @@ def audit_phase(
 
 
 def fresh_phase(
-    config: Mapping[str, Any], backend: Backend, rows: np.ndarray, problem: Problem
+    config: Mapping[str, Any], backend: Backend, rows: np.ndarray, problem: ProblemSpec
 ) -> dict[str, Any]:
     """Front designs (a spread subset) under scenarios of another seed."""
     n = min(config["fresh"]["max_designs"], len(rows))
@@ -477,15 +477,15 @@ def fresh_phase(
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load(config_path)
-    run = StudyRun("codesign", config, resume)
+    study = StudyRun("codesign", config, resume)
     for role, path in fmus(config).items():
-        run.uses(role, extracted(path))
+        study.uses(role, extracted(path))
     problem = problem_of(config)
     spec = spec_of(config)
     ev = RobustEvaluator(spec)
     backend = make_backend_of(config)
     try:
-        with run.phase("open-loop front"):
+        with study.phase("open-loop front"):
             front = open_loop_front(config)
         sample = spread_sample(front, config["audit"]["count"])
         seeds = nominal_points(config, front, sample[: config["seeds"]["count"]])
@@ -493,25 +493,25 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         tracker = RunCounter(
             problem, columns(problem), config["hypervolume"]["reference"], 1e4, 1.0
         )
-        if resume and run.checkpoint_path.is_file():
+        if resume and study.checkpoint_path.is_file():
             state = checkpoints.load(
-                run.checkpoint_path, new_state(config, problem, seeds), ident, hints=HINTS
+                study.checkpoint_path, new_state(config, problem, seeds), ident, hints=HINTS
             )
             state.sessions += 1
-            print(f"resuming from {run.checkpoint_path} at generation {state.generation}")
+            print(f"resuming from {study.checkpoint_path} at generation {state.generation}")
         else:
             state = new_state(config, problem, seeds)
         assert isinstance(state, CodesignState)
         if not state.audit:
-            with run.phase("audit"):
-                results, state.audit = audit_phase(run, config, ev, backend, front, sample)
+            with study.phase("audit"):
+                results, state.audit = audit_phase(study, config, ev, backend, front, sample)
                 tracker.record(state, results, "audit")
-            checkpoints.save(run.checkpoint_path, state, ident)
+            checkpoints.save(study.checkpoint_path, state, ident)
 
         def save(s: State) -> None:
-            checkpoints.save(run.checkpoint_path, s, ident)
+            checkpoints.save(study.checkpoint_path, s, ident)
 
-        with run.phase("search"):
+        with study.phase("search"):
             optimize(
                 state, ev, tracker, progress=config["progress"],  # type: ignore[arg-type]
                 total_generations=config["termination"]["n_gen"], backend=backend,
@@ -519,22 +519,22 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             )  # fmt: skip
         save(state)
         rows = state.archive.rows
-        with run.phase("fresh"):
+        with study.phase("fresh"):
             fresh = fresh_phase(config, backend, rows, problem)
-        with run.phase("report"):
-            summary = report.write(run, config, state, problem, spec, rows, front, fresh)
+        with study.phase("report"):
+            summary = report.write(study, config, state, problem, spec, rows, front, fresh)
     finally:
         backend.close()
     summary["scenarios"] = report.scenarios_summary(config, spec)
     summary["closed_loop_runs"] = state.closed_loop_runs
     summary["counts"] = _counts(state.counts)
     summary["audit"] = state.audit
-    summary["wall_s"] = run.elapsed()
-    run.finish(summary)
+    summary["wall_s"] = study.elapsed()
+    study.finish(summary)
     print(
         f"front {len(rows)} designs from {state.counts.evaluations} designs, "
-        f"{state.closed_loop_runs} closed-loop runs in {run.elapsed():.0f} s; "
-        f"wrote {run.out}/summary.json"
+        f"{state.closed_loop_runs} closed-loop runs in {study.elapsed():.0f} s; "
+        f"wrote {study.out}/summary.json"
     )
     return summary
 

@@ -265,8 +265,8 @@ def table(rows: list[Row]) -> str:
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load_config(config_path, SCHEMA)
-    run = StudyRun("crosscheck", config, resume)
-    out = run.out
+    study = StudyRun("crosscheck", config, resume)
+    out = study.out
     rows = [_row(*c) for c in comparisons(config)]
     print(table(rows))
     names = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
@@ -277,8 +277,8 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         if fmu_path(n, v).is_file()
     }
     for name, fmu in fmus.items():
-        run.uses(name, fmu)
-    summary = run.finish(
+        study.uses(name, fmu)
+    summary = study.finish(
         {
             "deviation": "max over the signals of max_t |a - b| / max_t |a|",
             "rows": [{**asdict(r), "verdict": r.verdict} for r in rows],

@@ -8,7 +8,7 @@ import time
 import tomllib
 from pathlib import Path
 
-from ..config import integer, load_config, number, string, strings
+from ..config import choice_list, integer, load_config, number, string
 from ..fmi.evaluate import Evaluator
 from ..paths import CONFIGS, ROOT, fmu_path
 from ..report.plots import orbit_figure
@@ -18,7 +18,9 @@ STUDIES = ("stiffness", "geometry", "pareto", "codesign", "stabilize", "crossche
 
 SCHEMA = {
     "output": string("demo", doc="results folder (relative to results/ or absolute)"),
-    "studies": strings(STUDIES, [], doc="studies run after the orbit, each on its default config"),
+    "studies": choice_list(
+        STUDIES, [], doc="studies run after the orbit, each on its default config"
+    ),
     "design": {
         "k_b": number(min=0.0, doc="bottom spring stiffness [N m/rad]"),
         "k_t": number(min=0.0, doc="top spring stiffness [N m/rad]"),
@@ -39,15 +41,15 @@ def _shown(path: Path) -> str:
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA)
-    run = StudyRun("demo", config, resume)
+    study = StudyRun("demo", config, resume)
     design = config["design"]
     with (
-        run.phase("orbit"),
+        study.phase("orbit"),
         Evaluator(
             fmu_path("ZeroDynamics"), list(design), tolerance=config["simulation"]["tolerance"]
         ) as ev,
     ):
-        run.uses("ZeroDynamics", ev.fmu)
+        study.uses("ZeroDynamics", ev.fmu)
         result = ev(design)
         if not result.feasible:
             raise SystemExit(f"the design {design} is infeasible: {result.reason}")
@@ -55,19 +57,20 @@ def run(config_path: Path, resume: bool = False) -> None:
         fmu = ev.fmu
 
     label = ", ".join(f"{k} = {v:.6g}" for k, v in design.items())
-    with run.phase("figures"):
-        run.add_files(
+    with study.phase("figures"):
+        study.add_files(
             orbit_figure(
-                run.path("orbit"),
+                study.path("orbit"),
                 [("design", traj)],
-                f"{label}: J1 = {result.J1:.6g}, Omega = {result.Omega:.5g} 1/s²",
+                f"{label}: J1 = {result.values['J1']:.6g}, "
+                f"Omega = {result.values['Omega']:.5g} 1/s²",
             )
         )
-    run.write_csv("orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
+    study.write_csv("orbit.csv", traj, header=[f"ZeroDynamics FMU {fmu.sha256}", label])
     summary = {
         "design": design,
         "evaluation": result.as_dict(),
-        "center": {"Omega": result.Omega, "is_center": result.Omega > 0},
+        "center": {"Omega": result.values["Omega"], "is_center": result.values["Omega"] > 0},
         "orbit": {
             "x_min": float(traj["x"].min()),
             "x_max": float(traj["x"].max()),
@@ -77,10 +80,11 @@ def run(config_path: Path, resume: bool = False) -> None:
         },
         "studies": {},
     }
-    run.finish(summary)
+    study.finish(summary)
     print(
-        f"J1 = {result.J1:.10g}, J2 = {result.J2:.10g}, Omega = {result.Omega:.8g}; "
-        f"wrote {_shown(run.out)}/summary.json, orbit.png"
+        f"J1 = {result.values['J1']:.10g}, J2 = {result.values['J2']:.10g}, "
+        f"Omega = {result.values['Omega']:.8g}; "
+        f"wrote {_shown(study.out)}/summary.json, orbit.png"
     )
 
     # the main job grows with the studies: each on its own default config, in order
@@ -94,4 +98,4 @@ def run(config_path: Path, resume: bool = False) -> None:
             "wall_time_s": time.perf_counter() - t,
             "summary": _shown(study_out / "summary.json"),
         }
-        run.finish(summary)  # after each study: a stopped demo keeps what it ran
+        study.finish(summary)  # after each study: a stopped demo keeps what it ran

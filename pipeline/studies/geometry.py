@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config import ConfigError, integer, load_config, number_table, texts
+from ..config import ConfigError, integer, load_config, number_table, string_list
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..report import plots
 from ..runner import StudyRun
@@ -29,7 +29,7 @@ SCHEMA: dict[str, Any] = {
             {"delta_b": 0.02, "delta_t": 0.02},
             doc="design variables at these values give the masses the optima are compared with",
         ),
-        "outputs": texts(["m3", "m4"], doc="the mass outputs to compare"),
+        "outputs": string_list(["m3", "m4"], doc="the mass outputs to compare"),
     },
     "ga": c.ga_schema(100, 100, 11),
     "pso": c.pso_schema(100, 100, 12),
@@ -72,7 +72,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
     """
     config = load(config_path)
-    run = StudyRun("geometry", config, resume)
+    study = StudyRun("geometry", config, resume)
     problem = c.problem_of(config)
     names = problem.names
     penalty, pso_cfg = config["problem"]["penalty"], config["pso"]
@@ -80,9 +80,9 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     orbits: dict[str, dict[str, np.ndarray]] = {}
 
     with problem.evaluator(config["workers"]) as ev:
-        run.uses(problem.fmu.name, ev.fmu)
+        study.uses(problem.fmu.name, ev.fmu)
         for cost in problem.objectives:
-            with run.phase(cost):
+            with study.phase(cost):
                 true_cost = c.Objective(problem, cost, penalty)
                 barrier_cost = c.Objective(
                     problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
@@ -105,20 +105,20 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
                     ),
                 }
                 orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-                run.write_npz(f"orbit_{cost}.npz", orbits[cost])
+                study.write_npz(f"orbit_{cost}.npz", orbits[cost])
         summary: dict[str, Any] = {
-            **c.summary_header("geometry", problem, ev, config, run.phase_times, run.elapsed()),
+            **c.summary_header("geometry", problem, ev, config, study.phase_times, study.elapsed()),
             **problems,
         }
 
-    with run.phase("figures"):
+    with study.phase("figures"):
         figures = plots.orbit_figure(
-            run.path("fig5_geometry_orbits"),
+            study.path("fig5_geometry_orbits"),
             [(f"{cost} design", orbits[cost]) for cost in reversed(problem.objectives)],
             title=_title(summary, problem.objectives),
         )
-    summary["figures"] = run.add_files(figures)
-    run.finish(summary)
+    summary["figures"] = study.add_files(figures)
+    study.finish(summary)
     for cost in problem.objectives:
         o = summary[cost]["optimum"]
         p = ", ".join(f"{v:.6g}" for v in o["p"].values())
@@ -133,7 +133,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         )
     print(
         f"geometry: {summary['evaluations']} evaluations ({summary['infeasible']} infeasible), "
-        f"{summary['wall_time_s']:.1f} s -> {run.out}"
+        f"{summary['wall_time_s']:.1f} s -> {study.out}"
     )
     return summary
 

@@ -47,7 +47,7 @@ from ..config import (
     load_config,
     number,
     string,
-    texts,
+    string_list,
     vector,
     vector_table,
 )
@@ -69,7 +69,7 @@ from ..search.nsga2 import (
     progress_postfix,
 )
 from ..search.problem import SCHEMA as PROBLEM_TABLE
-from ..search.problem import Problem
+from ..search.problem import ProblemSpec
 from . import _common as c
 from ._pareto_report import csv_header, reference_designs_report
 from ._pareto_report import figures as _figures  # a name the tests can replace
@@ -86,7 +86,7 @@ SCHEMA: dict[str, Any] = {
         "rejected_violation": number(1.0, min=1e-12, doc="G of a design the FMU rejects"),
     },
     "front": {
-        "columns": texts([], doc="further outputs in front.csv (default: every output)"),
+        "columns": string_list([], doc="further outputs in front.csv (default: every output)"),
     },
     "nsga2": {
         "pop_size": integer(100, min=4),
@@ -214,7 +214,7 @@ def search_hash(config: Mapping[str, Any]) -> str:
     return config_hash({k: v for k, v in config.items() if k not in NOT_IN_SEARCH_HASH})
 
 
-def columns_of(problem: Problem, config: Mapping[str, Any]) -> tuple[str, ...]:
+def columns_of(problem: ProblemSpec, config: Mapping[str, Any]) -> tuple[str, ...]:
     extra = config["front"]["columns"] or [
         n for n in problem.fmu.outputs if n not in problem.objectives
     ]
@@ -227,7 +227,7 @@ def columns_of(problem: Problem, config: Mapping[str, Any]) -> tuple[str, ...]:
     return (*problem.names, *problem.objectives, *(n for n in extra if n not in problem.objectives))
 
 
-def front_tracker(problem: Problem, config: Mapping[str, Any]) -> FrontTracker:
+def front_tracker(problem: ProblemSpec, config: Mapping[str, Any]) -> FrontTracker:
     """The archive rows and hypervolume bookkeeping of the config's study."""
     return FrontTracker(
         problem,
@@ -241,7 +241,7 @@ def front_tracker(problem: Problem, config: Mapping[str, Any]) -> FrontTracker:
 # ----------------------------------------------------------------------------- checkpoints
 
 
-def new_state(config: Mapping[str, Any], problem: Problem | None = None) -> State:
+def new_state(config: Mapping[str, Any], problem: ProblemSpec | None = None) -> State:
     """The state of a run that has not started: NSGA-II set up from the config."""
     problem = problem or c.problem_of(config)
     return State(
@@ -251,7 +251,7 @@ def new_state(config: Mapping[str, Any], problem: Problem | None = None) -> Stat
     )
 
 
-def checkpoint_identity(config: Mapping[str, Any], problem: Problem) -> dict[str, str]:
+def checkpoint_identity(config: Mapping[str, Any], problem: ProblemSpec) -> dict[str, str]:
     """What a checkpoint must match to be resumed: the config tables that decide the
     numbers, the FMU that computed them, the layout of `State`."""
     return {
@@ -277,7 +277,9 @@ def save_checkpoint(path: Path, state: State, identity: Mapping[str, str]) -> No
     checkpoints.save(path, state, identity)
 
 
-def load_checkpoint(path: Path, config: Mapping[str, Any], problem: Problem | None = None) -> State:
+def load_checkpoint(
+    path: Path, config: Mapping[str, Any], problem: ProblemSpec | None = None
+) -> State:
     """The checkpoint at `path`, restored into a fresh state of `config`; a
     `CheckpointError` if it is unreadable, corrupt or of another config or FMU."""
     problem = problem or c.problem_of(config)
@@ -303,7 +305,7 @@ def make_dask_backend(config: Mapping[str, Any]) -> DaskBackend | None:
 
 def refine_front(
     state: State,
-    problem: Problem,
+    problem: ProblemSpec,
     ev: Evaluator,
     tracker: FrontTracker,
     config: Mapping[str, Any],
@@ -366,7 +368,7 @@ def refine_front(
 
 def densify_front(
     state: State,
-    problem: Problem,
+    problem: ProblemSpec,
     ev: Evaluator,
     tracker: FrontTracker,
     config: Mapping[str, Any],
@@ -436,9 +438,9 @@ def budgeted_inside(state: State, r: Mapping[str, Any], n_tasks: int) -> int:
 # ----------------------------------------------------------------------------- checks
 
 
-def check_front(
+def verify_and_measure_front(
     rows: np.ndarray,
-    problem: Problem,
+    problem: ProblemSpec,
     ev: Evaluator,
     config: Mapping[str, Any],
     backend: Backend,
@@ -505,12 +507,12 @@ def run(
     config = load(config_path)
     problem = c.problem_of(config)
     columns = columns_of(problem, config)
-    run = StudyRun("pareto", config, resume)
-    out, ckpt = run.out, run.checkpoint_path
+    study = StudyRun("pareto", config, resume)
+    out, ckpt = study.out, study.checkpoint_path
     tracker = front_tracker(problem, config)
     identity = checkpoint_identity(config, problem)
     state: State | None = None
-    if run.resume:
+    if study.resume:
         if ckpt.is_file():
             state = load_checkpoint(ckpt, config, problem)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
@@ -539,9 +541,9 @@ def run(
     try:
         with (
             problem.evaluator(config["workers"], outputs=columns[len(problem.names) :]) as ev,
-            run.phase("evaluations"),
+            study.phase("evaluations"),
         ):
-            run.uses(problem.fmu.name, ev.fmu)
+            study.uses(problem.fmu.name, ev.fmu)
             state = optimize(
                 state,
                 ev,
@@ -556,12 +558,12 @@ def run(
             )
             if config["checkpoint"]["every"]:
                 save_checkpoint(ckpt, state, identity)  # the finished state: --resume reports
-                run.add_files([ckpt])
+                study.add_files([ckpt])
             for phase in (refine_front, densify_front):
                 phase(state, problem, ev, tracker, config, backend or ev.backend(), save)
             refs = {n: ev(d) for n, d in config["reference_designs"]["designs"].items()}
             order = state.archive.order()
-            rows, checks, check_summary = check_front(
+            rows, checks, check_summary = verify_and_measure_front(
                 state.archive.rows[order], problem, ev, config, backend or ev.backend()
             )
     finally:
@@ -573,8 +575,8 @@ def run(
         where = f"fork pool ({config['workers']} workers)" if config["workers"] != 1 else "serial"
 
     subset = np.flatnonzero(np.isin(order[checks["kept"]], population_front(state)))
-    prov = run.provenance()
-    run.write_csv(
+    prov = study.provenance()
+    study.write_csv(
         "front.csv",
         {**dict(zip(columns, rows.T, strict=True)), **checks["columns"]},
         csv_header(problem, columns, config, state, prov, len(rows), check_summary),
@@ -595,8 +597,8 @@ def run(
     )
     picks["log_scale"] = list(problem.log_scale)
     picks["reference_designs"] = reference
-    run.write_json("picks.json", picks)
-    with run.phase("figures"):
+    study.write_json("picks.json", picks)
+    with study.phase("figures"):
         page = write_front_page(
             out / "front.csv",
             out / "picks.json",
@@ -604,11 +606,11 @@ def run(
             objectives=problem.objectives,
             design_variables=problem.names,
         )
-        run.add_files([page])
+        study.add_files([page])
         if len(rows) < 2:
             print("fewer than two feasible designs on the front: no figures", file=sys.stderr)
         else:
-            run.add_files(_figures(out, problem, state, front, reference, picks, config))
+            study.add_files(_figures(out, problem, state, front, reference, picks, config))
 
     session_evals = state.counts.evaluations - evals_before
     session_time = state.optimization_time_s - time_before
@@ -654,7 +656,7 @@ def run(
         },
         "evaluated_on": where,
     }
-    run.finish(summary)
+    study.finish(summary)
     margins = "; ".join(
         f"{n} design: closest margin {r['closest_margin']:+.3e}" for n, r in reference.items()
     )

@@ -192,8 +192,8 @@ def _series_csv(path: Path, r: ClosedLoopResult, header: list[str]) -> None:
 
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA, _check)
-    run = StudyRun("stabilize", config, resume)
-    out = run.out
+    study = StudyRun("stabilize", config, resume)
+    out = study.out
     sim, rob, ctrl = config["simulation"], config["robustness"], config["controller"]
     loop = ClosedLoop(fmu_file(config, "plant"), fmu_file(config, "controller"))
     fmus = {
@@ -202,7 +202,7 @@ def run(config_path: Path, resume: bool = False) -> None:
         "ZeroDynamics": FMU(fmu_path("ZeroDynamics")),
     }
     for role, fmu in fmus.items():
-        run.uses(role, fmu)
+        study.uses(role, fmu)
     summary: dict[str, Any] = {
         "fmus": {role: str(fmus[role].path) for role in FMU_KEYS},
         "designs": {},
@@ -349,6 +349,6 @@ def run(config_path: Path, resume: bool = False) -> None:
             f"{s['robustness']['worst_max_d_last_period']:.3g}"
         )
     loop.close()
-    run.add_files(files)
-    run.finish(summary)
+    study.add_files(files)
+    study.finish(summary)
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}/summary.json")

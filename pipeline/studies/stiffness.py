@@ -25,7 +25,7 @@ from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..fmi.evaluate import Evaluation, Evaluator, as_arrays
 from ..report import plots
 from ..runner import StudyRun
-from ..search.problem import Problem
+from ..search.problem import ProblemSpec
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -73,7 +73,7 @@ def load(path: str | Path) -> dict[str, Any]:
     return load_config(path, SCHEMA, check)
 
 
-def cost_map(ev: Evaluator, problem: Problem, config: dict[str, Any]) -> dict[str, np.ndarray]:
+def cost_map(ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
     (b0, b1), (t0, t1) = problem.bounds
     kb = np.linspace(b0, b1, config["map"]["n_kb"])
     kt = np.linspace(t0, t1, config["map"]["n_kt"])
@@ -189,7 +189,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
     """
     config = load(config_path)
-    run = StudyRun("stiffness", config, resume)
+    study = StudyRun("stiffness", config, resume)
     problem = c.problem_of(config)
     names, cost = problem.names, problem.objectives[0]
     box = problem.bounds.tolist()
@@ -198,10 +198,10 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     barrier_cost = c.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
 
     with problem.evaluator(config["workers"]) as ev:
-        run.uses(problem.fmu.name, ev.fmu)
-        with run.phase("map"):  # 1. cost map and its local minima
+        study.uses(problem.fmu.name, ev.fmu)
+        with study.phase("map"):  # 1. cost map and its local minima
             cmap = cost_map(ev, problem, config)
-            run.write_npz("map.npz", cmap)
+            study.write_npz("map.npz", cmap)
             kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
             minima = c.grid_local_minima(jmap, cmap["feasible"])
             flat = np.argmin(np.where(cmap["feasible"], jmap, np.inf))
@@ -209,7 +209,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
             map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
 
-        with run.phase("global"):  # 2. global searches, each polished on the true cost J1
+        with study.phase("global"):  # 2. global searches, each polished on the true cost J1
             ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
             c.polish(ga, ev, true_cost, config["polish"])
             pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
@@ -217,7 +217,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
 
-        with run.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
+        with study.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
             local = trust_constr(ev, true_cost, config)
             steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
             local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
@@ -231,13 +231,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             dist = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
             local["distance_to_global"] = dist
 
-        with run.phase("orbit"):  # 4. the optimal orbit
+        with study.phase("orbit"):  # 4. the optimal orbit
             traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-            run.write_npz("orbit.npz", traj)
-        wall = run.elapsed()
+            study.write_npz("orbit.npz", traj)
+        wall = study.elapsed()
 
         summary: dict[str, Any] = {
-            **c.summary_header("stiffness", problem, ev, config, run.phase_times, wall),
+            **c.summary_header("stiffness", problem, ev, config, study.phase_times, wall),
             "optimum": c.evaluation_summary(optimum, names) | {"found_by": best.algorithm},
             "ga": ga.as_dict(),
             "pso": pso_run.as_dict(),
@@ -260,9 +260,9 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             "orbit": {"file": "orbit.npz", "p": list(optimum.design)},
         }
 
-    with run.phase("figures"):  # not part of the timed computation above
+    with study.phase("figures"):  # not part of the timed computation above
         figures = plots.cost_map_figure(
-            run.path("fig3_cost_map"),
+            study.path("fig3_cost_map"),
             kb,
             kt,
             np.where(cmap["feasible"], jmap, np.nan),
@@ -272,13 +272,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
         )
         figures += plots.orbit_figure(
-            run.path("fig4_orbit"),
+            study.path("fig4_orbit"),
             [("J1 optimum", traj)],
             title=_orbit_title(optimum, names, cost),
         )
-    summary["figures"] = run.add_files(figures)
-    run.finish(summary)
-    _report(summary, run.out)
+    summary["figures"] = study.add_files(figures)
+    study.finish(summary)
+    _report(summary, study.out)
     return summary
 
 

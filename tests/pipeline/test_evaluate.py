@@ -41,20 +41,26 @@ def test_costs_match_reference_model_and_spec(ev4, spec):
         ref = rm.simulate_zero_dynamics(rm.Design(*p))
         assert e.feasible, (p, e.reason)
         for name in ("J1", "J2", "accuracy", "energy"):
-            assert getattr(e, name) == pytest.approx(ref[name], rel=REL), (p, name)
-        assert e.J1 == pytest.approx(row["J1"], rel=REL), p
+            assert e.values[name] == pytest.approx(ref[name], rel=REL), (p, name)
+        assert e.values["J1"] == pytest.approx(row["J1"], rel=REL), p
         if "J2" in row:
-            assert e.J2 == pytest.approx(row["J2"], rel=REL), p
-        assert e.mass == pytest.approx(rm.mass(rm.Design(*p)), rel=1e-12)
-        assert e.m3 == pytest.approx(rm.m3(rm.Design(*p)), rel=1e-12)
-        assert e.m4 == pytest.approx(rm.m4(rm.Design(*p)), rel=1e-12)
-        assert e.Omega == pytest.approx(rm.omega(rm.Design(*p)), rel=1e-9)
+            assert e.values["J2"] == pytest.approx(row["J2"], rel=REL), p
+        assert e.values["mass"] == pytest.approx(rm.mass(rm.Design(*p)), rel=1e-12)
+        assert e.values["m3"] == pytest.approx(rm.m3(rm.Design(*p)), rel=1e-12)
+        assert e.values["m4"] == pytest.approx(rm.m4(rm.Design(*p)), rel=1e-12)
+        assert e.values["Omega"] == pytest.approx(rm.omega(rm.Design(*p)), rel=1e-9)
 
 
 def test_omega_matches_spec(ev4, spec):
-    assert ev4((0.1283, 0.0, 0.02, 0.02)).Omega == pytest.approx(spec["Omega"]["p_ref"], rel=1e-9)
-    assert ev4((0.8, 0.8, 0.02, 0.02)).Omega == pytest.approx(spec["Omega"]["p_0p8_0p8"], rel=1e-9)
-    assert ev4((1.0, 0.0, 0.02, 0.02)).Omega == pytest.approx(spec["Omega"]["unit_kb"], rel=1e-9)
+    assert ev4((0.1283, 0.0, 0.02, 0.02)).values["Omega"] == pytest.approx(
+        spec["Omega"]["p_ref"], rel=1e-9
+    )
+    assert ev4((0.8, 0.8, 0.02, 0.02)).values["Omega"] == pytest.approx(
+        spec["Omega"]["p_0p8_0p8"], rel=1e-9
+    )
+    assert ev4((1.0, 0.0, 0.02, 0.02)).values["Omega"] == pytest.approx(
+        spec["Omega"]["unit_kb"], rel=1e-9
+    )
 
 
 def test_two_parameter_evaluator_fixes_the_depths(spec):
@@ -65,7 +71,7 @@ def test_two_parameter_evaluator_fixes_the_depths(spec):
         row = spec["optima"]["opt2"]
         e = ev({"k_b": row["p"][0], "k_t": row["p"][1]})
         assert e.design == tuple(row["p"])
-        assert e.J1 == pytest.approx(row["J1"], rel=REL)
+        assert e.values["J1"] == pytest.approx(row["J1"], rel=REL)
         with pytest.raises(ValueError, match="design keys"):
             ev({"k_b": 0.1})
         with pytest.raises(ValueError, match="2 values"):
@@ -85,8 +91,8 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert not light.feasible
     assert "dyad A-C-D near its dead point" in light.reason and "|sin q2| = " in light.reason
     assert light.kind == words("deadPoint")
-    assert math.isnan(light.J1) and math.isnan(light.J2)
-    assert not light.ran and math.isnan(light.Omega)
+    assert math.isnan(light.values["J1"]) and math.isnan(light.values["J2"])
+    assert not light.ran and math.isnan(light.values["Omega"])
     assert light.initial["Omega"] < 0.0  # known from initialisation though the orbit failed
     # what the independent model says about the same design
     with pytest.raises(rm.InfeasibleDesign):
@@ -94,10 +100,11 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
 
     rest = ev4((0.0, 0.0, 0.02, 0.02))  # no springs: Omega = 0, the mechanism does not move
     assert not rest.feasible
-    assert rest.ran and rest.Omega == 0.0
+    assert rest.ran and rest.values["Omega"] == 0.0
     assert rest.reason == "constraint Omega >= 1e-09 violated: Omega = 0"
     assert rest.value("J1", penalty=1e4) == 1e4
-    assert math.isfinite(rest.J1)  # the FMU ran: the number is kept, the design is still out
+    # the FMU ran: the number is kept, the design is still out
+    assert math.isfinite(rest.values["J1"])
 
     ok = ev4((0.1283, 0.0, 0.02, 0.02))
     assert ok.feasible and ok.reason == ""

@@ -128,7 +128,7 @@ def test_rows_reproduce_through_the_fmu(local_run):
         results = ev.evaluate_many(front[NAMES].to_numpy(), workers=1)
     assert all(r.feasible for r in results)
     for name in [*OBJ, "J1", "J2", "m3", "m4", "Omega"]:
-        again = np.array([getattr(r, name) for r in results])
+        again = np.array([r.values[name] for r in results])
         stored = front[name].to_numpy()
         np.testing.assert_allclose(again, stored, rtol=1e-9, atol=0, err_msg=name)
     np.testing.assert_allclose(front["mass"], M12 + front["m3"] + front["m4"], rtol=1e-12)
@@ -364,8 +364,8 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
     assert [r.design for r in dask_results] == [r.design for r in serial]
     assert [r.reason for r in dask_results] == [r.reason for r in serial]
     for name in ["J1", "accuracy", "energy", "mass", "Omega"]:
-        a = np.array([getattr(r, name) for r in dask_results])
-        b = np.array([getattr(r, name) for r in serial])
+        a = np.array([r.values[name] for r in dask_results])
+        b = np.array([r.values[name] for r in serial])
         np.testing.assert_array_equal(a, b, err_msg=name)  # NaN where infeasible, in both
 
 
@@ -532,7 +532,7 @@ def test_criticality_column_against_an_independent_computation(local_run):
                     v = u.copy()
                     v[k] += du
                     e = ev(box[:, 0] + v * np.ptp(box, axis=1))
-                    return (scaled(np.array([getattr(e, o) for o in OBJ])) - lo_f) / span_f
+                    return (scaled(np.array([e.values[o] for o in OBJ])) - lo_f) / span_f
 
                 if u[k] - h < 0:
                     grad[:, k] = (4 * at(h) - at(2 * h) - 3 * s0) / (2 * h)

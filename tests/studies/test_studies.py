@@ -177,7 +177,7 @@ def test_study1_map_and_its_local_minima(study1, spec):
     with Evaluator(fmu_path("ZeroDynamics"), ("k_b", "k_t")) as ev:
         for a, b in ((10, 30), (32, 32)):
             e = ev((m["k_b"][a], m["k_t"][b]))
-            assert m["J1"][a, b] == e.J1
+            assert m["J1"][a, b] == e.values["J1"]
     assert m["J1"][32, 32] == pytest.approx(
         next(r["J1"] for r in spec["J1"] if r["p"][:2] == [0.8, 0.8]), rel=1e-6
     )
