@@ -16,7 +16,7 @@ from pathlib import Path
 
 from . import studies
 from .config import ConfigError
-from .fmi.evaluate import WorkerLostError
+from .fmi.backends import WorkerLostError
 from .paths import CONFIGS
 from .search.checkpoint import CheckpointError
 

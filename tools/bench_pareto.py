@@ -42,7 +42,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from pipeline.files import provenance, write_json_atomic  # noqa: E402
-from pipeline.fmi.evaluate import Backend, DaskBackend, Evaluation, Evaluator  # noqa: E402
+from pipeline.fmi.backends import Backend, DaskBackend  # noqa: E402
+from pipeline.fmi.evaluate import Evaluation, Evaluator  # noqa: E402
 from pipeline.fmi.fmu import extracted  # noqa: E402
 from pipeline.paths import CONFIGS, RESULTS, fmu_path  # noqa: E402
 from pipeline.search.nsga2 import max_generations, optimize  # noqa: E402

@@ -1,3 +1,3 @@
 """FMI access: one FMU extracted once and instantiated once per process (`fmu`), the FMUs'
-failure categories in words (`failures`), and the evaluation of designs on an FMU, serial, in
-a process pool or on Dask (`evaluate`)."""
+failure categories in words (`failures`), the evaluation of designs on an FMU (`evaluate`)
+and where a batch of them runs: this process, a process pool or Dask (`backends`)."""

@@ -28,7 +28,8 @@ from scipy.optimize import nnls
 from threadpoolctl import threadpool_limits
 
 from ..fmi import evaluate
-from ..fmi.evaluate import Backend, EvaluatorSpec
+from ..fmi.backends import Backend
+from ..fmi.evaluate import EvaluatorSpec
 
 
 def probes(u: np.ndarray, h: float, scheme: str = "central") -> tuple[np.ndarray, np.ndarray]:

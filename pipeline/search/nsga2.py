@@ -29,7 +29,8 @@ from pymoo.termination.max_eval import MaximumFunctionCallTermination
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from tqdm import tqdm
 
-from ..fmi.evaluate import Backend, Counts, Evaluation, Evaluator
+from ..fmi.backends import Backend
+from ..fmi.evaluate import Counts, Evaluation, Evaluator
 from .archive import Archive
 from .problem import ProblemSpec
 

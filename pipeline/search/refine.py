@@ -29,7 +29,8 @@ import numpy as np
 from scipy.optimize import minimize
 from threadpoolctl import threadpool_limits
 
-from ..fmi.evaluate import Backend, Evaluation, EvaluatorSpec, evaluate_one
+from ..fmi.backends import Backend
+from ..fmi.evaluate import Evaluation, EvaluatorSpec, evaluate_one
 
 REJECTED = 4.0  # normalized objective a design the FMU cannot run is given (the front: [0, 1])
 # the solves towards a corner of the front (one objective) get this many times the budget:

@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..fmi import evaluate
-from ..fmi.evaluate import Backend, Evaluation, EvaluatorSpec
+from ..fmi.backends import Backend
+from ..fmi.evaluate import Evaluation, EvaluatorSpec
 
 FLOOR = 1e-6
 

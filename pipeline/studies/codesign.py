@@ -55,7 +55,8 @@ from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import OUTPUTS, RobustSpec, evaluate_batch, evaluate_design
 from ..cosim.scenarios import PERTURBED, draw
 from ..files import config_hash
-from ..fmi.evaluate import Backend, Counts, Evaluation, batch_size, chunks, make_backend
+from ..fmi.backends import Backend, make_backend
+from ..fmi.evaluate import Counts, Evaluation, batch_size, chunks
 from ..fmi.fmu import FMU, extracted
 from ..paths import RESULTS, ROOT, fmu_path
 from ..runner import StudyRun

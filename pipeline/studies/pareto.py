@@ -52,7 +52,8 @@ from ..config import (
     vector_table,
 )
 from ..files import config_hash
-from ..fmi.evaluate import Backend, DaskBackend, Evaluator, evaluate_on
+from ..fmi.backends import Backend, DaskBackend
+from ..fmi.evaluate import Evaluator, evaluate_on
 from ..report.front_page import write_front_page
 from ..runner import StudyRun
 from ..search import checkpoint as checkpoints

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 import reference_model as rm
 
-from pipeline.fmi.evaluate import Evaluation, Evaluator, PoolBackend, SerialBackend, as_arrays
+from pipeline.fmi.backends import PoolBackend, SerialBackend
+from pipeline.fmi.evaluate import Evaluation, Evaluator, as_arrays
 from pipeline.fmi.failures import words
 from pipeline.paths import fmu_path
 from pipeline.search.rule import Constraint, Rule

@@ -27,14 +27,8 @@ from reduced_pareto import GENS, NSGA_EVALS, POP, read_front, reduced, write_con
 
 from pipeline import cli
 from pipeline.fmi import evaluate as evaluate_module
-from pipeline.fmi.evaluate import (
-    Evaluator,
-    PoolBackend,
-    WorkerLostError,
-    as_arrays,
-    chunks,
-    evaluate_batch,
-)
+from pipeline.fmi.backends import PoolBackend, WorkerLostError
+from pipeline.fmi.evaluate import Evaluator, as_arrays, chunks, evaluate_batch
 from pipeline.paths import fmu_path
 from pipeline.studies import pareto
 
@@ -214,7 +208,7 @@ def test_pool_workers_exit_when_their_parent_is_killed(tmp_path):
     workers waiting on the task queue forever: they exit within a second or so."""
     code = (
         "import os, signal\n"
-        "from pipeline.fmi.evaluate import PoolBackend\n"
+        "from pipeline.fmi.backends import PoolBackend\n"
         "pool = PoolBackend(2)\n"
         "assert pool.map_batches(sum, [[1], [2]]) == [1, 2]\n"
         "print(*pool.pids(), flush=True)\n"
@@ -377,7 +371,7 @@ def test_dask_lost_scheduler_stops_with_a_clear_error(tmp_path):
     import dask
     from distributed import LocalCluster
 
-    from pipeline.fmi.evaluate import DaskBackend
+    from pipeline.fmi.backends import DaskBackend
 
     rng = np.random.default_rng(5)
     designs = [tuple(d) for d in rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], (3000, 4))]

@@ -10,7 +10,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.fmi.evaluate import SerialBackend, evaluate_batch
+from pipeline.fmi.backends import SerialBackend
+from pipeline.fmi.evaluate import evaluate_batch
 from pipeline.paths import CONFIGS
 from pipeline.search import refine, verify
 from pipeline.search.nsga2 import SnapToBounds

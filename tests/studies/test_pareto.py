@@ -342,7 +342,7 @@ def test_dask_backend_on_a_scheduler_address(tmp_path, monkeypatch):
     import dask
     from distributed import LocalCluster
 
-    from pipeline.fmi.evaluate import DaskBackend
+    from pipeline.fmi.backends import DaskBackend
 
     rng = np.random.default_rng(3)
     designs = rng.uniform([0, 0, 0.01, 0.01], [1, 1, 0.03, 0.03], size=(60, 4))
