@@ -19,6 +19,7 @@ from ..config import ConfigError, integer, load_config, number_table, string_lis
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..report import plots
 from ..runner import StudyRun
+from ..search import single_objective as so
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -83,15 +84,15 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         study.uses(problem.fmu.name, ev.fmu)
         for cost in problem.objectives:
             with study.phase(cost):
-                true_cost = c.Objective(problem, cost, penalty)
-                barrier_cost = c.Objective(
+                true_cost = so.Objective(problem, cost, penalty)
+                barrier_cost = so.Objective(
                     problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
                 )
                 progress = config["progress"]
-                ga = c.run_search("GA", ev, true_cost, config["ga"], progress, f"GA {cost}")
-                c.polish(ga, ev, true_cost, config["polish"])
-                pso = c.run_search("PSO", ev, barrier_cost, pso_cfg, progress, f"PSO {cost}")
-                c.polish(pso, ev, true_cost, config["polish"])
+                ga = so.run_search("GA", ev, true_cost, config["ga"], progress, f"GA {cost}")
+                so.polish(ga, ev, true_cost, config["polish"])
+                pso = so.run_search("PSO", ev, barrier_cost, pso_cfg, progress, f"PSO {cost}")
+                so.polish(pso, ev, true_cost, config["polish"])
                 best = min((ga, pso), key=lambda r: r.polished_f)
                 optimum = ev(best.polished_x)
                 report = design_report(ev, optimum, names, config["masses"])

@@ -25,6 +25,7 @@ from ..config import ConfigError, bounds, integer, load_config, number, vector
 from ..fmi.evaluate import Evaluation, Evaluator, as_arrays
 from ..report import plots
 from ..runner import StudyRun
+from ..search import single_objective as so
 from ..search.problem import ProblemSpec
 from . import _common as c
 
@@ -101,7 +102,7 @@ def cost_map(ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]) -> dic
     return out
 
 
-def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) -> dict[str, Any]:
+def trust_constr(ev: Evaluator, objective: so.Objective, config: dict[str, Any]) -> dict[str, Any]:
     """SciPy's interior-point trust-constr with the problem's constraints as nonlinear ones."""
     cache: dict[tuple[float, ...], Evaluation] = {}
     box = objective.problem.bounds
@@ -194,8 +195,8 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     names, cost = problem.names, problem.objectives[0]
     box = problem.bounds.tolist()
     penalty, pso = config["problem"]["penalty"], config["pso"]
-    true_cost = c.Objective(problem, cost, penalty)
-    barrier_cost = c.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
+    true_cost = so.Objective(problem, cost, penalty)
+    barrier_cost = so.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
 
     with problem.evaluator(config["workers"]) as ev:
         study.uses(problem.fmu.name, ev.fmu)
@@ -210,10 +211,10 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
 
         with study.phase("global"):  # 2. global searches, each polished on the true cost J1
-            ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
-            c.polish(ga, ev, true_cost, config["polish"])
-            pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
-            c.polish(pso_run, ev, true_cost, config["polish"])
+            ga = so.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
+            so.polish(ga, ev, true_cost, config["polish"])
+            pso_run = so.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
+            so.polish(pso_run, ev, true_cost, config["polish"])
         best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
 

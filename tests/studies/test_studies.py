@@ -20,6 +20,7 @@ from pipeline.config import ConfigError
 from pipeline.fmi.evaluate import Evaluator
 from pipeline.fmi.fmu import FMU
 from pipeline.paths import CONFIGS, fmu_path
+from pipeline.search import single_objective
 from pipeline.studies import _common, geometry, stiffness
 
 P_TOL = 1e-3  # per coordinate
@@ -236,12 +237,12 @@ def test_study1_orbit_matches_spec_trajectory(study1, spec):
 def test_same_seed_same_optimum():
     problem = _common.problem_of(stiffness.load(CONFIGS / "stiffness.toml"))
     with problem.evaluator() as ev:
-        obj = _common.Objective(problem, "J1")
+        obj = single_objective.Objective(problem, "J1")
         settings = {"pop_size": 12, "n_gen": 6, "seed": 5}
-        a = _common.run_search("GA", ev, obj, settings, False, "GA")
-        b = _common.run_search("GA", ev, obj, settings, False, "GA")
+        a = single_objective.run_search("GA", ev, obj, settings, False, "GA")
+        b = single_objective.run_search("GA", ev, obj, settings, False, "GA")
         ev.workers = 2  # the same in parallel
-        c = _common.run_search("GA", ev, obj, settings, False, "GA")
+        c = single_objective.run_search("GA", ev, obj, settings, False, "GA")
     assert a.x == b.x == c.x and a.f == b.f == c.f
     assert a.best_per_generation == c.best_per_generation
 
