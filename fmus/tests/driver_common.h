@@ -41,6 +41,16 @@ static inline void dyn_close(DynLib lib) { dlclose(lib); }
 static inline void dyn_report(const char *path) { fprintf(stderr, "dlopen(%s): %s\n", path, dlerror()); }
 #endif
 
+/* the binary of the unzipped FMU at `dir`, <dir>/binaries/<platform>/<model><DYN_SUFFIX>,
+ * loaded; NULL (and the loader's reason on stderr) if it cannot be */
+static inline DynLib dyn_open_fmu(const char *dir, const char *platform, const char *model) {
+    char path[4096];
+    snprintf(path, sizeof path, "%s/binaries/%s/%s%s", dir, platform, model, DYN_SUFFIX);
+    DynLib lib = dyn_open(path);
+    if (!lib) dyn_report(path);
+    return lib;
+}
+
 /* the value reference of a variable, from the model description (FMI 2 or 3, one variable
  * per line as fmus/core/describe.c writes it); exits if there is none */
 static inline unsigned vref(const char *dir, const char *name) {

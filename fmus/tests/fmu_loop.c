@@ -15,14 +15,9 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: fmu_loop UNZIPPED_FMU_DIR N\n");
         return 2;
     }
-    char so[4096];
-    snprintf(so, sizeof so, "%s/binaries/linux64/ZeroDynamics.so", argv[1]);
     long n = strtol(argv[2], NULL, 10);
-    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 1;
-    }
+    DynLib lib = dyn_open_fmu(argv[1], FMI2_PLATFORM, "ZeroDynamics");
+    if (!lib) return 1;
     LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
     LOAD(ExitInitializationMode); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(DoStep);
     LOAD(SetDebugLogging);
@@ -82,7 +77,7 @@ int main(int argc, char **argv) {
     int status = DoStep(c, 0.0, 0.4579, fmi2True);
     GetReal(c, &vr_j1, 1, &j1);
     FreeInstance(c);
-    dlclose(lib);
+    dyn_close(lib);
     double dt = (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
     printf("%.9g %.17g %d\n", n > 0 ? dt / (double)n : 0.0, j1, status);
     return status == fmi2OK && errors == 7 ? 0 : 1;

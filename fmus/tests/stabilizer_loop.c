@@ -12,14 +12,9 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: stabilizer_loop UNZIPPED_FMU_DIR N\n");
         return 2;
     }
-    char so[4096];
-    snprintf(so, sizeof so, "%s/binaries/linux64/OrbitalStabilizer.so", argv[1]);
     long n = strtol(argv[2], NULL, 10);
-    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 1;
-    }
+    DynLib lib = dyn_open_fmu(argv[1], FMI2_PLATFORM, "OrbitalStabilizer");
+    if (!lib) return 1;
     LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
     LOAD(ExitInitializationMode); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(DoStep);
     if (!Instantiate || !FreeInstance || !DoStep) return 1;
@@ -89,7 +84,7 @@ int main(int argc, char **argv) {
     if (GetReal(c, &vr_u, 1, &u) != fmi2OK) status = 1;
     GetReal(c, &vr_tq, 1, &tq);
     FreeInstance(c);
-    dlclose(lib);
+    dyn_close(lib);
     printf("%.17g %.17g %d\n", u, tq, errors);
     return status == fmi2OK && errors == 5 ? 0 : 1;
 }

@@ -37,16 +37,11 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: zd_designs UNZIPPED_FMU_DIR REPEATS [TOLERANCE] < designs\n");
         return 2;
     }
-    char so[4096];
-    snprintf(so, sizeof so, "%s/binaries/linux64/ZeroDynamics.so", argv[1]);
     int repeats = atoi(argv[2]);
     if (repeats < 1 || repeats > 1000) repeats = 1;
     double tol = argc > 3 ? strtod(argv[3], NULL) : 0.0;
-    void *lib = dlopen(so, RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "%s\n", dlerror());
-        return 1;
-    }
+    DynLib lib = dyn_open_fmu(argv[1], FMI2_PLATFORM, "ZeroDynamics");
+    if (!lib) return 1;
     LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
     LOAD(ExitInitializationMode); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(DoStep);
     if (!Instantiate || !FreeInstance || !DoStep) {
@@ -91,6 +86,6 @@ int main(int argc, char **argv) {
                out[1], out[2], out[3], out[4], out[5]);
     }
     FreeInstance(c);
-    dlclose(lib);
+    dyn_close(lib);
     return 0;
 }
