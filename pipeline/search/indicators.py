@@ -55,7 +55,8 @@ def additive_epsilon(front: np.ndarray, reference: np.ndarray) -> float:
 
 def igd_plus(front: np.ndarray, reference: np.ndarray) -> float:
     """IGD+: the mean over reference points of the distance to the front counted only where
-    the front is worse (pymoo's IGDPlus, in blocks; equal to it, tests/test_indicators.py)."""
+    the front is worse (pymoo's IGDPlus, in blocks; equal to it,
+    tests/pipeline/test_indicators.py)."""
     return float(np.mean(_per_reference(front, reference, "igd+")))
 
 
@@ -67,7 +68,7 @@ def compare(
     reference_hypervolume: float | None = None,
 ) -> dict[str, float]:
     """Indicators of `front` against `reference` (raw objectives; `scale` maps them to the
-    search's space, e.g. Problem.scaled). `reference_hypervolume`: that of the whole
+    search's space, e.g. ProblemSpec.scaled). `reference_hypervolume`: that of the whole
     reference front, when `reference` is a sample of it."""
     s_front, s_ref = scale(front), scale(reference)
     hv = HV(ref_point=scale(np.asarray(hv_reference, dtype=float)))

@@ -29,11 +29,12 @@ from pymoo.termination.max_eval import MaximumFunctionCallTermination
 from pymoo.termination.max_gen import MaximumGenerationTermination
 from tqdm import tqdm
 
-from ..evaluate import Backend, Counts, Evaluation, Evaluator
-from ..problem import Problem
+from ..fmi.backends import Backend
+from ..fmi.evaluate import Counts, Evaluation, Evaluator
 from .archive import Archive
+from .problem import ProblemSpec
 
-CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (pipeline/checkpoint.py); 4: refinement;
+CHECKPOINT_VERSION = 5  # of `State`; 3: stored as data (checkpoint.py); 4: refinement;
 # 5: densification
 
 
@@ -50,7 +51,7 @@ class History:
 
 @dataclass
 class State:
-    """Everything a resumed run needs. pipeline/checkpoint.py stores each field by its type:
+    """Everything a resumed run needs. pipeline/search/checkpoint.py stores each field by its type:
     a new field must be plain data (numbers, strings, lists of them, arrays, JSON-like
     dicts, dataclasses of those)."""
 
@@ -118,7 +119,7 @@ class SnapToBounds(Repair):
 
 
 def new_algorithm(
-    problem: Problem,
+    problem: ProblemSpec,
     settings: Mapping[str, Any],
     termination: Mapping[str, Any],
     sampling: np.ndarray | None = None,
@@ -154,7 +155,7 @@ class FrontTracker:
 
     def __init__(
         self,
-        problem: Problem,
+        problem: ProblemSpec,
         columns: Sequence[str],
         reference: Sequence[float],
         penalty: float,

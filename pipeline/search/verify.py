@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import evaluate
-from ..evaluate import Backend, Evaluation, EvaluatorSpec
+from ..fmi import evaluate
+from ..fmi.backends import Backend
+from ..fmi.evaluate import Evaluation, EvaluatorSpec
 
 FLOOR = 1e-6
 

@@ -32,8 +32,8 @@ from ..cosim import ecos as ecos_engine
 from ..cosim.closed_loop import PLANT_START, closed_loop_system
 from ..cosim.ecos import max_relative_deviation
 from ..cosim.system import Master, System, component
-from ..fmu import FMU
-from ..modelica import FMU_COMPARISONS, FmuComparison
+from ..crosstools.modelica import FMU_COMPARISONS, FmuComparison
+from ..fmi.fmu import FMU
 from ..paths import ROOT, fmu_path
 from ..runner import StudyRun
 
@@ -207,7 +207,7 @@ def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None,
 
     def modelica(comparison: FmuComparison) -> Comparison:
         def compare() -> tuple[float, str]:
-            from ..modelica import compare_with_fmu
+            from ..crosstools.modelica import compare_with_fmu
 
             if comparison.fmu == "Mechanism":  # the examples' plant at the config's start
                 params, t_end, dt = mech, mech_t, mech_dt
@@ -265,8 +265,8 @@ def table(rows: list[Row]) -> str:
 
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load_config(config_path, SCHEMA)
-    run = StudyRun("crosscheck", config, resume)
-    out = run.out
+    study = StudyRun("crosscheck", config, resume)
+    out = study.out
     rows = [_row(*c) for c in comparisons(config)]
     print(table(rows))
     names = ("Mechanism", "ZeroDynamics", "OrbitalStabilizer")
@@ -277,8 +277,8 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         if fmu_path(n, v).is_file()
     }
     for name, fmu in fmus.items():
-        run.uses(name, fmu)
-    summary = run.finish(
+        study.uses(name, fmu)
+    summary = study.finish(
         {
             "deviation": "max over the signals of max_t |a - b| / max_t |a|",
             "rows": [{**asdict(r), "verdict": r.verdict} for r in rows],

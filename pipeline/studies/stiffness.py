@@ -22,10 +22,11 @@ from scipy.optimize import minimize as scipy_minimize
 from tqdm import tqdm
 
 from ..config import ConfigError, bounds, integer, load_config, number, vector
-from ..evaluate import Evaluation, Evaluator, as_arrays
-from ..problem import Problem
+from ..fmi.evaluate import Evaluation, Evaluator, as_arrays
 from ..report import plots
 from ..runner import StudyRun
+from ..search import single_objective as so
+from ..search.problem import ProblemSpec
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -73,7 +74,7 @@ def load(path: str | Path) -> dict[str, Any]:
     return load_config(path, SCHEMA, check)
 
 
-def cost_map(ev: Evaluator, problem: Problem, config: dict[str, Any]) -> dict[str, np.ndarray]:
+def cost_map(ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
     (b0, b1), (t0, t1) = problem.bounds
     kb = np.linspace(b0, b1, config["map"]["n_kb"])
     kt = np.linspace(t0, t1, config["map"]["n_kt"])
@@ -101,7 +102,7 @@ def cost_map(ev: Evaluator, problem: Problem, config: dict[str, Any]) -> dict[st
     return out
 
 
-def trust_constr(ev: Evaluator, objective: c.Objective, config: dict[str, Any]) -> dict[str, Any]:
+def trust_constr(ev: Evaluator, objective: so.Objective, config: dict[str, Any]) -> dict[str, Any]:
     """SciPy's interior-point trust-constr with the problem's constraints as nonlinear ones."""
     cache: dict[tuple[float, ...], Evaluation] = {}
     box = objective.problem.bounds
@@ -189,19 +190,19 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     `resume` is accepted for the CLI's sake: the study is short and keeps no checkpoint.
     """
     config = load(config_path)
-    run = StudyRun("stiffness", config, resume)
+    study = StudyRun("stiffness", config, resume)
     problem = c.problem_of(config)
     names, cost = problem.names, problem.objectives[0]
     box = problem.bounds.tolist()
     penalty, pso = config["problem"]["penalty"], config["pso"]
-    true_cost = c.Objective(problem, cost, penalty)
-    barrier_cost = c.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
+    true_cost = so.Objective(problem, cost, penalty)
+    barrier_cost = so.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
 
     with problem.evaluator(config["workers"]) as ev:
-        run.uses(problem.fmu.name, ev.fmu)
-        with run.phase("map"):  # 1. cost map and its local minima
+        study.uses(problem.fmu.name, ev.fmu)
+        with study.phase("map"):  # 1. cost map and its local minima
             cmap = cost_map(ev, problem, config)
-            run.write_npz("map.npz", cmap)
+            study.write_npz("map.npz", cmap)
             kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
             minima = c.grid_local_minima(jmap, cmap["feasible"])
             flat = np.argmin(np.where(cmap["feasible"], jmap, np.inf))
@@ -209,15 +210,15 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
             map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
 
-        with run.phase("global"):  # 2. global searches, each polished on the true cost J1
-            ga = c.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
-            c.polish(ga, ev, true_cost, config["polish"])
-            pso_run = c.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
-            c.polish(pso_run, ev, true_cost, config["polish"])
+        with study.phase("global"):  # 2. global searches, each polished on the true cost J1
+            ga = so.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
+            so.polish(ga, ev, true_cost, config["polish"])
+            pso_run = so.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
+            so.polish(pso_run, ev, true_cost, config["polish"])
         best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
 
-        with run.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
+        with study.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
             local = trust_constr(ev, true_cost, config)
             steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
             local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
@@ -231,13 +232,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             dist = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
             local["distance_to_global"] = dist
 
-        with run.phase("orbit"):  # 4. the optimal orbit
+        with study.phase("orbit"):  # 4. the optimal orbit
             traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
-            run.write_npz("orbit.npz", traj)
-        wall = run.elapsed()
+            study.write_npz("orbit.npz", traj)
+        wall = study.elapsed()
 
         summary: dict[str, Any] = {
-            **c.summary_header("stiffness", problem, ev, config, run.phase_times, wall),
+            **c.summary_header("stiffness", problem, ev, config, study.phase_times, wall),
             "optimum": c.evaluation_summary(optimum, names) | {"found_by": best.algorithm},
             "ga": ga.as_dict(),
             "pso": pso_run.as_dict(),
@@ -260,9 +261,9 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             "orbit": {"file": "orbit.npz", "p": list(optimum.design)},
         }
 
-    with run.phase("figures"):  # not part of the timed computation above
+    with study.phase("figures"):  # not part of the timed computation above
         figures = plots.cost_map_figure(
-            run.path("fig3_cost_map"),
+            study.path("fig3_cost_map"),
             kb,
             kt,
             np.where(cmap["feasible"], jmap, np.nan),
@@ -272,13 +273,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
         )
         figures += plots.orbit_figure(
-            run.path("fig4_orbit"),
+            study.path("fig4_orbit"),
             [("J1 optimum", traj)],
             title=_orbit_title(optimum, names, cost),
         )
-    summary["figures"] = run.add_files(figures)
-    run.finish(summary)
-    _report(summary, run.out)
+    summary["figures"] = study.add_files(figures)
+    study.finish(summary)
+    _report(summary, study.out)
     return summary
 
 
