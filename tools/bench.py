@@ -87,6 +87,8 @@ TARGETS: dict[str, tuple[str, float]] = {
 
 
 def verdict(name: str, value: float) -> str:
+    if name not in TARGETS:
+        return "reported (no target)"
     op, goal = TARGETS[name]
     ok = value <= goal if op == "<=" else value >= goal
     return f"{op} {goal:g}  {'PASS' if ok else 'MISS'}"
@@ -451,10 +453,14 @@ LOOP_START = {"x_start": -0.0235 + 0.002, "y_start": 0.175 + 0.001, "xdot_start"
 LOOP_T_Q, LOOP_PERIODS, LOOP_STEP, LOOP_TOLERANCE = 0.4558305, 5, 1e-3, 1e-10
 
 
-def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str, Any]:
+def closed_loop(
+    quick: bool, issue_fmus: Mapping[str, Path] | None, record: Sequence[str] | None = None
+) -> dict[str, Any]:
     """Per way (master, FMUs, controller restarted or kept) and delay compensation: the
     median and least over runs of the whole run (start + steps) and of the steps alone
-    (simulate), the ways alternating run by run; the results must be bitwise the Master's."""
+    (simulate), the ways alternating run by run; the results must be bitwise the Master's.
+    `record`: what the loop records (None: the closed loop's 18 signals, as `make stabilize`
+    records them; the co-design records 4)."""
     from pipeline.cosim.closed_loop import closed_loop_system
     from pipeline.cosim.fast_loop import FastMaster
     from pipeline.cosim.system import Master
@@ -471,9 +477,10 @@ def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str,
     n = round(t_end / LOOP_STEP)
     h = t_end / n
     plant = {**LOOP_DESIGN, **LOOP_START}
+    what = f"recording {', '.join(record)}" if record else "recording the closed loop's signals"
     print(
         f"\n5. one closed-loop run: {LOOP_PERIODS} periods of {LOOP_T_Q} s at {LOOP_STEP:g} s "
-        f"({n} steps), plant tolerance {LOOP_TOLERANCE:g} ...",
+        f"({n} steps), plant tolerance {LOOP_TOLERANCE:g}, {what} ...",
         flush=True,
     )
     runs = 5 if quick else 21
@@ -489,6 +496,8 @@ def closed_loop(quick: bool, issue_fmus: Mapping[str, Path] | None) -> dict[str,
         masters = {}
         for way, (cls, fmus, kept) in ways.items():
             system = closed_loop_system(fmus["Mechanism"], fmus["OrbitalStabilizer"])
+            if record is not None:
+                system = system.recording(list(record))
             masters[way] = cls(system)
             if kept:  # the controller's initialisation, once, outside the timing
                 masters[way].start({"controller": controller})
@@ -620,6 +629,9 @@ def main(argv: Sequence[str] | None = None) -> None:
         result["study"] = default_study()
     result["evaluation_ways"] = evaluation_ways(args.quick)
     result["closed_loop"] = closed_loop(args.quick, loop_fmus)
+    from pipeline.cosim.robust import RECORD  # what a co-design run records
+
+    result["closed_loop_codesign"] = closed_loop(args.quick, loop_fmus, RECORD)
 
     i = result["integrators"]
     t = i["builds"]["today (ERK)"]
@@ -633,10 +645,15 @@ def main(argv: Sequence[str] | None = None) -> None:
         (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
          nsga2["target_ratio_value"], "nsga2_ratio"),
     ]  # fmt: skip
-    loop = result["closed_loop"]
+    loop = result["closed_loop_codesign"]  # the issue's target: the co-design's run
+    full = result["closed_loop"]
     lines.append(
-        (f"closed loop {loop['target_against'].split()[-1]}/fast", loop["target_ratio_value"],
-         "closed_loop_ratio")
+        (f"closed loop, 18 signals, {full['target_against'].split(',')[0]}/fast",
+         full["target_ratio_value"], "closed_loop_full_ratio")
+    )  # fmt: skip
+    lines.append(
+        (f"co-design run {loop['target_against'].split(',')[0]}/fast",
+         loop["target_ratio_value"], "closed_loop_ratio")
     )  # fmt: skip
     if "study" in result:
         s = result["study"]
@@ -651,7 +668,7 @@ def main(argv: Sequence[str] | None = None) -> None:
     result["targets"] = {
         key: {
             "value": value,
-            "target": " ".join(map(str, TARGETS[key])),
+            "target": " ".join(map(str, TARGETS[key])) if key in TARGETS else None,
             "met": verdict(key, value).endswith("PASS"),
         }
         for _, value, key in lines
