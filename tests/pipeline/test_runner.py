@@ -34,10 +34,11 @@ def test_phases_add_up_and_the_wall_time_covers_them(tmp_path):
         time.sleep(0.02)
         raise RuntimeError
     summary = run.finish({"phase_times_s": {"figures": 1.5}})
-    assert 0.1 <= summary["phase_times_s"]["a"] < 0.1 + 0.5
-    assert 0.02 <= summary["phase_times_s"]["b"] < 0.02 + 0.5
+    a, b = summary["phase_times_s"]["a"], summary["phase_times_s"]["b"]
+    # each phase at least its sleeps; together within the wall time (no bound that a loaded
+    # machine could break: timings are make bench's, not a test's)
+    assert a >= 0.1 and b >= 0.02 and a + b <= summary["wall_time_s"]
     assert summary["phase_times_s"]["figures"] == 1.5  # a study's own phases are kept
-    assert summary["wall_time_s"] >= 0.12
 
 
 def test_the_summary_lists_every_file_and_the_provenance_names_the_fmu(tmp_path):

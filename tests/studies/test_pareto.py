@@ -475,7 +475,10 @@ def test_figures_and_summary(local_run):
     assert 0 < s["infeasible"] < s["evaluations"]
     assert sum(s["infeasible_reasons"].values()) == s["infeasible"]
     assert s["evaluated_on"] == "fork pool (2 workers)"
-    assert s["session"]["evaluations_per_s"] > 100
+    # the rate is the session's evaluations over its time (how fast: make bench, not a test)
+    session = s["session"]
+    assert session["evaluations"] == s["evaluations"] and session["optimization_time_s"] > 0
+    assert session["evaluations_per_s"] == session["evaluations"] / session["optimization_time_s"]
     assert math.isfinite(s["wall_time_s"]) and s["wall_time_s"] > s["optimization_time_s"]
 
 
