@@ -2,7 +2,10 @@
 tools/make_reference.py like the Reference FMUs' `_ref.csv`) is reproduced by re-simulating
 the default experiment with fmpy: same columns (time and every output), same time grid,
 values within 1e-12 relative (the CSV holds 17 significant digits and the FMUs are
-deterministic, so in practice they are identical).
+deterministic, so in practice they are identical): the archive's CSV is its binary's.
+That alone would only re-run the code that wrote the CSV, so the plant's and the zero
+dynamics' references are also held against the independent SciPy model
+(tests/support/reference_model.py), to the FMUs' stated accuracy.
 """
 
 from __future__ import annotations
@@ -54,3 +57,51 @@ def test_reference_result_is_reproduced(name, version):
     # experiment; a controller's outputs are constant under its constant start inputs
     has_inputs = any(v.causality == "input" for v in md.modelVariables)
     assert moving >= (1 if has_inputs else 2)
+
+
+# ------------------------------------------------------------- against an independent model
+
+
+def _defaults(path: Path) -> dict[str, float]:
+    md = read_model_description(str(path))
+    return {v.name: float(v.start) for v in md.modelVariables if v.causality == "parameter"}
+
+
+def test_the_plant_reference_is_the_independent_minimal_form():
+    """Mechanism_ref.csv (u = 0 from the default start) against the SciPy minimal form of
+    tests/support/reference_model.py (DOP853, rtol 1e-12), written from the case study, not
+    from the C kernel: x, y, xdot, ydot to 1e-7 of their peaks over the 1 s experiment."""
+    import reference_model as rm
+
+    path = built("Mechanism", 2)
+    ref = parse_csv(member(path, "documentation/Mechanism_ref.csv").decode())
+    p = _defaults(path)
+    assert p["u_max"] == 0.0  # the plant's default: no limit
+    design = rm.Design(p["k_b"], p["k_t"], p["delta_b"], p["delta_t"])
+    sim = rm.simulate_minimal(
+        design, (p["x_start"], p["y_start"]), (p["xdot_start"], p["ydot_start"]),
+        lambda t: 0.0, ref["time"], rtol=1e-12, atol=1e-15,
+    )  # fmt: skip
+    got = {"x": sim["chi"][:, 0], "y": sim["chi"][:, 1], "xdot": sim["chid"][:, 0],
+           "ydot": sim["chid"][:, 1]}  # fmt: skip
+    for name, values in got.items():
+        scale = float(np.max(np.abs(ref[name])))
+        np.testing.assert_allclose(ref[name], values, rtol=0, atol=1e-7 * scale, err_msg=name)
+
+
+def test_the_zero_dynamics_reference_is_the_independent_model():
+    """ZeroDynamics_ref.csv (the default design over T_r) against the SciPy zero dynamics of
+    tests/support/reference_model.py (DOP853, rtol 1e-12): x, xdot to 1e-7 of their peaks,
+    the accuracy and energy at T_r to 1e-6 relative (the FMU's stated accuracy)."""
+    import reference_model as rm
+
+    path = built("ZeroDynamics", 2)
+    ref = parse_csv(member(path, "documentation/ZeroDynamics_ref.csv").decode())
+    p = _defaults(path)
+    design = rm.Design(p["k_b"], p["k_t"], p["delta_b"], p["delta_t"])
+    sim = rm.simulate_zero_dynamics(design, t_eval=ref["time"], rtol=1e-12, atol=1e-15)
+    for name, values in (("x", sim["xbar"]), ("xdot", sim["xbar_d"])):
+        scale = float(np.max(np.abs(ref[name])))
+        np.testing.assert_allclose(ref[name], values, rtol=0, atol=1e-7 * scale, err_msg=name)
+    for name in ("accuracy", "energy"):
+        assert ref[name][-1] == pytest.approx(sim[name], rel=1e-6), name
