@@ -20,6 +20,7 @@ the missing variable and what the FMU has. The plant runs with its own parameter
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -190,11 +191,197 @@ def _series_csv(path: Path, r: ClosedLoopResult, header: list[str]) -> None:
     write_csv_atomic(path, r.series, header=header)
 
 
+@dataclass
+class Context:
+    """What every phase of one run shares: the config's tables, the output folder, the loop
+    and its FMUs, the Monte Carlo's generator (one stream over both designs, in order) and
+    the files written so far."""
+
+    config: dict[str, Any]
+    out: Path
+    loop: ClosedLoop
+    fmus: dict[str, FMU]
+    rng: np.random.Generator
+    files: list[str] = field(default_factory=list)
+
+    @property
+    def sim(self) -> dict[str, Any]:
+        return self.config["simulation"]
+
+
+@dataclass
+class Design:
+    """One design of the study: its structure, the controller's parameters and design, the
+    horizon and the start off the orbit."""
+
+    key: str
+    entry: dict[str, Any]
+    design: dict[str, float]
+    cparams: dict[str, float]
+    cdesign: dict[str, float]
+    t_end: float
+    start: tuple[float, ...]
+
+    @property
+    def tag(self) -> str:
+        return self.key.removeprefix("design_")
+
+    @property
+    def label(self) -> str:
+        d = self.design
+        return (
+            f"{self.entry['label']}: k_b = {d['k_b']:.6g}, k_t = {d['k_t']:.3g}, "
+            f"delta_b = {d['delta_b']:.4g}, delta_t = {d['delta_t']:.4g}"
+        )
+
+
+def _design(ctx: Context, key: str) -> Design:
+    """The design of config table `key`, with the controller designed for it."""
+    entry, ctrl = ctx.config[key], ctx.config["controller"]
+    design = {k: entry[k] for k in DESIGN_KEYS}
+    cparams = controller_parameters(design, ctrl)
+    cdesign = ctx.loop.design(cparams)
+    dx, dy = ctx.sim["perturbation"]
+    start = (ctrl["x_start"] + dx, ctrl["r_y"] + dy, 0.0, 0.0)
+    return Design(key, entry, design, cparams, cdesign, ctx.sim["periods"] * cdesign["T_q"], start)
+
+
+def _simulate(
+    ctx: Context, d: Design, h: float, predict: bool, plant: dict[str, float] | None = None
+) -> ClosedLoopResult:
+    return ctx.loop.simulate(
+        d.design if plant is None else plant, d.cparams, d.start, d.t_end, h,
+        ctx.sim["tolerance"], predict_half_step=predict,
+    )  # fmt: skip
+
+
+def _closed_loops(ctx: Context, d: Design) -> tuple[ClosedLoopResult, ClosedLoopResult]:
+    """The loop at the configured step, with and without the half-step prediction: their
+    figures (paper Figs. 6-7) and series."""
+    main = _simulate(ctx, d, ctx.sim["step"], False)
+    predicted = _simulate(ctx, d, ctx.sim["step"], True)
+    ctrl = ctx.config["controller"]
+    orbit = _target_orbit(ctx.fmus["ZeroDynamics"], d.design, ctrl["x_start"], d.cdesign["T_q"])
+    h_ms = f"{1e3 * main.step:.3g} ms"
+    for run_, suffix, what in (
+        (main, "", "zero-order hold"),
+        (predicted, "_predicted", "hold + half-step prediction"),
+    ):
+        base = ctx.out / f"closed_loop_{d.tag}{suffix}"
+        closed_loop_figure(
+            base, run_.series, orbit["x"], orbit["xdot"], ctrl["r_y"],
+            f"{d.label}\ncommunication step {h_ms}, {what}",
+        )  # fmt: skip
+        _series_csv(
+            ctx.out / f"closed_loop_{d.tag}{suffix}.csv",
+            run_,
+            [
+                d.label,
+                f"communication step {run_.step:.9g} s, {what}",
+                *(f"{r} {ctx.fmus[r].path.name} {ctx.fmus[r].sha256}" for r in FMU_KEYS),
+            ],
+        )
+        ctx.files += [f"{base.name}.png", f"{base.name}.pdf", f"{base.name}.csv"]
+    return main, predicted
+
+
+def _step_sweep(ctx: Context, d: Design) -> list[dict[str, Any]]:
+    """The distance to the orbit against the communication step, with and without the
+    prediction, and its figure."""
+    sweep, runs = [], []
+    for h in ctx.sim["sweep_steps"]:
+        for predict in (False, True):
+            r = _simulate(ctx, d, h, predict)
+            sweep.append(
+                {"step_s": h, "predict_half_step": predict, **_metrics(r, ctx.sim["periods"])}
+            )
+            label = f"h = {1e3 * h:g} ms" + (", half-step prediction" if predict else "")
+            runs.append((label, r.series))
+    base = ctx.out / f"step_sweep_{d.tag}"
+    step_sweep_figure(base, runs, f"{d.entry['label']}: distance to the orbit vs step")
+    ctx.files += [f"{base.name}.png", f"{base.name}.pdf"]
+    return sweep
+
+
+def _monte_carlo(ctx: Context, d: Design, nominal: ClosedLoopResult) -> dict[str, Any]:
+    """The plant perturbed, the controller nominal: the runs, their figure, the summary."""
+    rob = ctx.config["robustness"]
+    defaults = ctx.loop.plant_fmu.parameters
+    runs, series = [], []
+    bar = tqdm(
+        range(rob["samples"]), desc=f"robustness {d.tag}", disable=not ctx.config["progress"]
+    )
+    for _ in bar:
+        factors = ctx.rng.uniform(1 - rob["spread"], 1 + rob["spread"], len(PERTURBED))
+        plant = dict(d.design)
+        for name, f in zip(PERTURBED, factors, strict=True):
+            plant[name] = (d.design[name] if name in d.design else defaults[name]) * f
+        r = _simulate(ctx, d, ctx.sim["step"], rob["predict_half_step"], plant)
+        m = _metrics(r, ctx.sim["periods"])
+        m["converged"] = bool(r.ok and m["max_d_last_period"] < rob["converged_distance"])
+        m["factors"] = dict(zip(PERTURBED, factors.tolist(), strict=True))
+        runs.append(m)
+        series.append(r.series)
+    base = ctx.out / f"robustness_{d.tag}"
+    robustness_figure(
+        base, series, nominal.series, rob["converged_distance"],
+        f"{d.entry['label']}: {rob['samples']} plants with masses, inertias, stiffness "
+        f"+-{100 * rob['spread']:g} %",
+    )  # fmt: skip
+    ctx.files += [f"{base.name}.png", f"{base.name}.pdf"]
+    finals = [m["max_d_last_period"] for m in runs if m["completed"]]
+    return {
+        "samples": rob["samples"],
+        "seed": rob["seed"],
+        "spread": rob["spread"],
+        "perturbed_parameters": list(PERTURBED),
+        "predict_half_step": rob["predict_half_step"],
+        "converged_distance": rob["converged_distance"],
+        "converged_share": (sum(m["converged"] for m in runs) / len(runs) if runs else math.nan),
+        "failed_runs": sum(not m["completed"] for m in runs),
+        "worst_max_d_last_period": max(finals) if finals else math.nan,
+        "median_max_d_last_period": float(np.median(finals)) if finals else math.nan,
+        "worst_final_d": max((m["final_d"] for m in runs), default=math.nan),
+        "runs": runs,
+    }
+
+
+def _design_summary(ctx: Context, d: Design) -> dict[str, Any]:
+    """One design through every phase: its entry in summary.json."""
+    periods = ctx.sim["periods"]
+    main, predicted = _closed_loops(ctx, d)
+    sweep = _step_sweep(ctx, d)
+    nominal = predicted if ctx.config["robustness"]["predict_half_step"] else main
+    robustness = _monte_carlo(ctx, d, nominal)
+    plain_d, pred_d = main.series["dist"][-1], predicted.series["dist"][-1]
+    print(
+        f"{d.tag}: T_q = {d.cdesign['T_q']:.7f} s, multipliers max |.| = "
+        f"{d.cdesign['floquet_max_abs']:.4g}; final d = {plain_d:.3g} (hold), "
+        f"{pred_d:.3g} (half-step prediction); robustness: "
+        f"{100 * robustness['converged_share']:.0f} % converged, worst d = "
+        f"{robustness['worst_max_d_last_period']:.3g}"
+    )
+    return {
+        "label": d.entry["label"],
+        "design": d.design,
+        "start": list(d.start),
+        "controller": _controller_summary(d.cdesign),
+        "closed_loop": _metrics(main, periods),
+        "closed_loop_half_step_prediction": _metrics(predicted, periods),
+        "half_step_prediction_improvement": {
+            "step_s": main.step,
+            "final_d_hold": float(plain_d),
+            "final_d_predicted": float(pred_d),
+            "factor": float(plain_d / pred_d) if pred_d > 0 else math.inf,
+        },
+        "step_sweep": sweep,
+        "robustness": robustness,
+    }
+
+
 def run(config_path: Path, resume: bool = False) -> None:
     config = load_config(config_path, SCHEMA, _check)
     study = StudyRun("stabilize", config, resume)
-    out = study.out
-    sim, rob, ctrl = config["simulation"], config["robustness"], config["controller"]
     loop = ClosedLoop(fmu_file(config, "plant"), fmu_file(config, "controller"))
     fmus = {
         "plant": loop.plant_fmu,
@@ -203,152 +390,18 @@ def run(config_path: Path, resume: bool = False) -> None:
     }
     for role, fmu in fmus.items():
         study.uses(role, fmu)
+    ctx = Context(
+        config, study.out, loop, fmus, np.random.default_rng(config["robustness"]["seed"])
+    )
     summary: dict[str, Any] = {
         "fmus": {role: str(fmus[role].path) for role in FMU_KEYS},
         "designs": {},
     }
-    files: list[str] = []
-    rng = np.random.default_rng(rob["seed"])
-    nominal_plant = loop.plant_fmu.parameters
-
     for key in ("design_2p", "design_4p"):
-        entry = config[key]
-        design = {k: entry[k] for k in DESIGN_KEYS}
-        cparams = controller_parameters(design, ctrl)
-        cdesign = loop.design(cparams)
-        period = cdesign["T_q"]
-        t_end = sim["periods"] * period
-        dx, dy = sim["perturbation"]
-        start = (ctrl["x_start"] + dx, ctrl["r_y"] + dy, 0.0, 0.0)
-
-        def simulate(
-            h: float,
-            predict: bool,
-            plant: dict[str, float] = design,
-            cparams: dict[str, float] = cparams,
-            start: tuple[float, ...] = start,
-            t_end: float = t_end,
-        ) -> ClosedLoopResult:
-            return loop.simulate(
-                plant, cparams, start, t_end, h, sim["tolerance"], predict_half_step=predict
-            )
-
-        main = simulate(sim["step"], False)
-        predicted = simulate(sim["step"], True)
-        sweep = []
-        sweep_runs = []
-        for h in sim["sweep_steps"]:
-            for predict in (False, True):
-                r = simulate(h, predict)
-                sweep.append(
-                    {"step_s": h, "predict_half_step": predict, **_metrics(r, sim["periods"])}
-                )
-                label = f"h = {1e3 * h:g} ms" + (", half-step prediction" if predict else "")
-                sweep_runs.append((label, r.series))
-
-        plain_d = main.series["dist"][-1]
-        pred_d = predicted.series["dist"][-1]
-        orbit = _target_orbit(fmus["ZeroDynamics"], design, ctrl["x_start"], period)
-        label = (
-            f"{entry['label']}: k_b = {design['k_b']:.6g}, k_t = {design['k_t']:.3g}, "
-            f"delta_b = {design['delta_b']:.4g}, delta_t = {design['delta_t']:.4g}"
-        )
-        h_ms = f"{1e3 * main.step:.3g} ms"
-        tag = key.removeprefix("design_")
-        for run_, suffix, what in (
-            (main, "", "zero-order hold"),
-            (predicted, "_predicted", "hold + half-step prediction"),
-        ):
-            base = out / f"closed_loop_{tag}{suffix}"
-            closed_loop_figure(
-                base,
-                run_.series,
-                orbit["x"],
-                orbit["xdot"],
-                ctrl["r_y"],
-                f"{label}\ncommunication step {h_ms}, {what}",
-            )
-            _series_csv(
-                out / f"closed_loop_{tag}{suffix}.csv",
-                run_,
-                [
-                    label,
-                    f"communication step {run_.step:.9g} s, {what}",
-                    *(f"{r} {fmus[r].path.name} {fmus[r].sha256}" for r in FMU_KEYS),
-                ],
-            )
-            files += [f"{base.name}.png", f"{base.name}.pdf", f"{base.name}.csv"]
-        base = out / f"step_sweep_{tag}"
-        step_sweep_figure(base, sweep_runs, f"{entry['label']}: distance to the orbit vs step")
-        files += [f"{base.name}.png", f"{base.name}.pdf"]
-
-        # Monte Carlo: the plant perturbed, the controller nominal
-        mc_runs = []
-        mc_series = []
-        bar = tqdm(range(rob["samples"]), desc=f"robustness {tag}", disable=not config["progress"])
-        for _ in bar:
-            factors = rng.uniform(1 - rob["spread"], 1 + rob["spread"], len(PERTURBED))
-            plant = dict(design)
-            for name, f in zip(PERTURBED, factors, strict=True):
-                plant[name] = (design[name] if name in design else nominal_plant[name]) * f
-            r = simulate(sim["step"], rob["predict_half_step"], plant)
-            m = _metrics(r, sim["periods"])
-            m["converged"] = bool(r.ok and m["max_d_last_period"] < rob["converged_distance"])
-            m["factors"] = dict(zip(PERTURBED, factors.tolist(), strict=True))
-            mc_runs.append(m)
-            mc_series.append(r.series)
-        nominal_mc = predicted if rob["predict_half_step"] else main
-        base = out / f"robustness_{tag}"
-        robustness_figure(
-            base,
-            mc_series,
-            nominal_mc.series,
-            rob["converged_distance"],
-            f"{entry['label']}: {rob['samples']} plants with masses, inertias, stiffness "
-            f"+-{100 * rob['spread']:g} %",
-        )
-        files += [f"{base.name}.png", f"{base.name}.pdf"]
-        finals = [m["max_d_last_period"] for m in mc_runs if m["completed"]]
-        summary["designs"][tag] = {
-            "label": entry["label"],
-            "design": design,
-            "start": list(start),
-            "controller": _controller_summary(cdesign),
-            "closed_loop": _metrics(main, sim["periods"]),
-            "closed_loop_half_step_prediction": _metrics(predicted, sim["periods"]),
-            "half_step_prediction_improvement": {
-                "step_s": main.step,
-                "final_d_hold": float(plain_d),
-                "final_d_predicted": float(pred_d),
-                "factor": float(plain_d / pred_d) if pred_d > 0 else math.inf,
-            },
-            "step_sweep": sweep,
-            "robustness": {
-                "samples": rob["samples"],
-                "seed": rob["seed"],
-                "spread": rob["spread"],
-                "perturbed_parameters": list(PERTURBED),
-                "predict_half_step": rob["predict_half_step"],
-                "converged_distance": rob["converged_distance"],
-                "converged_share": (
-                    sum(m["converged"] for m in mc_runs) / len(mc_runs) if mc_runs else math.nan
-                ),
-                "failed_runs": sum(not m["completed"] for m in mc_runs),
-                "worst_max_d_last_period": max(finals) if finals else math.nan,
-                "median_max_d_last_period": float(np.median(finals)) if finals else math.nan,
-                "worst_final_d": max((m["final_d"] for m in mc_runs), default=math.nan),
-                "runs": mc_runs,
-            },
-        }
-        s = summary["designs"][tag]
-        print(
-            f"{tag}: T_q = {cdesign['T_q']:.7f} s, multipliers max |.| = "
-            f"{cdesign['floquet_max_abs']:.4g}; final d = {plain_d:.3g} (hold), "
-            f"{pred_d:.3g} (half-step prediction); robustness: "
-            f"{100 * s['robustness']['converged_share']:.0f} % converged, worst d = "
-            f"{s['robustness']['worst_max_d_last_period']:.3g}"
-        )
+        d = _design(ctx, key)
+        summary["designs"][d.tag] = _design_summary(ctx, d)
     loop.close()
-    study.add_files(files)
+    study.add_files(ctx.files)
     study.finish(summary)
+    out = study.out
     print(f"wrote {out.relative_to(ROOT) if out.is_relative_to(ROOT) else out}/summary.json")
