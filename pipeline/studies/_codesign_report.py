@@ -21,27 +21,11 @@ from ..runner import StudyRun
 from ..search.archive import Archive
 from ..search.nsga2 import State
 from ..search.problem import ProblemSpec
+from ._codesign_config import OBJECTIVES
 
-OBJECTIVES = ("accuracy_cl", "energy_cl", "mass")
 WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")
-#: front.csv's columns after the eight variables
-FRONT_OUTPUTS = (
-    "accuracy_cl",
-    "energy_cl",
-    "mass",
-    "converged",
-    "worst_distance",
-    "u_peak",
-    "saturated",
-    "accuracy",
-    "energy",
-    "nominal_energy_cl",
-    "nominal_distance",
-    "tau_peak",
-    "Omega",
-    "T_q",
-    "floquet_max_abs",
-)
+#: front.csv's columns after the eight variables: every output but the run count
+FRONT_OUTPUTS = tuple(n for n in OUTPUTS if n != "closed_loop_runs")
 UNITS = {
     "k_b": "N.m/rad",
     "k_t": "N.m/rad",
