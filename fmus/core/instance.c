@@ -308,6 +308,7 @@ static int stepper_restart(Instance *inst, double t, double h_comm) {
 
 int inst_dense(Instance *inst, double t, double *y) { return stepper_dky(inst->stepper, t, 0, y); }
 int inst_state_at(Instance *inst, double t, double *y) { return stepper_state_at(inst->stepper, t, y); }
+void inst_step(Instance *inst, double *t_begin, double *t_end) { stepper_step(inst->stepper, t_begin, t_end); }
 
 /* ---------------------------------------------------------------- life cycle */
 

@@ -117,8 +117,12 @@ typedef struct {
     /* Root i crossed zero at t: say why it ends the run (inst_fail, MODEL_ERROR), or return
      * MODEL_OK to go on (a root that only marks an event, e.g. a turning point). */
     int (*on_root)(Instance *inst, double t, const double *y, int i);
-    /* After every accepted internal step from t_prev to t (the dense output over it is
-     * inst_dense); MODEL_ERROR (with inst_fail) ends the run. May be NULL. */
+    /* Over each piece [t_prev, t] of the trajectory, in order, y the state at t: an accepted
+     * internal step, or the part of one up to a communication point and later the rest of it
+     * (the pieces never reach past the communication point the FMU is stepping to, so what
+     * the model sums over them describes [start, t] only; inst_step gives the internal step
+     * the piece lies in, inst_dense the dense output over it). MODEL_ERROR (with inst_fail)
+     * ends the run. May be NULL. */
     int (*on_step)(Instance *inst, double t_prev, double t, const double *y);
     /* A communication step from t to t_end has been integrated (the inputs as held over it
      * are the current values), before the outputs at t_end: update what the model sums over
@@ -152,6 +156,8 @@ int inst_fail_as(Instance *inst, int category, const char *fmt, ...)
     __attribute__((format(printf, 3, 4)));
 /* Check a parameter against a bound the variable table cannot state (e.g. a relation). */
 int inst_check(Instance *inst, int ok, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* The last internal step [*t_begin, *t_end] (in on_step: the one its piece lies in). */
+void inst_step(Instance *inst, double *t_begin, double *t_end);
 /* The solution at t within the last internal step (from on_step); 0 on success. */
 int inst_dense(Instance *inst, double t, double *y);
 /* The state at t within that step as accurate as the steps (one more step of the method). */

@@ -24,6 +24,7 @@ struct Stepper {
     void *mem;          /* CVODE or ERKStep memory */
     void *probe;        /* ERKStep: a second memory for one exact step to an output time */
     N_Vector y, atol, scratch, probe_y;
+    N_Vector y_done;    /* the state at t_done (the end of the last internal step) */
     SUNMatrix jac;      /* CVODE only */
     SUNLinearSolver ls;
     SUNNonlinearSolver nls; /* fixed-point iteration for STEP_CVODE_ADAMS_FP */
@@ -31,6 +32,11 @@ struct Stepper {
     double t;           /* time of stepper_y */
     double t_done;      /* end of the last internal step (reported to on_step) */
     double t_begun;     /* its beginning: the dense output covers [t_begun, t_done] */
+    double t_piece;     /* on_step has seen the trajectory up to here (<= t_done, and never
+                         * past the target of an advance) */
+    int root_pending;   /* a root found past the target, returned once a target reaches it */
+    double t_root;
+    int *root_which;    /* n_roots: which root functions crossed at t_root */
     long rhs_evals, rhs_budget;
     int stage_limit;    /* rhs_budget holds for every advance until the next start (stepper_limit) */
     int work_limit;     /* the last failure was a work limit: STEPPER_LIMIT_RHS or _STEPS */
@@ -156,7 +162,12 @@ Stepper *stepper_new(const StepperConfig *config, const StepperCallbacks *callba
     s->atol = N_VNew_Serial(n, s->ctx);
     s->scratch = N_VNew_Serial(n, s->ctx);
     s->probe_y = N_VNew_Serial(n, s->ctx);
-    if (!s->y || !s->atol || !s->scratch || !s->probe_y) goto fail;
+    s->y_done = N_VNew_Serial(n, s->ctx);
+    if (!s->y || !s->atol || !s->scratch || !s->probe_y || !s->y_done) goto fail;
+    if (s->cfg.n_roots > 0) {
+        s->root_which = calloc((size_t)s->cfg.n_roots, sizeof *s->root_which);
+        if (!s->root_which) goto fail;
+    }
     N_VConst(0.0, s->y);
     /* one loop per linear combination of stages instead of a chain of axpys; the
      * integrators clone their work vectors from y */
@@ -191,6 +202,8 @@ void stepper_free(Stepper *s) {
     if (s->jac) SUNMatDestroy(s->jac);
     if (s->scratch) N_VDestroy(s->scratch);
     if (s->probe_y) N_VDestroy(s->probe_y);
+    if (s->y_done) N_VDestroy(s->y_done);
+    free(s->root_which);
     if (s->atol) N_VDestroy(s->atol);
     if (s->y) N_VDestroy(s->y);
     if (s->ctx) SUNContext_Free(&s->ctx);
@@ -284,7 +297,8 @@ int stepper_start(Stepper *s, double t, double rtol, const double *atol) {
     flag = is_cvode(s) ? CVodeSVtolerances(s->mem, rtol, s->atol)
                        : ERKStepSVtolerances(s->mem, rtol, s->atol);
     if (flag != 0) set_message(s, "the tolerances were refused (flag %d)", flag);
-    s->t = s->t_done = s->t_begun = t;
+    s->t = s->t_done = s->t_begun = s->t_piece = t;
+    s->root_pending = 0;
     s->rhs_evals = 0;
     s->retries = 0;
     s->stage_limit = 0;
@@ -371,8 +385,23 @@ static int retry_shorter(Stepper *s, int flag, double t, double t_stop) {
 
 int stepper_state_at(Stepper *s, double t, double *y) { return output_at(s, t, y); }
 
-/* Tell on_step about an internal step that ended after t_done (if one did). */
-static int report_step(Stepper *s, double t_returned) {
+void stepper_step(const Stepper *s, double *t_begin, double *t_end) {
+    *t_begin = s->t_begun;
+    *t_end = s->t_done;
+}
+
+/* Show on_step the trajectory from t_piece to t (within the last internal step), whose state
+ * is y. */
+static int report_piece(Stepper *s, double t, const double *y) {
+    if (!(t > s->t_piece)) return STEPPER_CB_OK;
+    double t_prev = s->t_piece;
+    s->t_piece = t;
+    return s->cb.on_step(s->user, t_prev, t, y);
+}
+
+/* Note an internal step that ended after t_done (if one did), and show on_step the part of it
+ * up to the target t_end (the rest follows once a target lies beyond it). */
+static int report_step(Stepper *s, double t_returned, double t_end) {
     double t_cur = internal_time(s);
     if (!(t_cur > s->t_done)) return STEPPER_CB_OK;
     if (!s->cb.on_step) { /* only the interval matters */
@@ -380,14 +409,15 @@ static int report_step(Stepper *s, double t_returned) {
         s->t_done = t_cur;
         return STEPPER_CB_OK;
     }
-    const double *y_end = N_VGetArrayPointer(s->y);
+    double *y_end = N_VGetArrayPointer(s->y_done);
     if (t_cur != t_returned) { /* a root return: the step went on past the crossing */
-        if (stepper_dky(s, t_cur, 0, N_VGetArrayPointer(s->scratch)) != 0) return STEPPER_CB_FAIL;
-        y_end = N_VGetArrayPointer(s->scratch);
+        if (stepper_dky(s, t_cur, 0, y_end) != 0) return STEPPER_CB_FAIL;
+    } else {
+        memcpy(y_end, N_VGetArrayPointer(s->y), sizeof(double) * (size_t)s->cfg.n);
     }
     s->t_begun = s->t_done;
     s->t_done = t_cur;
-    return s->cb.on_step ? s->cb.on_step(s->user, s->t_begun, t_cur, y_end) : STEPPER_CB_OK;
+    return t_cur <= t_end ? report_piece(s, t_cur, y_end) : STEPPER_CB_OK;
 }
 
 /* The work limits hold per target, also across the returns at roots on the way. */
@@ -460,6 +490,17 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
     int flag = is_cvode(s) ? CVodeSetStopTime(s->mem, t_stop) : ERKStepSetStopTime(s->mem, t_stop);
     double t = s->t;
     while (flag == 0) {
+        if (s->root_pending && s->t_root <= t_end) {
+            /* a crossing found in a step that passed an earlier target: its time has come */
+            s->root_pending = 0;
+            if (stepper_dky(s, s->t_root, 0, N_VGetArrayPointer(s->y)) != 0) {
+                set_message(s, "no state at the root t = %.17g", s->t_root);
+                return STEPPER_FAILED;
+            }
+            if (which) memcpy(which, s->root_which, sizeof(int) * (size_t)s->cfg.n_roots);
+            s->t = *t_reached = s->t_root;
+            return STEPPER_ROOT;
+        }
         if (one_step && s->t_done > s->t_begun && s->t_done >= t_end) {
             /* the last internal step already passed t_end: the state there, exactly */
             if (output_at(s, t_end, N_VGetArrayPointer(s->y)) != 0) {
@@ -467,7 +508,14 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
                 return STEPPER_FAILED;
             }
             s->t = *t_reached = t_end;
+            if (s->cb.on_step && report_piece(s, t_end, N_VGetArrayPointer(s->y)) != STEPPER_CB_OK)
+                return STEPPER_FAILED;
             return STEPPER_REACHED;
+        }
+        /* a new internal step follows: on_step first sees the rest of the last one */
+        if (s->cb.on_step && report_piece(s, s->t_done, N_VGetArrayPointer(s->y_done)) != STEPPER_CB_OK) {
+            *t_reached = s->t;
+            return STEPPER_FAILED;
         }
         s->recoverable = 0;
         if (is_cvode(s)) flag = CVode(s->mem, t_stop, s->y, &t, one_step ? CV_ONE_STEP : CV_NORMAL);
@@ -480,19 +528,26 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
             break;
         }
         s->retries = 0;
-        s->t = t;
-        if (one_step && report_step(s, t) != STEPPER_CB_OK) {
+        if (one_step && report_step(s, t, t_end) != STEPPER_CB_OK) {
             *t_reached = t;
             return STEPPER_FAILED;
         }
         if (flag == CV_ROOT_RETURN) { /* == ARK_ROOT_RETURN */
-            if (which) {
-                if (is_cvode(s)) CVodeGetRootInfo(s->mem, which);
-                else ERKStepGetRootInfo(s->mem, which);
+            int *w = t > t_end ? s->root_which : which;
+            if (w) {
+                if (is_cvode(s)) CVodeGetRootInfo(s->mem, w);
+                else ERKStepGetRootInfo(s->mem, w);
             }
-            *t_reached = t;
+            if (t > t_end) { /* past the target (t_stop > t_end): returned at a later one */
+                s->root_pending = 1;
+                s->t_root = t;
+                flag = 0;
+                continue;
+            }
+            s->t = *t_reached = t;
             return STEPPER_ROOT;
         }
+        s->t = t;
         if (t >= t_end && t_stop == t_end) { /* CV_TSTOP_RETURN == ARK_TSTOP_RETURN */
             s->t = *t_reached = t_end;
             return STEPPER_REACHED;

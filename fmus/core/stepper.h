@@ -9,9 +9,14 @@
  * the internal steps (and hence the result at the stop time).
  * Every advance is bounded: at most max_steps internal steps and max_rhs right-hand-side
  * evaluations, so a failing problem ends in an error, never in a hang (stepper_limit instead
- * bounds all the advances of a stage together). After every accepted internal step an
- * optional on_step callback sees the step [t_prev, t] (and may read the dense output over it
- * with stepper_dky); it can end the advance with an error.
+ * bounds all the advances of a stage together). An optional on_step callback sees the
+ * trajectory in consecutive pieces [t_prev, t], never past the target of the advance: each
+ * accepted internal step, split where a target falls inside it (the part up to the target
+ * when the advance returns there, the rest before the next internal step); y is the state at
+ * t (at a target, as accurate as the steps). It may read the dense output over the internal
+ * step containing the piece (stepper_dky, stepper_step), and can end the advance with an
+ * error. A root function crossing past the target is returned by the advance whose target
+ * reaches it: what an advance reports never lies beyond its target.
  * With native_loop, an advance is the integrator's own call to t_end (CVODE's CV_NORMAL),
  * never stepping past t_stop, which may lie beyond t_end: the state at t_end is then its
  * interpolation, and the first step is sized for the first target, as in SUNDIALS. Such a
@@ -44,7 +49,7 @@ typedef struct {
     int (*rhs)(void *user, double t, const double *y, double *ydot);
     /* n_roots root functions: an advance returns at each zero crossing; may be NULL */
     int (*roots)(void *user, double t, const double *y, double *g);
-    /* after each accepted internal step from t_prev to t with state y; may be NULL */
+    /* over each piece [t_prev, t] of the trajectory (see above), y the state at t; may be NULL */
     int (*on_step)(void *user, double t_prev, double t, const double *y);
 } StepperCallbacks;
 
@@ -96,6 +101,8 @@ StepperResult stepper_advance(Stepper *s, double t_end, double t_stop, double *t
 void stepper_limit(Stepper *s, long max_rhs);
 /* The k-th derivative of the dense output at t within the last internal step. */
 int stepper_dky(Stepper *s, double t, int k, double *out);
+/* The last internal step, [*t_begin, *t_end] (the one on_step's piece lies in). */
+void stepper_step(const Stepper *s, double *t_begin, double *t_end);
 /* The state at t within the last internal step, as accurate as the internal steps (ERK: one
  * step of the same method from the step's start, on a second memory; CVODE: its dense
  * output); 0 on success. The right-hand side is evaluated on the way. */

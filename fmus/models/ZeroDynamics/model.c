@@ -114,9 +114,13 @@ typedef struct {
     double alpha_sign;        /* sign of alpha at the start: a change of sign leaves N */
     double x0, Omega;
     double x_lo, x_hi;        /* the x the orbit has swept so far */
+    int lo_turn, hi_turn;     /* that end is a turning point's x (from the state as accurate as
+                               * the steps: the start, or on_root's) */
     Extremes ext;             /* exact margins over [ext.lo, ext.hi] (lazily extended) */
-    double tau_peak;          /* max |tau| over the accepted steps so far */
-    double tau_last;          /* |tau| at the end of the last accepted step */
+    double tau_peak;          /* max |tau| over the pieces of the trajectory so far */
+    double tau_last;          /* |tau| at the end of the last piece */
+    double step_end;          /* the end of the internal step whose pieces on_step sees */
+    double step_ts, step_tau; /* its interior maximum of |tau| and where (NAN: none above its ends) */
     ChebTable table;          /* alpha, beta, gamma, tau_a, tau_b over the expected stroke */
     /* stage samples since the last accepted step: they say which steps to look at */
     double stage_tau_max, stage_alpha_min, stage_alpha_max;
@@ -245,8 +249,8 @@ static void update_extremes(ZDData *d) {
 /* Extend the swept interval to x; nonzero if x lies outside it. */
 static int sweep(ZDData *d, double x) {
     int outside = x < d->x_lo || x > d->x_hi;
-    if (x < d->x_lo) d->x_lo = x;
-    if (x > d->x_hi) d->x_hi = x;
+    if (x < d->x_lo) d->x_lo = x, d->lo_turn = 0;
+    if (x > d->x_hi) d->x_hi = x, d->hi_turn = 0;
     return outside;
 }
 
@@ -324,7 +328,9 @@ static int initialize(Instance *inst, double t0, double *y0) {
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
     d->stage_alpha_max = fabs(zd.alpha);
     d->tau_peak = d->tau_last = fabs(tau_of(&zd, 0.0));
+    d->step_end = d->step_ts = NAN;
     d->x_lo = d->x_hi = y0[0];
+    d->lo_turn = d->hi_turn = 1; /* the start is a turning point */
     d->ext.lo = 1.0, d->ext.hi = 0.0; /* empty */
     reset_stage_samples(d);
     st = lk_center(&d->p, v[VR_X_C], d->ry, &d->x0, &d->Omega);
@@ -384,43 +390,71 @@ static double neg_abs_tau(void *ctx, double t) {
                          * off it changes |tau| by ~(1e-7 omega)^2 / 2, < 1e-8 for omega < 1e3
                          * rad/s; a maximum at a step's end is that end's value, exact) */
 
+/* The interior maximum of |tau| over the internal step [t0, t1] (|tau| = tau_last at t0, tau1
+ * at t1), into step_ts and step_tau; step_ts = NAN if there is none above its ends or none that
+ * may come near `peak` (the running peak up to where the piece that asks ends). */
+static void interior_maximum(Instance *inst, ZDData *d, double t0, double t1, double tau1,
+                             double peak) {
+    DenseCtx ctx = {inst, d};
+    d->step_ts = NAN;
+    /* an interior maximum only where |tau| rises into the step from both ends (the dense output
+     * has the ends' slopes exactly; on a step |tau| is smooth and has at most one turning
+     * point of each kind), else the larger end is the step's maximum */
+    const double dt = ENDS_PROBE * (t1 - t0);
+    if (!(d->stage_tau_max >= TAU_REFINE * peak && -neg_abs_tau(&ctx, t0 + dt) > d->tau_last &&
+          -neg_abs_tau(&ctx, t1 - dt) > tau1))
+        return;
+    double f, ts = minimize1d(neg_abs_tau, &ctx, t0, t1, T_TOL, 60, &f);
+    /* an interior maximum above both ends that may be the peak: the cubic dense output
+     * locates it, and its value comes from the state there as accurate as the steps
+     * (|tau| is flat at a maximum, so the location's error hardly matters; the dense
+     * output's error in the value would: up to ~1e-6 on long steps) */
+    double ye[4];
+    LinkageZD ze;
+    if (-f > fmax(d->tau_last, tau1) && -f > (1.0 - DENSE_REL_ERROR) * peak &&
+        inst_state_at(inst, ts, ye) == 0 && !LINKAGE_NO_POSE(zd_terms(d, ye[0], &ze)) &&
+        ze.alpha != 0.0) {
+        d->step_ts = ts;
+        d->step_tau = fabs(tau_of(&ze, ye[1]));
+    }
+}
+
+/* A piece [t_prev, t] of the trajectory (never past the communication point): the swept x, the
+ * margins' early verdict and the peak torque over it. A piece that starts an internal step
+ * looks at the whole step once (its stage samples, its interior maximum of |tau|); each piece
+ * takes from that only what lies inside it. */
 static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     ZDData *d = inst_data(inst);
     const double *v = inst_values(inst);
+    double t0, t1;
+    inst_step(inst, &t0, &t1);
+    const int first_piece = !(t1 == d->step_end); /* then t_prev = t0 */
     /* the dyad at new ground only (where the orbit comes back, the exact check at the end
      * covers it: the verdict is the same, only found later) */
     const int new_ground = sweep(d, y[0]);
     if ((new_ground && dyad_at(d, y[0]) < v[VR_DYAD_MARGIN_MIN]) ||
-        d->stage_alpha_min < 0.5 * v[VR_ALPHA_MARGIN_MIN] * d->stage_alpha_max) {
+        (first_piece && d->stage_alpha_min < 0.5 * v[VR_ALPHA_MARGIN_MIN] * d->stage_alpha_max)) {
         /* well past a margin: stop now and say exactly where (the margins are exact) */
         if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     }
     LinkageZD zd;
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     const double tau_end = fabs(tau_of(&zd, y[1]));
-    d->tau_peak = fmax(d->tau_peak, tau_end);
-    DenseCtx ctx = {inst, d};
-    /* an interior maximum only where |tau| rises into the step from both ends (the dense output
-     * has the ends' slopes exactly; on a step |tau| is smooth and has at most one turning
-     * point of each kind), else the larger end is the step's maximum */
-    const double dt = ENDS_PROBE * (t - t_prev);
-    if (d->stage_tau_max >= TAU_REFINE * d->tau_peak && -neg_abs_tau(&ctx, t_prev + dt) > d->tau_last &&
-        -neg_abs_tau(&ctx, t - dt) > tau_end) {
-        double f, ts = minimize1d(neg_abs_tau, &ctx, t_prev, t, T_TOL, 60, &f);
-        /* an interior maximum above both ends that may be the peak: the cubic dense output
-         * locates it, and its value comes from the state there as accurate as the steps
-         * (|tau| is flat at a maximum, so the location's error hardly matters; the dense
-         * output's error in the value would: up to ~1e-6 on long steps) */
-        double ye[4];
-        LinkageZD ze;
-        if (-f > fmax(d->tau_last, tau_end) && -f > (1.0 - DENSE_REL_ERROR) * d->tau_peak &&
-            inst_state_at(inst, ts, ye) == 0 &&
-            !LINKAGE_NO_POSE(zd_terms(d, ye[0], &ze)) && ze.alpha != 0.0)
-            f = -fabs(tau_of(&ze, ye[1]));
-        d->tau_peak = fmax(d->tau_peak, -f);
+    if (first_piece) {
+        double tau1 = tau_end, y1[4];
+        LinkageZD z1;
+        if (t < t1) /* the step's end (the dense output is exact there) */
+            tau1 = inst_dense(inst, t1, y1) == 0 && !LINKAGE_NO_POSE(zd_terms(d, y1[0], &z1)) &&
+                   z1.alpha != 0.0 ? fabs(tau_of(&z1, y1[1])) : tau_end;
+        d->step_end = t1;
+        /* the peak with the piece's end: a step's own end when the piece is the whole step
+         * (never one past the communication point) */
+        interior_maximum(inst, d, t0, t1, tau1, fmax(d->tau_peak, tau_end));
+        reset_stage_samples(d);
     }
+    d->tau_peak = fmax(d->tau_peak, tau_end);
+    if (d->step_ts >= t_prev && d->step_ts <= t) d->tau_peak = fmax(d->tau_peak, d->step_tau);
     d->tau_last = tau_end;
-    reset_stage_samples(d);
     return MODEL_OK;
 }
 
@@ -430,9 +464,23 @@ static int roots(Instance *inst, double t, const double *y, double *g) {
     return MODEL_OK;
 }
 
+/* A turning point: an end of the swept interval. y, from the cubic dense output, is off by up
+ * to ~1e-6 of the stroke on a long step: x comes from the state there as accurate as the steps.
+ * Except where it repeats a turning point already taken so (within TURN_REPEAT of the stroke
+ * of an end that is one): the zero dynamics conserve Shiriaev's integral, so the orbit turns
+ * at the same x on each side, to within the integration's error. */
+#define TURN_REPEAT 1e-4
 static int on_root(Instance *inst, double t, const double *y, int i) {
-    (void)t, (void)i;
-    sweep(inst_data(inst), y[0]);
+    (void)i;
+    ZDData *d = inst_data(inst);
+    const double band = TURN_REPEAT * (d->x_hi - d->x_lo);
+    if ((d->hi_turn && y[0] >= d->x_hi - band) || (d->lo_turn && y[0] <= d->x_lo + band))
+        return MODEL_OK;
+    double ye[4];
+    const double x = inst_state_at(inst, t, ye) == 0 ? ye[0] : y[0];
+    sweep(d, x);
+    if (x >= d->x_hi) d->hi_turn = 1;
+    if (x <= d->x_lo) d->lo_turn = 1;
     return MODEL_OK;
 }
 
@@ -441,10 +489,10 @@ static int outputs(Instance *inst, double t, const double *y) {
     ZDData *d = inst_data(inst);
     double *out = inst_out(inst);
     LinkageZD zd;
-    /* the margins over the x of the accepted steps and turning points only, not of this
-     * communication point (within them up to the dense output's error at a turning point):
-     * with a stop time the verdict does not depend on the communication points */
+    /* the margins over the x the orbit has swept on [0, t]: the ends of the pieces (t among
+     * them, and a tiny step's Euler state) and the turning points up to t */
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
+    sweep(d, y[0]);
     if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
     double r, rd;
     reference(inst, d, t, &r, &rd);
