@@ -475,16 +475,25 @@ def test_picks_are_front_designs_and_the_pseudo_weight_pick_is_the_closest(local
     assert 1 <= len(picks["knees"]) <= 10
     for knee in picks["knees"]:
         assert tuple(knee["p"][n] for n in NAMES) in rows
-    # pseudo-weights recomputed here: w_i = (nadir_i - f_i) / (nadir_i - ideal_i), normalized
-    s = np.log1p(front[OBJ].to_numpy() / np.array([1e-3, 1e-4, 1.0]))
-    s[:, 2] = front["mass"].to_numpy()
+        assert knee["accuracy"] <= 0.05  # decision.max_accuracy: the designs that do the task
+    # pseudo-weights recomputed here among the front designs with accuracy <= 0.05:
+    # w_i = (nadir_i - f_i) / (nadir_i - ideal_i), normalized
+    task = front[front["accuracy"] <= 0.05].reset_index(drop=True)
+    assert picks["task"] == {
+        "rule": "accuracy <= 0.05 (decision.max_accuracy)",
+        "designs": len(task),
+        "of": len(front),
+        "applied": True,
+    }
+    s = np.log1p(task[OBJ].to_numpy() / np.array([1e-3, 1e-4, 1.0]))
+    s[:, 2] = task["mass"].to_numpy()
     w = (s.max(0) - s) / (s.max(0) - s.min(0))
     w /= w.sum(axis=1, keepdims=True)
     wanted = np.array([0.4, 0.3, 0.3])
     i = int(np.argmin(np.abs(w - wanted).sum(axis=1)))
     pick = picks["pseudo_weights"]
     assert pick["requested"] == pytest.approx(wanted.tolist(), rel=1e-12)
-    assert pick["design"]["p"] == dict(zip(NAMES, front.loc[i, NAMES], strict=True))
+    assert pick["design"]["p"] == dict(zip(NAMES, task.loc[i, NAMES], strict=True))
     np.testing.assert_allclose(pick["achieved"], w[i], rtol=1e-12)
 
 

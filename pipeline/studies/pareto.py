@@ -33,7 +33,7 @@ import math
 import os
 import sys
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -138,7 +138,12 @@ SCHEMA: dict[str, Any] = {
         "every": integer(10, min=0, doc="checkpoint every N generations (0: never)"),
         "file": string("checkpoint.npz", doc="a file name (.npz) in the output folder"),
     },
-    "decision": {"pseudo_weights": vector(doc="weights of the objectives")},
+    "decision": {
+        "pseudo_weights": vector(doc="weights of the objectives"),
+        "max_accuracy": number(
+            0.05, min=0.0, doc="knees and picks among the front designs with accuracy <= this"
+        ),
+    },
     "reference_designs": {
         "designs": vector_table({}, doc="name = design (variables in order) to hold against"),
         "margin": number(0.01, min=0.0, doc="relative margin of the dominance check"),
@@ -185,6 +190,17 @@ def check(config: dict[str, Any]) -> None:
                     f"reference_designs.designs.{name}: {var} = {v!r} is outside "
                     f"problem.variables [{lo:g}, {hi:g}]"
                 )
+
+
+def _task(
+    rows: np.ndarray, columns: Sequence[str], max_accuracy: float
+) -> tuple[np.ndarray | None, str]:
+    """The front designs that do the task (decision.max_accuracy on the accuracy column, an
+    objective or a [front] column) and the rule as text; None without an accuracy column."""
+    if "accuracy" not in columns:
+        return None, ""
+    accuracy = rows[:, list(columns).index("accuracy")]
+    return accuracy <= max_accuracy, f"accuracy <= {max_accuracy:g} (decision.max_accuracy)"
 
 
 def _check_densify(config: Mapping[str, Any]) -> None:
@@ -585,6 +601,7 @@ def run(
     reference = reference_designs_report(
         refs, rows, front, columns, problem, config["reference_designs"]["margin"]
     )
+    task, rule = _task(rows, columns, config["decision"]["max_accuracy"])
     picks = decision.picks(
         rows,
         problem.scaled(front),
@@ -592,6 +609,8 @@ def run(
         config["decision"]["pseudo_weights"],
         columns,
         problem.names,
+        task,
+        rule,
     )
     picks["log_scale"] = list(problem.log_scale)
     picks["reference_designs"] = reference
