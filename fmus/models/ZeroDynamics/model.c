@@ -545,7 +545,7 @@ const ModelSpec MODEL = {
     .default_stop = LINKAGE_TASK_T_R,
     .default_step = LINKAGE_TASK_T_R / 100,
     /* accuracy and energy to better than 1e-6 over the whole design box at this tolerance
-     * (measured against the SciPy model: tests/test_zd_box_accuracy.py) */
+     * (measured against the SciPy model: tests/fmus/test_zd_box_accuracy.py) */
     .default_tolerance = 2e-10,
     .initialize = initialize,
     .first_step = first_step,
