@@ -285,8 +285,12 @@ class DaskBackend:
             self._scratch = None
 
 
+def resolve_workers(workers: int) -> int:
+    """A config's `workers`: 0 means one per CPU."""
+    return (os.cpu_count() or 1) if workers == 0 else workers
+
+
 def make_backend(workers: int) -> Backend:
     """workers <= 1: this process; otherwise a fork pool (0 means one per CPU)."""
-    if workers == 0:
-        workers = os.cpu_count() or 1
+    workers = resolve_workers(workers)
     return SerialBackend() if workers <= 1 else PoolBackend(workers)

@@ -25,7 +25,6 @@ dies or leaves. Losses beyond a bound (a batch that kills every worker it reache
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import partial
@@ -36,7 +35,7 @@ import numpy as np
 from tqdm import tqdm
 
 from ..search.rule import Rule
-from .backends import Backend, make_backend
+from .backends import Backend, make_backend, resolve_workers
 from .failures import words
 from .fmu import FMUError, extracted, process_instance
 
@@ -276,9 +275,7 @@ class Evaluator:
         return result
 
     def backend(self, workers: int | None = None) -> Backend:
-        n = self.workers if workers is None else workers
-        if n == 0:
-            n = os.cpu_count() or 1
+        n = resolve_workers(self.workers if workers is None else workers)
         if n not in self._backends:
             self._backends[n] = make_backend(n)
         return self._backends[n]
