@@ -39,8 +39,6 @@ from .backends import Backend, make_backend, resolve_workers
 from .failures import words
 from .fmu import FMUError, extracted, process_instance
 
-TRAJECTORY_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
-
 T = TypeVar("T")
 R = TypeVar("R")
 
@@ -167,22 +165,6 @@ def evaluate_on(
     return out
 
 
-def trajectory(spec: EvaluatorSpec, design: Sequence[float], n_steps: int) -> dict[str, np.ndarray]:
-    """x, xdot, tau, r_x, r_xdot (and time) at n_steps + 1 points of [0, T_r], and the errors
-    eps1 = x - r_x, eps2 = xdot - r_xdot of the paper's cost."""
-    inst = process_instance(spec.fmu_path)
-    tr = inst.trajectory(
-        spec.parameters(design),
-        spec.stop_time,
-        spec.stop_time / n_steps,
-        list(TRAJECTORY_OUTPUTS),
-        spec.tolerance,
-    )
-    tr["eps1"] = tr["x"] - tr["r_x"]
-    tr["eps2"] = tr["xdot"] - tr["r_xdot"]
-    return tr
-
-
 def chunks(items: Sequence[T], size: int) -> list[list[T]]:
     return [list(items[i : i + size]) for i in range(0, len(items), size)]
 
@@ -298,11 +280,6 @@ class Evaluator:
         results = [r for batch in batches for r in batch]
         self.counts.add(results)
         return results
-
-    def trajectory(
-        self, design: Sequence[float] | Mapping[str, float] | np.ndarray, n_steps: int = 458
-    ) -> dict[str, np.ndarray]:
-        return trajectory(self.spec, self._vector(design), n_steps)
 
     def close(self) -> None:
         for be in self._backends.values():

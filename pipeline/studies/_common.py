@@ -15,6 +15,7 @@ import numpy as np
 
 from ..config import boolean, integer, number, string
 from ..fmi.evaluate import Evaluation, Evaluator
+from ..fmi.fmu import process_instance
 from ..search.problem import SCHEMA as PROBLEM_TABLE
 from ..search.problem import ProblemSpec
 
@@ -123,3 +124,30 @@ def summary_header(
         "seeds": {"ga": config["ga"]["seed"], "pso": config["pso"]["seed"]},
         "notes": POLISH_NOTES,
     }
+
+
+# ----------------------------------------------------------------------------- the orbit
+
+#: what the orbit figures show: the ZeroDynamics FMU's orbit, its torque and the reference
+ORBIT_OUTPUTS = ("x", "xdot", "tau", "r_x", "r_xdot")
+
+
+def orbit_trajectory(
+    ev: Evaluator, design: Sequence[float] | Mapping[str, float], n_steps: int = 458
+) -> dict[str, np.ndarray]:
+    """x, xdot, tau, r_x, r_xdot (and time) of the ZeroDynamics FMU at n_steps + 1 points of
+    [0, T_r], and the errors eps1 = x - r_x, eps2 = xdot - r_xdot of the paper's cost."""
+    spec = ev.spec
+    point = (
+        tuple(float(design[n]) for n in spec.names)
+        if isinstance(design, Mapping)
+        else (tuple(float(v) for v in design))
+    )
+    inst = process_instance(spec.fmu_path)
+    tr = inst.trajectory(
+        spec.parameters(point), spec.stop_time, spec.stop_time / n_steps,
+        list(ORBIT_OUTPUTS), spec.tolerance,
+    )  # fmt: skip
+    tr["eps1"] = tr["x"] - tr["r_x"]
+    tr["eps2"] = tr["xdot"] - tr["r_xdot"]
+    return tr

@@ -13,6 +13,7 @@ from ..fmi.evaluate import Evaluator
 from ..paths import CONFIGS, ROOT, fmu_path
 from ..report.plots import orbit_figure
 from ..runner import StudyRun, output_dir
+from ._common import orbit_trajectory
 
 STUDIES = ("stiffness", "geometry", "pareto", "codesign", "stabilize", "crosscheck")
 
@@ -53,7 +54,7 @@ def run(config_path: Path, resume: bool = False) -> None:
         result = ev(design)
         if not result.feasible:
             raise SystemExit(f"the design {design} is infeasible: {result.reason}")
-        traj = ev.trajectory(design, config["simulation"]["samples"])
+        traj = orbit_trajectory(ev, design, config["simulation"]["samples"])
         fmu = ev.fmu
 
     label = ", ".join(f"{k} = {v:.6g}" for k, v in design.items())

@@ -105,7 +105,8 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
                         np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
                     ),
                 }
-                orbits[cost] = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
+                n_steps = config["orbit"]["n_steps"]
+                orbits[cost] = c.orbit_trajectory(ev, list(optimum.design), n_steps)
                 study.write_npz(f"orbit_{cost}.npz", orbits[cost])
         summary: dict[str, Any] = {
             **c.summary_header("geometry", problem, ev, config, study.phase_times, study.elapsed()),

@@ -233,7 +233,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             local["distance_to_global"] = dist
 
         with study.phase("orbit"):  # 4. the optimal orbit
-            traj = ev.trajectory(list(optimum.design), config["orbit"]["n_steps"])
+            traj = c.orbit_trajectory(ev, list(optimum.design), config["orbit"]["n_steps"])
             study.write_npz("orbit.npz", traj)
         wall = study.elapsed()
 
