@@ -147,8 +147,10 @@ def evaluate_on(
     spec: EvaluatorSpec,
     points: Sequence[Sequence[float]],
     progress: str = "",
+    chunk_size: int | None = None,
 ) -> list[Evaluation]:
-    """`points` evaluated on `backend` in order, a few batches per worker (no counting).
+    """`points` evaluated on `backend` in order, `chunk_size` designs a batch or a few
+    batches per worker (no counting: `Evaluator.evaluate_many` counts).
 
     With a `progress` label, in PROGRESS_SLICES slices with a progress bar (and an estimate
     of the time left) after each; every point is evaluated on a reset instance, so the
@@ -158,7 +160,7 @@ def evaluate_on(
     out: list[Evaluation] = []
     with tqdm(total=len(points), desc=progress, unit="design", disable=slices == 1) as bar:
         for part in chunks(points, per_slice) if points else []:
-            size = batch_size(len(part), backend.workers)
+            size = chunk_size or batch_size(len(part), backend.workers)
             batches = backend.map_batches(partial(evaluate_batch, spec), chunks(part, size))
             out += [e for batch in batches for e in batch]
             bar.update(len(part))
@@ -275,9 +277,7 @@ class Evaluator:
         if not points:
             return []
         be = backend or self.backend(workers)
-        size = chunk_size or self.chunk_size or batch_size(len(points), be.workers)
-        batches = be.map_batches(partial(evaluate_batch, self.spec), chunks(points, size))
-        results = [r for batch in batches for r in batch]
+        results = evaluate_on(be, self.spec, points, chunk_size=chunk_size or self.chunk_size)
         self.counts.add(results)
         return results
 
