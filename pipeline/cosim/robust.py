@@ -35,7 +35,7 @@ import numpy as np
 from ..fmi.evaluate import Evaluation
 from ..fmi.failures import words
 from ..fmi.fmu import FMUError, process_instance
-from ..search.rule import Rule
+from ..fmi.rule import Rule
 from .closed_loop import PLANT_START, closed_loop_system
 from .closed_loop_costs import Task, accuracy, last_period_max
 from .scenarios import Scenario

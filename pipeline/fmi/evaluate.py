@@ -2,7 +2,7 @@
 
 An `Evaluator` knows the FMU, the names of the design variables (e.g. k_b, k_t), the
 parameters held fixed (weights, depths, ...), the outputs to read and the feasibility `Rule`
-(pipeline/search/rule.py). Calling it on a design runs one `doStep` over the horizon on this
+(pipeline/fmi/rule.py). Calling it on a design runs one `doStep` over the horizon on this
 process's reused FMU instance and returns an `Evaluation`: every output read by name, whether
 the FMU computed them, and whether the design is feasible under the rule. A design the FMU
 rejects is infeasible with the FMU's reason kept; an infeasible design is a value, never an
@@ -34,10 +34,10 @@ from typing import Any, TypeVar
 import numpy as np
 from tqdm import tqdm
 
-from ..search.rule import Rule
 from .backends import Backend, make_backend, resolve_workers
 from .failures import words
 from .fmu import FMUError, extracted, process_instance
+from .rule import Rule
 
 T = TypeVar("T")
 R = TypeVar("R")

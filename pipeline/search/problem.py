@@ -14,7 +14,7 @@ description before anything runs.
     [problem.fixed]                      # other FMU parameters for every evaluation
     delta_b = 0.02
 
-The feasibility rule is pipeline/search/rule.py's, applied where the FMU runs.
+The feasibility rule is pipeline/fmi/rule.py's, applied where the FMU runs.
 `ProblemSpec.pymoo()` is the same problem as a pymoo `Problem` (imported as `PymooProblem`) with
 named variables (pymoo's `vars`), for the map, GA, PSO, NSGA-II and the local solvers alike.
 """
@@ -34,8 +34,8 @@ from pymoo.core.variable import Real
 from ..config import ConfigError, bound_table, number, number_table, string, string_list, vector
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..fmi.fmu import FMU, extracted
+from ..fmi.rule import Constraint, Rule, parse_constraints
 from ..paths import fmu_path
-from .rule import Constraint, Rule, parse_constraints
 
 SCHEMA: dict[str, Any] = {
     "fmu": string("ZeroDynamics", doc="a built FMU by name, or a path to an .fmu file"),

@@ -26,9 +26,9 @@ from ..cosim.robust import RobustSpec
 from ..cosim.scenarios import PERTURBED, draw
 from ..files import config_hash
 from ..fmi.fmu import FMU, extracted
+from ..fmi.rule import Constraint, Rule
 from ..paths import ROOT, fmu_path
 from ..search.problem import ProblemSpec, Variable
-from ..search.rule import Constraint, Rule
 from . import _common as c
 
 # tables that do not change the search's numbers (a checkpoint stays valid across them)

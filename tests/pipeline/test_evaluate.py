@@ -14,8 +14,8 @@ import reference_model as rm
 from pipeline.fmi.backends import PoolBackend, SerialBackend
 from pipeline.fmi.evaluate import Evaluation, Evaluator, as_arrays
 from pipeline.fmi.failures import words
+from pipeline.fmi.rule import Constraint, Rule
 from pipeline.paths import fmu_path
-from pipeline.search.rule import Constraint, Rule
 
 NAMES4 = ("k_b", "k_t", "delta_b", "delta_t")
 REL = 1e-6  # docs/case_study.md sec. 7: J1, J2, accuracy, energy

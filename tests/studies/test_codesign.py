@@ -33,8 +33,8 @@ from pipeline.config import ConfigError
 from pipeline.cosim import robust
 from pipeline.cosim.closed_loop_costs import Task, accuracy, held_energy, last_period_max
 from pipeline.cosim.robust import RobustSpec, design_runs, evaluate_design
+from pipeline.fmi.rule import Rule
 from pipeline.paths import fmu_path
-from pipeline.search.rule import Rule
 from pipeline.studies import _codesign_report as report
 from pipeline.studies import codesign
 
