@@ -27,7 +27,7 @@ from ..cosim.scenarios import PERTURBED, draw
 from ..files import config_hash
 from ..fmi.fmu import FMU, extracted
 from ..fmi.rule import Constraint, Rule
-from ..paths import ROOT, fmu_path
+from ..paths import configured_fmu
 from ..search.problem import ProblemSpec, Variable
 from . import _common as c
 
@@ -115,18 +115,11 @@ SCHEMA: dict[str, Any] = {
 }
 
 
-def fmu_file(config: Mapping[str, Any], key: str, default: str) -> Path:
-    if not config[key]:
-        return fmu_path(default)
-    path = Path(config[key])
-    return path if path.is_absolute() else ROOT / path
-
-
 def fmus(config: Mapping[str, Any]) -> dict[str, Path]:
     return {
-        "plant": fmu_file(config, "plant_fmu", "Mechanism"),
-        "controller": fmu_file(config, "controller_fmu", "OrbitalStabilizer"),
-        "zero_dynamics": fmu_file(config, "zero_dynamics_fmu", "ZeroDynamics"),
+        "plant": configured_fmu(config["plant_fmu"], "Mechanism"),
+        "controller": configured_fmu(config["controller_fmu"], "OrbitalStabilizer"),
+        "zero_dynamics": configured_fmu(config["zero_dynamics_fmu"], "ZeroDynamics"),
     }
 
 

@@ -17,6 +17,7 @@ from ..cosim.robust import OUTPUTS, RobustSpec, design_runs, evaluate_design
 from ..cosim.scenarios import PERTURBED, draw
 from ..fmi.evaluate import Evaluation
 from ..report import plots_codesign
+from ..report.front_page import read_front_csv
 from ..runner import StudyRun
 from ..search.archive import Archive
 from ..search.nsga2 import State
@@ -45,14 +46,9 @@ UNITS = {
 
 
 def read_front(path: Path) -> dict[str, np.ndarray]:
-    """A front.csv (comment lines '#', then a header row) as columns."""
-    with open(path, encoding="utf-8") as f:
-        lines = [line for line in f if line.strip() and not line.startswith("#")]
-    if not lines:
-        return {}
-    names = lines[0].strip().split(",")
-    data = np.loadtxt(lines[1:], delimiter=",", ndmin=2).reshape(len(lines) - 1, len(names))
-    return {n: data[:, i] for i, n in enumerate(names)}
+    """A front.csv (or any of the study's CSVs) as numeric columns: the front page's reader."""
+    _, _, columns = read_front_csv(path)
+    return {n: np.asarray(v, dtype=float) for n, v in columns.items()}
 
 
 # ----------------------------------------------------------------------------- the audit

@@ -44,7 +44,7 @@ from ..cosim.robust import OUTPUTS, RobustSpec, evaluate_batch, evaluate_design
 from ..fmi.backends import Backend, DaskBackend, make_backend
 from ..fmi.evaluate import Counts, Evaluation, batch_size, chunks
 from ..fmi.fmu import extracted
-from ..paths import RESULTS, ROOT
+from ..paths import RESULTS, in_repository
 from ..runner import StudyRun
 from ..search import checkpoint as checkpoints
 from ..search.archive import Archive
@@ -126,7 +126,7 @@ def open_loop_front(config: Mapping[str, Any]) -> dict[str, np.ndarray]:
 
         print(f"{path} is missing: running the Pareto study ({config['open_loop_config']})")
         cfg = Path(config["open_loop_config"])
-        pareto.run(cfg if cfg.is_absolute() else ROOT / cfg)
+        pareto.run(in_repository(cfg))
     return report.read_front(path)
 
 

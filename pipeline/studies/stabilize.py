@@ -40,7 +40,7 @@ from ..cosim.scenarios import PERTURBED  # the Monte Carlo's masses, inertias, s
 from ..cosim.system import InvalidSystem
 from ..files import write_csv_atomic
 from ..fmi.fmu import FMU
-from ..paths import ROOT, fmu_path
+from ..paths import ROOT, configured_fmu, fmu_path
 from ..report.plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
 from ..runner import StudyRun
 
@@ -105,10 +105,7 @@ def fmu_file(config: dict[str, Any], role: str) -> Path:
     """The FMU file of `role` ("plant", "controller"): the config's path (relative to the
     repository root) or, when empty, the built FMI 2 FMU."""
     key, default = FMU_KEYS[role]
-    if not config[key]:
-        return fmu_path(default)
-    path = Path(config[key])
-    return path if path.is_absolute() else ROOT / path
+    return configured_fmu(config[key], default)
 
 
 def _check(config: dict[str, Any]) -> None:
