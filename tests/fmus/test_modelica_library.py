@@ -10,7 +10,7 @@ Units: the FMUs keep the unit names of fmus/core/describe.c ("1/m2", "1/s2", "kg
 library writes the MSL's style ("m-2", "s-2", "kg.m2"). Both are unit expressions of the
 Modelica Language Specification (sec. 19.1); they match when their exponents of the base
 units (kg, m, s, rad; N = kg.m.s-2, J = N.m) are equal. An FMU variable without a unit
-matches a Modelica unit "" or "1" (dimensionless). pipeline.crosstools.modelica.unit_dimensions
+matches a Modelica unit "" or "1" (dimensionless). tests/support/modelica_interface.unit_dimensions
 reads them, and the test checks that reading against the FMUs' own UnitDefinitions.
 """
 
@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import modelica_interface as mi
 import numpy as np
 import pytest
 import rumoca
@@ -79,15 +80,15 @@ def bound(value: object, default: float) -> float:
 
 
 @pytest.fixture(scope="module")
-def declarations(tmp_path_factory) -> dict[str, dict[str, mo.Declaration]]:
+def declarations(tmp_path_factory) -> dict[str, dict[str, mi.Declaration]]:
     out = {}
     for model in COUNTERPARTS:
-        decl = mo.rumoca_declarations(model)
+        decl = mi.rumoca_declarations(model)
         missing = [d.name for d in decl.values() if d.causality != "output" and d.start is None]
         folder = tmp_path_factory.mktemp(model)
-        values = mo.evaluate_defaults(model, missing, folder) if missing else {}
+        values = mi.evaluate_defaults(model, missing, folder) if missing else {}
         out[model] = {
-            name: mo.Declaration(**{**d.__dict__, "start": values.get(name, d.start)})
+            name: mi.Declaration(**{**d.__dict__, "start": values.get(name, d.start)})
             for name, d in decl.items()
         }
     return out
@@ -109,7 +110,7 @@ def test_modelica_declarations_match_the_fmu_model_description(model, declaratio
     for name, d in sorted(decl.items()):
         v = fmu_vars[name]
         unit_fmu, unit_mo = v.unit or "", d.unit
-        if mo.unit_dimensions(unit_fmu) != mo.unit_dimensions(unit_mo):
+        if mi.unit_dimensions(unit_fmu) != mi.unit_dimensions(unit_mo):
             problems.append(f"{name}: unit {unit_fmu!r} (FMU) vs {unit_mo!r} (Modelica)")
         if (v.causality, v.type) != (d.causality, d.type):
             problems.append(f"{name}: {v.causality} {v.type} (FMU) vs {d.causality} {d.type}")
@@ -134,7 +135,7 @@ def test_every_literal_default_is_exactly_the_fmus(declarations):
     computed and agree to 1e-12; measured: 3e-16 rad)."""
     for model, fmu in COUNTERPARTS.items():
         fmu_vars, _ = fmu_variables(fmu)
-        literal = mo.pymoca_declarations(model)
+        literal = mi.pymoca_declarations(model)
         for name, d in literal.items():
             if d.causality != "output" and d.start is not None:
                 assert d.start == float(fmu_vars[name].start), f"{model}.{name}"
@@ -148,26 +149,26 @@ def test_the_unit_reading_agrees_with_the_fmus_unit_definitions():
         _, units = fmu_variables(fmu)
         for name, base in units.items():
             expected = {k: getattr(base, k) for k in ("kg", "m", "s", "rad") if getattr(base, k)}
-            assert mo.unit_dimensions(name) == expected, name
+            assert mi.unit_dimensions(name) == expected, name
             seen.add(name)
     assert {"N.m/rad", "kg.m2", "1/m2", "1/(N2.m2.s)", "1/s2"} <= seen
-    assert mo.unit_dimensions("N-2.m-2.s-1") == mo.unit_dimensions("1/(N2.m2.s)")
-    assert mo.unit_dimensions("s2.m-2") == {"s": 2, "m": -2} != mo.unit_dimensions("s.m-2")
+    assert mi.unit_dimensions("N-2.m-2.s-1") == mi.unit_dimensions("1/(N2.m2.s)")
+    assert mi.unit_dimensions("s2.m-2") == {"s": 2, "m": -2} != mi.unit_dimensions("s.m-2")
     for bad in ("N.m/rad/s", "1/N.m", "furlong", "m^2"):
         with pytest.raises(ValueError):
-            mo.unit_dimensions(bad)
+            mi.unit_dimensions(bad)
 
 
 def test_the_costs_are_dimensionless_with_the_library_units(declarations):
     """J1 = int (Q_x eps1^2 + Q_v eps2^2) dt + S_x eps1^2 + S_v eps2^2 + R int tau^2 dt and
     J2 = J1 + L (delta - delta_min)^2: every term in the unit of J1 (1)."""
-    d = {n: mo.unit_dimensions(v.unit) for n, v in declarations["ZeroDynamics"].items()}
+    d = {n: mi.unit_dimensions(v.unit) for n, v in declarations["ZeroDynamics"].items()}
     m, s, m_s = {"m": 1}, {"s": 1}, {"m": 1, "s": -1}
 
     def times(*units):
         out: dict = {}
         for u in units:
-            out = mo._combine(out, u, 1)
+            out = mi._combine(out, u, 1)
         return out
 
     eps1_sq, eps2_sq = times(m, m), times(m_s, m_s)
@@ -292,7 +293,7 @@ def test_units_si_mirrors_the_msl_declarations():
     assert declared == set(msl)
     for name, expected in msl.items():
         (ext,) = mo.find_class(f"Units.SI.{name}").extends
-        base = mo._dotted(ext.component)
+        base = mi._dotted(ext.component)
         if isinstance(expected, str):
             assert base == expected and not mo.annotation(ext.class_modification), name
         else:
@@ -318,7 +319,7 @@ def test_pymoca_flattens_every_model(name):
 def test_pymoca_and_rumoca_read_the_same_interface(model):
     """Names, types, units, ranges and the literal defaults, as the two tools read them."""
     compiled = mo.load_model(model)
-    interface = mo.public_interface(model)
+    interface = mi.public_interface(model)
     assert {n for n, c in interface.items() if c == "input"} == set(compiled.inputs.names)
     outputs = {n for n, c in interface.items() if c == "output"}
     assert (
@@ -330,7 +331,7 @@ def test_pymoca_and_rumoca_read_the_same_interface(model):
     # rumoca calls the final (protected) parameters structural
     tunable = {n for n in compiled.parameters.names if compiled.parameters[n].kind != "structural"}
     assert public_params == tunable
-    by_rumoca, by_pymoca = mo.rumoca_declarations(model), mo.pymoca_declarations(model)
+    by_rumoca, by_pymoca = mi.rumoca_declarations(model), mi.pymoca_declarations(model)
     for name, p in by_pymoca.items():
         r = by_rumoca[name]
         assert (p.type, p.unit, p.min, p.max) == (r.type, r.unit, r.min, r.max), name
