@@ -34,6 +34,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -53,7 +54,7 @@ from ..config import (
 )
 from ..files import config_hash
 from ..fmi.backends import Backend, DaskBackend
-from ..fmi.evaluate import Evaluator, evaluate_on
+from ..fmi.evaluate import Evaluation, Evaluator, evaluate_on
 from ..report.front_page import write_front_page
 from ..runner import StudyRun
 from ..search import checkpoint as checkpoints
@@ -514,39 +515,49 @@ def verify_and_measure_front(
 # ----------------------------------------------------------------------------- the study
 
 
-def run(
-    config_path: Path,
-    resume: bool = False,
-    *,
-    on_generation: Callable[[State], None] | None = None,
-) -> dict[str, Any]:
-    """Run the study from a config; returns the summary (also written to summary.json)."""
-    config = load(config_path)
-    problem = c.problem_of(config)
-    columns = columns_of(problem, config)
-    study = StudyRun("pareto", config, resume)
+def start_state(
+    study: StudyRun, config: Mapping[str, Any], problem: ProblemSpec
+) -> tuple[State, int]:
+    """The checkpoint's state where `--resume` finds one (a refused pickle of an older
+    version is a CheckpointError), else a new one; and the generation it resumes at (0)."""
     out, ckpt = study.out, study.checkpoint_path
-    tracker = front_tracker(problem, config)
-    identity = checkpoint_identity(config, problem)
-    state: State | None = None
     if study.resume:
         if ckpt.is_file():
             state = load_checkpoint(ckpt, config, problem)
             print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
-        elif (out / "checkpoint.pkl").is_file():
+            return state, state.generation
+        if (out / "checkpoint.pkl").is_file():
             raise checkpoints.CheckpointError(
                 f"there is no {ckpt}, only {out / 'checkpoint.pkl'}, a checkpoint of an older "
                 "version: a pickle, which is not read (loading it could run any code): run "
                 "without --resume to start over"
             )
-        else:
-            print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
-    resumed_at = state.generation if state is not None else 0
-    if state is None:
-        state = new_state(config, problem)
-    evals_before = state.counts.evaluations
-    time_before = state.optimization_time_s
+        print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
+    return new_state(config, problem), 0
 
+
+@dataclass
+class Searched:
+    """What the search phases leave for the report: the final state, the reference designs'
+    evaluations, the archive's order and the verified front rows with their checks."""
+
+    state: State
+    refs: dict[str, Evaluation]
+    order: np.ndarray
+    rows: np.ndarray
+    checks: dict[str, Any]
+    check_summary: dict[str, Any]
+
+
+def search_phases(
+    study: StudyRun, config: Mapping[str, Any], problem: ProblemSpec, state: State,
+    tracker: FrontTracker, on_generation: Callable[[State], None] | None,
+) -> tuple[Searched, str]:  # fmt: skip
+    """NSGA-II, the refinement, the densification and the verified front, checkpointed;
+    and where the evaluations ran."""
+    columns = columns_of(problem, config)
+    identity = checkpoint_identity(config, problem)
+    ckpt = study.checkpoint_path
     backend: Backend | None = make_dask_backend(config)
     chunk = config["dask"]["batch_size"] if isinstance(backend, DaskBackend) else None
     chunk = chunk or config["chunk_size"] or None
@@ -590,19 +601,26 @@ def run(
         where = f"dask {backend.address} ({backend.workers} workers)"
     else:
         where = f"fork pool ({config['workers']} workers)" if config["workers"] != 1 else "serial"
+    return Searched(state, refs, order, rows, checks, check_summary), where
 
-    subset = np.flatnonzero(np.isin(order[checks["kept"]], population_front(state)))
+
+def write_front_and_picks(
+    study: StudyRun, config: Mapping[str, Any], problem: ProblemSpec, s: Searched
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """front.csv, picks.json, the front page and the figures; (picks, reference report)."""
+    columns = columns_of(problem, config)
+    out, rows = study.out, s.rows
+    subset = np.flatnonzero(np.isin(s.order[s.checks["kept"]], population_front(s.state)))
     prov = study.provenance()
     study.write_csv(
         "front.csv",
-        {**dict(zip(columns, rows.T, strict=True)), **checks["columns"]},
-        csv_header(problem, columns, config, state, prov, len(rows), check_summary),
+        {**dict(zip(columns, rows.T, strict=True)), **s.checks["columns"]},
+        csv_header(problem, columns, config, s.state, prov, len(rows), s.check_summary),
     )
-
     n_var, n_obj = len(problem.names), len(problem.objectives)
     front = rows[:, n_var : n_var + n_obj]
     reference = reference_designs_report(
-        refs, rows, front, columns, problem, config["reference_designs"]["margin"]
+        s.refs, rows, front, columns, problem, config["reference_designs"]["margin"]
     )
     task, rule = _task(rows, columns, config["decision"]["max_accuracy"])
     picks = decision.picks(
@@ -630,12 +648,20 @@ def run(
         if len(rows) < 2:
             print("fewer than two feasible designs on the front: no figures", file=sys.stderr)
         else:
-            study.add_files(_figures(out, problem, state, front, reference, picks, config))
+            study.add_files(_figures(out, problem, s.state, front, reference, picks, config))
+    return picks, reference
 
-    session_evals = state.counts.evaluations - evals_before
-    session_time = state.optimization_time_s - time_before
+
+def summary_of(
+    config: Mapping[str, Any], problem: ProblemSpec, tracker: FrontTracker, s: Searched,
+    picks: Mapping[str, Any], reference: dict[str, Any], session: dict[str, Any], where: str,
+) -> dict[str, Any]:  # fmt: skip
+    """summary.json's entries."""
+    state, rows = s.state, s.rows
+    n_var, n_obj = len(problem.names), len(problem.objectives)
+    front = rows[:, n_var : n_var + n_obj]
     h = state.history
-    summary: dict[str, Any] = {
+    return {
         "study": "pareto",
         "problem": problem.describe(),
         "design_variables": list(problem.names),
@@ -661,29 +687,51 @@ def run(
         },
         "refine": state.refine_summary,
         "densify": state.densify_summary,
-        "verification": check_summary["verification"],
-        "criticality": check_summary["criticality"],
+        "verification": s.check_summary["verification"],
+        "criticality": s.check_summary["criticality"],
         "reference_designs": reference,
         "dominance_margin_setting": config["reference_designs"]["margin"],
         "picks": {"knees": len(picks["knees"]), "file": "picks.json"},
         "optimization_time_s": state.optimization_time_s,
-        "session": {
-            "resumed_at_generation": resumed_at,
-            "sessions": state.sessions,
-            "evaluations": session_evals,
-            "optimization_time_s": session_time,
-            "evaluations_per_s": session_evals / session_time if session_time > 0 else None,
-        },
+        "session": session,
         "evaluated_on": where,
     }
+
+
+def run(
+    config_path: Path,
+    resume: bool = False,
+    *,
+    on_generation: Callable[[State], None] | None = None,
+) -> dict[str, Any]:
+    """Run the study from a config; returns the summary (also written to summary.json)."""
+    config = load(config_path)
+    problem = c.problem_of(config)
+    study = StudyRun("pareto", config, resume)
+    tracker = front_tracker(problem, config)
+    state, resumed_at = start_state(study, config, problem)
+    evals_before, time_before = state.counts.evaluations, state.optimization_time_s
+    searched, where = search_phases(study, config, problem, state, tracker, on_generation)
+    picks, reference = write_front_and_picks(study, config, problem, searched)
+    state = searched.state
+    session_evals = state.counts.evaluations - evals_before
+    session_time = state.optimization_time_s - time_before
+    session = {
+        "resumed_at_generation": resumed_at,
+        "sessions": state.sessions,
+        "evaluations": session_evals,
+        "optimization_time_s": session_time,
+        "evaluations_per_s": session_evals / session_time if session_time > 0 else None,
+    }
+    summary = summary_of(config, problem, tracker, searched, picks, reference, session, where)
     study.finish(summary)
     margins = "; ".join(
         f"{n} design: closest margin {r['closest_margin']:+.3e}" for n, r in reference.items()
     )
     print(
         f"{state.counts.evaluations} evaluations ({state.counts.infeasible} infeasible) in "
-        f"{state.generation} generations, front of {len(rows)} designs, hypervolume "
-        f"{summary['hypervolume']['final']:.6g}; {margins}; wrote {out}",
+        f"{state.generation} generations, front of {len(searched.rows)} designs, hypervolume "
+        f"{summary['hypervolume']['final']:.6g}; {margins}; wrote {study.out}",
         file=sys.stderr,
     )
     return summary
