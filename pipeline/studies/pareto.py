@@ -13,6 +13,10 @@ feasible design evaluated (pipeline/search/archive.py), so its hypervolume (fixe
 point, in the scaled space) never decreases. What is reported besides the arrays (front.csv's
 provenance lines, the reference designs, the figures) is in _pareto_report.py.
 
+This file holds the run and its phases; the config (schema, checks, search hash) is in
+_pareto_config.py, the checkpoint glue in _pareto_checkpoint.py, and the drivers of the
+phases after NSGA-II (refinement, densification, the verified front) in _pareto_phases.py.
+
 The whole state (the algorithm's population, random generator and counters, the archive,
 the counts, the histories) is saved atomically every `checkpoint.every` generations as a
 data-only .npz (`pipeline/search/checkpoint.py`: arrays and JSON, no pickle), and `--resume`
@@ -29,169 +33,53 @@ design interactively), summary.json, figures (3-D front, pairwise projections, h
 
 from __future__ import annotations
 
-import math
 import os
 import sys
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
-from ..config import (
-    ConfigError,
-    boolean,
-    integer,
-    load_config,
-    number,
-    string,
-    string_list,
-    vector,
-    vector_table,
-)
-from ..files import config_hash
 from ..fmi.backends import Backend, DaskBackend
-from ..fmi.evaluate import Evaluation, Evaluator, evaluate_on
+from ..fmi.evaluate import Evaluation
 from ..report.front_page import write_front_page
 from ..runner import StudyRun
-from ..search import checkpoint as checkpoints
-from ..search import criticality, decision, densify, refine, verify
-from ..search.archive import Archive
-from ..search.nsga2 import (
+from ..search import decision
+from ..search.nsga2 import (  # noqa: F401 (CHECKPOINT_VERSION: the checkpoints' layout, tested)
     CHECKPOINT_VERSION,
     FrontTracker,
     State,
     max_generations,
-    new_algorithm,
     optimize,
     population_front,
-    progress_postfix,
 )
-from ..search.problem import SCHEMA as PROBLEM_TABLE
 from ..search.problem import ProblemSpec
 from . import _common as c
+from ._pareto_checkpoint import (  # noqa: F401 (new_state, load_checkpoint: the checkpoint API)
+    checkpoint_identity,
+    load_checkpoint,
+    new_state,
+    save_checkpoint,
+    start_state,
+)
+from ._pareto_config import (  # noqa: F401 (SCHEMA, check, search_hash: the config API)
+    SCHEMA,
+    check,
+    columns_of,
+    front_tracker,
+    load,
+    search_hash,
+)
+from ._pareto_phases import (  # noqa: F401 (budgeted_inside: the refinement's budget, tested)
+    budgeted_inside,
+    densify_front,
+    refine_front,
+    verify_and_measure_front,
+)
 from ._pareto_report import csv_header, reference_designs_report
 from ._pareto_report import figures as _figures  # a name the tests can replace
-
-# config tables that do not change the numbers: how and where it runs, how often it saves
-NOT_IN_SEARCH_HASH = ("output", "workers", "progress", "chunk_size", "dask", "checkpoint")
-
-SCHEMA: dict[str, Any] = {
-    **c.COMMON_SCHEMA,
-    "chunk_size": integer(0, min=0, doc="designs per pool task (0: a few tasks per worker)"),
-    "problem": PROBLEM_TABLE,
-    "search": {
-        "penalty": number(1e4, min=0.0, doc="objective values NSGA-II sees when infeasible"),
-        "rejected_violation": number(1.0, min=1e-12, doc="G of a design the FMU rejects"),
-    },
-    "front": {
-        "columns": string_list([], doc="further outputs in front.csv (default: every output)"),
-    },
-    "nsga2": {
-        "pop_size": integer(100, min=4),
-        "n_offsprings": integer(0, min=0, doc="offspring per generation (0: pop_size)"),
-        "seed": integer(1, min=0),
-        "crossover_eta": number(5.0, min=0.0, doc="SBX distribution index"),
-        "crossover_prob": number(0.9, min=0.0, max=1.0),
-        "mutation_eta": number(10.0, min=0.0, doc="polynomial mutation distribution index"),
-        "snap_prob": number(0.1, min=0.0, max=1.0, doc="chance a near-bound variable snaps"),
-        "snap_width": number(0.02, min=0.0, max=0.5, doc="near a bound: this part of the range"),
-    },
-    "termination": {
-        "n_gen": integer(40, min=1, doc="generations (the first is the initial population)"),
-        "n_eval": integer(0, min=0, doc="also stop after this many evaluations (0: no limit)"),
-        "ftol": number(0.0, min=0.0, doc="> 0: also stop when the front stalls (pymoo ftol)"),
-        "period": integer(50, min=1, doc="generations the ftol criterion looks back"),
-    },
-    "refine": {
-        "rounds": integer(12, min=0, doc="local refinement rounds after NSGA-II (0: none)"),
-        "inside": integer(80, min=0, doc="weight vectors inside the simplex per round"),
-        "edge_points": integer(3, min=0, doc="weight vectors per pair of objectives"),
-        "rho": number(1e-2, min=0.0, doc="augmentation of the Chebyshev scalarization"),
-        "maxiter": integer(10, min=1, doc="SLSQP iterations per solve"),
-        "max_evals_per_solve": integer(120, min=2, doc="evaluations per solve"),
-        "fd_step": number(1e-6, min=1e-12, max=0.1, doc="forward-difference step (box = 1)"),
-        "seed": integer(1, min=0, doc="of the weight vectors inside the simplex"),
-        "from_reference_designs": boolean(True, doc="round 1 also starts from them"),
-        "max_evaluations": integer(
-            0, min=0, doc="the study's evaluation budget the rounds stay within (0: none)"
-        ),
-    },
-    "densify": {
-        "passes": integer(0, min=0, doc="interpolation passes after the refinement (0: none)"),
-        "evaluations": integer(0, min=0, doc="designs the passes evaluate (> 0 with passes)"),
-    },
-    "verify": {
-        "tolerance_factor": number(
-            100.0, min=1.0, doc="re-verify the front at the tolerance divided by this"
-        ),
-        "max_error": number(1e-6, min=0.0, doc="a design whose estimated error is larger goes"),
-    },
-    "criticality": {
-        "enabled": boolean(True, doc="Pareto-criticality of every front design"),
-        "scheme": string("central", choices=("forward", "central"), doc="finite differences"),
-        "step": number(1e-4, min=1e-9, max=0.1, doc="difference step (box scaled to 1)"),
-    },
-    "hypervolume": {"reference": vector(doc="reference point, raw objectives")},
-    "checkpoint": {
-        "every": integer(10, min=0, doc="checkpoint every N generations (0: never)"),
-        "file": string("checkpoint.npz", doc="a file name (.npz) in the output folder"),
-    },
-    "decision": {
-        "pseudo_weights": vector(doc="weights of the objectives"),
-        "max_accuracy": number(
-            0.05, min=0.0, doc="knees and picks among the front designs with accuracy <= this"
-        ),
-    },
-    "reference_designs": {
-        "designs": vector_table({}, doc="name = design (variables in order) to hold against"),
-        "margin": number(0.01, min=0.0, doc="relative margin of the dominance check"),
-    },
-    "dask": {
-        "scheduler": string(
-            "", doc='"" (DASK_SCHEDULER or the local pool), "local" (LocalCluster) or address'
-        ),
-        "local_workers": integer(2, min=1, doc="workers of a LocalCluster"),
-        "batch_size": integer(50, min=1, doc="designs per Dask task"),
-    },
-}
-
-
-def check(config: dict[str, Any]) -> None:
-    """Relations the schema cannot express; each error names its key."""
-    p = config["problem"]
-    n_obj, n_var = len(p["objectives"]), len(p["variables"])
-    if n_obj < 2:
-        raise ConfigError(f"problem.objectives = {p['objectives']}: a front needs two or more")
-    for key, v in (
-        ("hypervolume.reference", config["hypervolume"]["reference"]),
-        ("decision.pseudo_weights", config["decision"]["pseudo_weights"]),
-    ):
-        if len(v) != n_obj:
-            raise ConfigError(f"{key} = {v!r} needs one value per objective ({n_obj})")
-    w = config["decision"]["pseudo_weights"]
-    if any(v < 0.0 for v in w) or sum(w) <= 0.0:
-        raise ConfigError(f"decision.pseudo_weights = {w!r} must be >= 0 with a positive sum")
-    for i, r in enumerate(config["hypervolume"]["reference"]):
-        if r <= 0.0:
-            raise ConfigError(f"hypervolume.reference[{i}] = {r!r} must be > 0")
-    _check_checkpoint_file(config)
-    _check_densify(config)
-    box = list(p["variables"].items())
-    for name, d in config["reference_designs"]["designs"].items():
-        if len(d) != n_var:
-            raise ConfigError(
-                f"reference_designs.designs.{name} has {len(d)} values for {n_var} variables"
-            )
-        for (var, (lo, hi)), v in zip(box, d, strict=True):
-            if not lo <= v <= hi:
-                raise ConfigError(
-                    f"reference_designs.designs.{name}: {var} = {v!r} is outside "
-                    f"problem.variables [{lo:g}, {hi:g}]"
-                )
 
 
 def _task(
@@ -205,108 +93,6 @@ def _task(
     return accuracy <= max_accuracy, f"accuracy <= {max_accuracy:g} (decision.max_accuracy)"
 
 
-def _check_densify(config: Mapping[str, Any]) -> None:
-    d = config["densify"]
-    if d["passes"] and not d["evaluations"]:
-        raise ConfigError(
-            f"densify.evaluations = 0 with densify.passes = {d['passes']}: the passes need "
-            "designs to evaluate (e.g. 12000)"
-        )
-
-
-def _check_checkpoint_file(config: Mapping[str, Any]) -> None:
-    name = config["checkpoint"]["file"]
-    if Path(name).name != name or name == ".npz" or not name.endswith(".npz"):
-        raise ConfigError(
-            f"checkpoint.file = {name!r} must be a file name ending in .npz, in the output "
-            "folder (checkpoints are data-only .npz files; pickled ones are no longer read)"
-        )
-
-
-def load(path: str | Path) -> dict[str, Any]:
-    return load_config(path, SCHEMA, check)
-
-
-def search_hash(config: Mapping[str, Any]) -> str:
-    """Hash of the config tables that decide the numbers (a checkpoint must match it)."""
-    return config_hash({k: v for k, v in config.items() if k not in NOT_IN_SEARCH_HASH})
-
-
-def columns_of(problem: ProblemSpec, config: Mapping[str, Any]) -> tuple[str, ...]:
-    extra = config["front"]["columns"] or [
-        n for n in problem.fmu.outputs if n not in problem.objectives
-    ]
-    unknown = [n for n in extra if n not in problem.fmu.outputs]
-    if unknown:
-        raise ConfigError(
-            f"front.columns: {problem.fmu.name} has no output {unknown[0]!r}; its outputs are: "
-            f"{', '.join(problem.fmu.outputs)}"
-        )
-    return (*problem.names, *problem.objectives, *(n for n in extra if n not in problem.objectives))
-
-
-def front_tracker(problem: ProblemSpec, config: Mapping[str, Any]) -> FrontTracker:
-    """The archive rows and hypervolume bookkeeping of the config's study."""
-    return FrontTracker(
-        problem,
-        columns_of(problem, config),
-        config["hypervolume"]["reference"],
-        config["search"]["penalty"],
-        config["search"]["rejected_violation"],
-    )
-
-
-# ----------------------------------------------------------------------------- checkpoints
-
-
-def new_state(config: Mapping[str, Any], problem: ProblemSpec | None = None) -> State:
-    """The state of a run that has not started: NSGA-II set up from the config."""
-    problem = problem or c.problem_of(config)
-    return State(
-        algorithm=new_algorithm(problem, config["nsga2"], config["termination"]),
-        search_hash=search_hash(config),
-        archive=Archive(columns_of(problem, config), len(problem.names), len(problem.objectives)),
-    )
-
-
-def checkpoint_identity(config: Mapping[str, Any], problem: ProblemSpec) -> dict[str, str]:
-    """What a checkpoint must match to be resumed: the config tables that decide the
-    numbers, the FMU that computed them, the layout of `State`."""
-    return {
-        "config hash": search_hash(config),
-        "FMU SHA-256": problem.fmu.sha256,
-        "Pareto state version": str(CHECKPOINT_VERSION),
-    }
-
-
-# the config tables search_hash covers: every table of SCHEMA but NOT_IN_SEARCH_HASH
-SEARCH_HASH_TABLES = tuple(k for k in SCHEMA if k not in NOT_IN_SEARCH_HASH)
-
-IDENTITY_HINTS = {
-    "config hash": "a config table that decides the numbers differs: "
-    f"{', '.join(SEARCH_HASH_TABLES[:-1])} or {SEARCH_HASH_TABLES[-1]}",
-    "FMU SHA-256": "the problem's FMU was rebuilt or changed since: resuming would mix the "
-    "numbers of two FMUs",
-    "Pareto state version": "written by another version of this study",
-}
-
-
-def save_checkpoint(path: Path, state: State, identity: Mapping[str, str]) -> None:
-    checkpoints.save(path, state, identity)
-
-
-def load_checkpoint(
-    path: Path, config: Mapping[str, Any], problem: ProblemSpec | None = None
-) -> State:
-    """The checkpoint at `path`, restored into a fresh state of `config`; a
-    `CheckpointError` if it is unreadable, corrupt or of another config or FMU."""
-    problem = problem or c.problem_of(config)
-    identity = checkpoint_identity(config, problem)
-    state = checkpoints.load(path, new_state(config, problem), identity, hints=IDENTITY_HINTS)
-    state.sessions += 1
-    return state
-
-
 def make_dask_backend(config: Mapping[str, Any]) -> DaskBackend | None:
     """The Dask backend the config (or DASK_SCHEDULER) asks for, or None for the local pool."""
     d = config["dask"]
@@ -318,222 +104,7 @@ def make_dask_backend(config: Mapping[str, Any]) -> DaskBackend | None:
     return DaskBackend(address, local_workers=d["local_workers"])
 
 
-# ----------------------------------------------------------------------------- refinement
-
-
-def refine_front(
-    state: State,
-    problem: ProblemSpec,
-    ev: Evaluator,
-    tracker: FrontTracker,
-    config: Mapping[str, Any],
-    backend: Backend,
-    checkpoint: Callable[[State], None] | None,
-) -> None:
-    """The rounds of local refinement the state has not done yet (search/refine.py)."""
-    r = config["refine"]
-    seeds = list(config["reference_designs"]["designs"].values())
-    with tqdm(
-        total=r["rounds"], initial=state.refine_rounds, desc="refine", unit="round",
-        disable=not config["progress"] or r["rounds"] == 0,
-    ) as bar:  # fmt: skip
-        while state.refine_rounds < r["rounds"] and len(state.archive.rows) > 0:
-            start = time.perf_counter()
-
-            def round_tasks(inside: int) -> list[refine.LocalTask]:
-                weights = refine.weight_vectors(
-                    len(problem.objectives), inside, r["edge_points"], r["seed"],
-                    state.refine_rounds,
-                )  # fmt: skip
-                return refine.tasks_for_round(
-                    ev.spec,
-                    problem.objectives,
-                    problem.log_scale,
-                    problem.bounds,
-                    state.archive.X,
-                    problem.scaled(state.archive.F),
-                    weights,
-                    r,
-                    seeds if r["from_reference_designs"] and state.refine_rounds == 0 else (),
-                )
-
-            tasks = round_tasks(r["inside"])
-            if r["max_evaluations"]:
-                inside = budgeted_inside(state, r, len(tasks))
-                if inside < 0:  # recorded as a round not run, with the reason
-                    state.refine_summary[f"round {state.refine_rounds + 1}"] = {
-                        "solves": 0,
-                        "evaluations": 0,
-                        "not_run": "its expected evaluations would pass refine.max_evaluations "
-                        f"= {r['max_evaluations']}",
-                    }
-                    break
-                if inside < r["inside"]:
-                    tasks = round_tasks(inside)
-            results = refine.run_tasks(tasks, backend)
-            state.refine_rounds += 1
-            tracker.record(state, results, f"refine {state.refine_rounds}")
-            state.refine_summary[f"round {state.refine_rounds}"] = {
-                "solves": len(tasks),
-                "evaluations": len(results),
-            }
-            state.optimization_time_s += time.perf_counter() - start
-            if checkpoint is not None:
-                checkpoint(state)
-            bar.update(1)
-            bar.set_postfix(progress_postfix(state))
-
-
-def densify_front(
-    state: State,
-    problem: ProblemSpec,
-    ev: Evaluator,
-    tracker: FrontTracker,
-    config: Mapping[str, Any],
-    backend: Backend,
-    checkpoint: Callable[[State], None] | None,
-) -> None:
-    """The passes of densification the state has not done yet (search/densify.py): each
-    evaluates the centroids of the front's widest gaps, an equal share of what is left of
-    densify.evaluations or, when the refinement has a budget, of the study's budget
-    refine.max_evaluations + densify.evaluations (what the refinement left or overdrew of
-    its own part is the passes')."""
-    d, r = config["densify"], config["refine"]
-    lo, span = problem.bounds[:, 0], problem.bounds[:, 1] - problem.bounds[:, 0]
-    while state.densify_passes < d["passes"] and len(state.archive.rows) > 0:
-        start = time.perf_counter()
-        n = state.densify_passes + 1
-        left = d["evaluations"] - sum(p["designs"] for p in state.densify_summary.values())
-        if r["max_evaluations"]:
-            left = r["max_evaluations"] + d["evaluations"] - state.counts.evaluations
-        share = max(left, 0) // (d["passes"] - n + 1)
-        u = densify.candidates(
-            (state.archive.X - lo) / span, problem.scaled(state.archive.F), share
-        )
-        if len(u) == 0:  # recorded as a pass not run, with the reason
-            why = (
-                "the front has no gap to fill (fewer designs than objectives, or all on a "
-                "lower-dimensional set)"
-            )
-            if share == 0:
-                why = "the study's budget is spent"
-            state.densify_summary[f"pass {n}"] = {"designs": 0, "not_run": why}
-            break
-        designs = lo + u * span
-        label = f"densify {n}/{d['passes']}" if config["progress"] else ""
-        results = evaluate_on(backend, ev.spec, [tuple(x) for x in designs], progress=label)
-        state.densify_passes = n
-        tracker.record(state, results, f"densify {n}")
-        new = {tuple(x) for x in designs}
-        state.densify_summary[f"pass {n}"] = {
-            "designs": len(results),
-            "on_front": sum(tuple(x) in new for x in state.archive.X),
-        }
-        state.optimization_time_s += time.perf_counter() - start
-        if checkpoint is not None:
-            checkpoint(state)
-
-
-def budgeted_inside(state: State, r: Mapping[str, Any], n_tasks: int) -> int:
-    """How many inside weight vectors the next round can have within r["max_evaluations"]
-    (the study's evaluations so far included), expecting each solve to cost what one cost
-    in the rounds before (the most of any round, plus 10 %; before the first round, half a
-    solve's budget); -1 when not even the round's extremes and edges fit. Deterministic, so
-    a resumed study makes the same choice."""
-    per_solve = [
-        v["evaluations"] / v["solves"]
-        for k, v in state.refine_summary.items()
-        if k.startswith("round") and v["solves"]
-    ]
-    expected = 1.1 * max(per_solve) if per_solve else 0.5 * r["max_evals_per_solve"]
-    fits = math.floor((r["max_evaluations"] - state.counts.evaluations) / expected)
-    fixed = n_tasks - r["inside"]  # extremes, edges and the seed designs' solves
-    if fits < fixed:
-        return -1
-    return min(r["inside"], fits - fixed)
-
-
-# ----------------------------------------------------------------------------- checks
-
-
-def verify_and_measure_front(
-    rows: np.ndarray,
-    problem: ProblemSpec,
-    ev: Evaluator,
-    config: Mapping[str, Any],
-    backend: Backend,
-) -> tuple[np.ndarray, dict[str, Any], dict[str, Any]]:
-    """Re-verify the front at a tighter tolerance (dropping what it does not resolve) and
-    measure each remaining design's Pareto criticality (search/verify.py, criticality.py).
-    Returns the kept rows, {"kept": mask, "columns": the new front.csv columns} and the
-    summary's entries."""
-    n_var, n_obj = len(problem.names), len(problem.objectives)
-    x, f = rows[:, :n_var], rows[:, n_var : n_var + n_obj]
-    v = config["verify"]
-    base = ev.spec.tolerance or problem.fmu.default_tolerance
-    started = time.perf_counter()
-    checked = verify.verify(
-        ev.spec, x, f, problem.objectives, tolerance=base / v["tolerance_factor"],
-        max_error=v["max_error"], backend=backend, progress=config["progress"],
-    )  # fmt: skip
-    verification = checked.summary(v["max_error"])
-    verification["time_s"] = time.perf_counter() - started
-    verification["search_tolerance"] = base
-    kept = checked.keep
-    columns: dict[str, np.ndarray] = {"estimated_error": checked.error[kept]}
-    crit = config["criticality"]
-    criticality_summary: dict[str, Any] = {"enabled": crit["enabled"]}
-    if crit["enabled"] and np.any(kept):
-        started = time.perf_counter()
-        measure, lam = criticality.of_front(
-            ev.spec, x[kept], f[kept], problem.bounds, problem.objectives, problem.scaled,
-            step=crit["step"], scheme=crit["scheme"], backend=backend,
-            progress=config["progress"],
-        )  # fmt: skip
-        columns["criticality"] = measure
-        finite = measure[np.isfinite(measure)]
-        criticality_summary.update(
-            definition="min over convex combinations of the objective gradients (scaled, "
-            "normalized over the front; variables scaled to [0, 1]) of the norm projected on "
-            "the active bounds; 0: Pareto-critical",
-            scheme=crit["scheme"],
-            step=crit["step"],
-            designs=int(len(measure)),
-            not_computed=int(len(measure) - len(finite)),
-            median=float(np.median(finite)) if len(finite) else math.nan,
-            worst=float(np.max(finite)) if len(finite) else math.nan,
-            quantile_90=float(np.quantile(finite, 0.9)) if len(finite) else math.nan,
-            time_s=time.perf_counter() - started,
-        )
-    return (
-        rows[kept],
-        {"kept": kept, "columns": columns},
-        {"verification": verification, "criticality": criticality_summary},
-    )
-
-
 # ----------------------------------------------------------------------------- the study
-
-
-def start_state(
-    study: StudyRun, config: Mapping[str, Any], problem: ProblemSpec
-) -> tuple[State, int]:
-    """The checkpoint's state where `--resume` finds one (a refused pickle of an older
-    version is a CheckpointError), else a new one; and the generation it resumes at (0)."""
-    out, ckpt = study.out, study.checkpoint_path
-    if study.resume:
-        if ckpt.is_file():
-            state = load_checkpoint(ckpt, config, problem)
-            print(f"resuming from {ckpt} at generation {state.generation}", file=sys.stderr)
-            return state, state.generation
-        if (out / "checkpoint.pkl").is_file():
-            raise checkpoints.CheckpointError(
-                f"there is no {ckpt}, only {out / 'checkpoint.pkl'}, a checkpoint of an older "
-                "version: a pickle, which is not read (loading it could run any code): run "
-                "without --resume to start over"
-            )
-        print(f"no checkpoint at {ckpt}: starting from the beginning", file=sys.stderr)
-    return new_state(config, problem), 0
 
 
 @dataclass

@@ -43,7 +43,7 @@ from pipeline.paths import CONFIGS, fmu_path
 from pipeline.search import refine
 from pipeline.search.archive import Archive
 from pipeline.search.checkpoint import CheckpointError
-from pipeline.studies import pareto
+from pipeline.studies import _pareto_phases, pareto
 
 NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
 OBJ = ["accuracy", "energy", "mass"]
@@ -288,7 +288,7 @@ def test_resume_in_the_densification_gives_the_identical_front(local_run, tmp_pa
     refinement round again) to the uninterrupted front."""
     out = tmp_path / "resumed_densify"
     path = write_config(tmp_path / "resumed_densify.toml", reduced(out))
-    state = killed_on_second_call(monkeypatch, pareto, "evaluate_on", path, out)
+    state = killed_on_second_call(monkeypatch, _pareto_phases, "evaluate_on", path, out)
     assert state["refine_rounds"] == ROUNDS and state["densify_passes"] == 1
     summary = pareto.run(path, resume=True)
     assert summary["evaluations"] == local_run["summary"]["evaluations"]
