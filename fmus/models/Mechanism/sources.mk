@@ -1,6 +1,7 @@
 # What the Mechanism FMU links besides its own model.c and the FMI 2 / FMI 3 glue (paths from fmus/):
-# the shared instance, the stepper over CVODE and ARKODE, and the five-bar kernel (real and
-# complex-step, its parameters). LINKAGE: the kernel's folder (model.c includes its linkage_vars.h).
+# the shared instance and its messages, the stepper over CVODE and ARKODE, and the five-bar kernel
+# (real and complex-step, its parameters). LINKAGE: the kernel's folder (model.c includes its
+# linkage_vars.h).
 LINKAGE := mechanism
-SOURCES := core/instance.c core/stepper.c mechanism/mechanism.c mechanism/mechanism_cs.c \
-  mechanism/params.c
+SOURCES := core/instance.c core/log.c core/stepper.c mechanism/mechanism.c \
+  mechanism/mechanism_cs.c mechanism/params.c

@@ -1,10 +1,10 @@
 # What the OrbitalStabilizer FMU links besides its own model.c and the FMI 2 / FMI 3 glue (paths from fmus/):
-# the shared instance, the stepper over CVODE and ARKODE, the controller's units (orbit,
-# transverse linearization, Riccati and Floquet, 3x3 linear algebra, projection, law) and the
-# five-bar kernel (real and complex-step, its parameters). LINKAGE: the kernel's folder
-# (model.c includes its linkage_vars.h).
+# the shared instance and its messages, the stepper over CVODE and ARKODE, the controller's units
+# (orbit, transverse linearization, Riccati and Floquet, 3x3 linear algebra, projection, law) and
+# the five-bar kernel (real and complex-step, its parameters). LINKAGE: the kernel's folder (model.c
+# includes its linkage_vars.h).
 LINKAGE := mechanism
-SOURCES := core/instance.c core/stepper.c \
+SOURCES := core/instance.c core/log.c core/stepper.c \
   control/orbit.c control/transverse.c control/riccati.c control/linalg3.c control/projection.c \
   control/law.c \
   mechanism/mechanism.c mechanism/mechanism_cs.c mechanism/params.c
