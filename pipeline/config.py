@@ -123,9 +123,22 @@ def _is_number(v: Any) -> bool:
 
 
 def _check(f: Field, key: str, v: Any) -> Any:
+    """`v` as the field's kind (numbers as float or int, lists and tables copied), or a
+    ConfigError naming the key, the value and what is allowed."""
+
     def bad(why: str = "") -> ConfigError:
         return ConfigError(f"{key} = {v!r} is not allowed: expected {f.allowed()}{why}")
 
+    for kinds, check in _CHECKS:
+        if f.kind in kinds:
+            return check(f, key, v, bad)
+    raise AssertionError(f.kind)
+
+
+_Bad = Callable[..., ConfigError]
+
+
+def _check_scalar(f: Field, key: str, v: Any, bad: _Bad) -> Any:
     if f.kind in ("number", "integer"):
         if not _is_number(v) or (f.kind == "integer" and not isinstance(v, int)):
             raise bad()
@@ -136,10 +149,12 @@ def _check(f: Field, key: str, v: Any) -> Any:
         if not isinstance(v, str) or (f.choices and v not in f.choices):
             raise bad()
         return v
-    if f.kind == "boolean":
-        if not isinstance(v, bool):
-            raise bad()
-        return v
+    if not isinstance(v, bool):  # boolean
+        raise bad()
+    return v
+
+
+def _check_list(f: Field, key: str, v: Any, bad: _Bad) -> Any:
     if f.kind == "choice_list":
         if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
             raise bad()
@@ -167,40 +182,46 @@ def _check(f: Field, key: str, v: Any) -> Any:
             if not lo < hi:
                 raise bad(f" (pair {i} is empty: low {lo:g} is not below high {hi:g})")
         return [[float(lo), float(hi)] for lo, hi in v]
-    if f.kind == "string_list":
-        if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
-            raise bad()
-        return list(v)
+    if not isinstance(v, list) or not v or not all(isinstance(x, str) and x for x in v):
+        raise bad()  # string_list
+    return list(v)
+
+
+def _check_table(f: Field, key: str, v: Any, bad: _Bad) -> Any:
+    if not isinstance(v, Mapping):
+        raise bad()
     if f.kind == "vector_table":
-        if not isinstance(v, Mapping):
-            raise bad()
         vectors: dict[str, list[float]] = {}
         for name, x in v.items():
             if not (isinstance(x, list) and x and all(_is_number(b) for b in x)):
                 raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [numbers]")
             vectors[name] = [float(b) for b in x]
         return vectors
-    if f.kind in ("number_table", "bound_table"):
-        if not isinstance(v, Mapping):
-            raise bad()
-        out: dict[str, Any] = {}
-        for name, x in v.items():
-            if f.kind == "number_table":
-                if not _is_number(x):
-                    raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected a number")
-                out[name] = float(x)
-                continue
-            if not (isinstance(x, list) and len(x) == 2 and all(_is_number(b) for b in x)):
-                raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [low, high]")
-            if not x[0] < x[1]:
-                raise ConfigError(
-                    f"{key}.{name} = {x!r} is an empty box: low {x[0]:g} is not below high {x[1]:g}"
-                )
-            out[name] = [float(x[0]), float(x[1])]
-        if f.kind == "bound_table" and not out:
-            raise ConfigError(f"{key} is empty: name at least one design variable")
-        return out
-    raise AssertionError(f.kind)
+    out: dict[str, Any] = {}
+    for name, x in v.items():
+        if f.kind == "number_table":
+            if not _is_number(x):
+                raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected a number")
+            out[name] = float(x)
+            continue
+        if not (isinstance(x, list) and len(x) == 2 and all(_is_number(b) for b in x)):
+            raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [low, high]")
+        if not x[0] < x[1]:
+            raise ConfigError(
+                f"{key}.{name} = {x!r} is an empty box: low {x[0]:g} is not below high {x[1]:g}"
+            )
+        out[name] = [float(x[0]), float(x[1])]
+    if f.kind == "bound_table" and not out:
+        raise ConfigError(f"{key} is empty: name at least one design variable")
+    return out
+
+
+# each field kind and the check of its values
+_CHECKS: tuple[tuple[tuple[str, ...], Callable[[Field, str, Any, _Bad], Any]], ...] = (
+    (("number", "integer", "string", "boolean"), _check_scalar),
+    (("choice_list", "vector", "bounds", "string_list"), _check_list),
+    (("vector_table", "number_table", "bound_table"), _check_table),
+)
 
 
 def validate(data: Mapping[str, Any], schema: Schema, prefix: str = "") -> dict[str, Any]:

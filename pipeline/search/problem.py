@@ -102,64 +102,11 @@ class ProblemSpec:
                 f"{key}.fmu = {table['fmu']!r}: no FMU at {path} (build it with `make fmus`)"
             )
         fmu = extracted(path)
-        variables = fmu.variables
-        params = [n for n, v in variables.items() if v.causality == "parameter"]
-        outputs = [n for n, v in variables.items() if v.causality == "output"]
-
-        def parameter(name: str, where: str) -> Any:
-            v = variables.get(name)
-            if v is None or v.causality != "parameter" or v.type not in _REAL:
-                raise ConfigError(
-                    f"{key}.{where}.{name}: {fmu.name} has no real parameter {name!r}; its "
-                    f"parameters are: {', '.join(params)}"
-                )
-            return v
-
-        chosen = []
-        for name, (lo, hi) in table["variables"].items():
-            v = parameter(name, "variables")
-            vmin = -math.inf if v.min is None else float(v.min)
-            vmax = math.inf if v.max is None else float(v.max)
-            if lo < vmin or hi > vmax:
-                raise ConfigError(
-                    f"{key}.variables.{name} = [{lo:g}, {hi:g}] leaves the range {fmu.name} "
-                    f"declares for it, [{vmin:g}, {vmax:g}]"
-                )
-            chosen.append(Variable(name, lo, hi))
-        for name, value in table["fixed"].items():
-            v = parameter(name, "fixed")
-            if name in table["variables"]:
-                raise ConfigError(f"{key}.fixed.{name}: {name} is also a design variable")
-            vmin = -math.inf if v.min is None else float(v.min)
-            vmax = math.inf if v.max is None else float(v.max)
-            if not vmin <= value <= vmax:
-                raise ConfigError(f"{key}.fixed.{name} = {value:g} is outside [{vmin:g}, {vmax:g}]")
-
-        def output(name: str, where: str) -> None:
-            if name not in outputs:
-                raise ConfigError(
-                    f"{key}.{where}: {fmu.name} has no output {name!r}; its outputs are: "
-                    f"{', '.join(outputs)}"
-                )
-
-        for name in table["objectives"]:
-            output(name, f"objectives ({name})")
-        if len(set(table["objectives"])) != len(table["objectives"]):
-            raise ConfigError(f"{key}.objectives = {table['objectives']} names one twice")
-        scale = table["log_scale"]
-        if scale and len(scale) != len(table["objectives"]):
-            raise ConfigError(
-                f"{key}.log_scale has {len(scale)} entries for {len(table['objectives'])} "
-                "objectives"
-            )
-        if any(s < 0.0 for s in scale):
-            raise ConfigError(f"{key}.log_scale = {scale} must be >= 0")
-        try:
-            constraints = parse_constraints(table["constraints"], table["constraint_scale"])
-        except ValueError as err:
-            raise ConfigError(f"{key}.constraints: {err}") from None
-        for c in constraints:
-            output(c.output, f"constraints ({c})")
+        names = _ModelNames(fmu, key)
+        chosen = names.design_variables(table)
+        names.check_fixed(table)
+        scale = names.check_objectives(table)
+        constraints = names.constraints(table)
         horizon = table["horizon"] or float(
             table["fixed"].get("T_r", fmu.parameters.get("T_r", fmu.default_stop))
         )
@@ -254,3 +201,86 @@ class ProblemSpec:
             n_obj=len(self.objectives) if n_obj is None else n_obj,
             n_ieq_constr=len(self.constraints) if n_constr is None else n_constr,
         )
+
+
+class _ModelNames:
+    """The checks of a [problem] table's names and values against the FMU's model
+    description; every ConfigError names the key under `key` and what the FMU has."""
+
+    def __init__(self, fmu: FMU, key: str) -> None:
+        self.fmu, self.key = fmu, key
+        self.variables = fmu.variables
+        self.params = [n for n, v in self.variables.items() if v.causality == "parameter"]
+        self.outputs = [n for n, v in self.variables.items() if v.causality == "output"]
+
+    def parameter(self, name: str, where: str) -> Any:
+        v = self.variables.get(name)
+        if v is None or v.causality != "parameter" or v.type not in _REAL:
+            raise ConfigError(
+                f"{self.key}.{where}.{name}: {self.fmu.name} has no real parameter {name!r}; "
+                f"its parameters are: {', '.join(self.params)}"
+            )
+        return v
+
+    def output(self, name: str, where: str) -> None:
+        if name not in self.outputs:
+            raise ConfigError(
+                f"{self.key}.{where}: {self.fmu.name} has no output {name!r}; its outputs are: "
+                f"{', '.join(self.outputs)}"
+            )
+
+    def design_variables(self, table: Mapping[str, Any]) -> list[Variable]:
+        """[variables]: real parameters, each box inside the range the FMU declares."""
+        chosen = []
+        for name, (lo, hi) in table["variables"].items():
+            v = self.parameter(name, "variables")
+            vmin = -math.inf if v.min is None else float(v.min)
+            vmax = math.inf if v.max is None else float(v.max)
+            if lo < vmin or hi > vmax:
+                raise ConfigError(
+                    f"{self.key}.variables.{name} = [{lo:g}, {hi:g}] leaves the range "
+                    f"{self.fmu.name} declares for it, [{vmin:g}, {vmax:g}]"
+                )
+            chosen.append(Variable(name, lo, hi))
+        return chosen
+
+    def check_fixed(self, table: Mapping[str, Any]) -> None:
+        """[fixed]: real parameters that are not design variables, inside their range."""
+        for name, value in table["fixed"].items():
+            v = self.parameter(name, "fixed")
+            if name in table["variables"]:
+                raise ConfigError(f"{self.key}.fixed.{name}: {name} is also a design variable")
+            vmin = -math.inf if v.min is None else float(v.min)
+            vmax = math.inf if v.max is None else float(v.max)
+            if not vmin <= value <= vmax:
+                raise ConfigError(
+                    f"{self.key}.fixed.{name} = {value:g} is outside [{vmin:g}, {vmax:g}]"
+                )
+
+    def check_objectives(self, table: Mapping[str, Any]) -> list[float]:
+        """objectives: distinct outputs; log_scale: one value >= 0 per objective, or none.
+        Returns log_scale."""
+        key = self.key
+        for name in table["objectives"]:
+            self.output(name, f"objectives ({name})")
+        if len(set(table["objectives"])) != len(table["objectives"]):
+            raise ConfigError(f"{key}.objectives = {table['objectives']} names one twice")
+        scale = table["log_scale"]
+        if scale and len(scale) != len(table["objectives"]):
+            raise ConfigError(
+                f"{key}.log_scale has {len(scale)} entries for {len(table['objectives'])} "
+                "objectives"
+            )
+        if any(s < 0.0 for s in scale):
+            raise ConfigError(f"{key}.log_scale = {scale} must be >= 0")
+        return scale
+
+    def constraints(self, table: Mapping[str, Any]) -> tuple[Constraint, ...]:
+        """constraints: parsed (with constraint_scale), each on an output."""
+        try:
+            constraints = parse_constraints(table["constraints"], table["constraint_scale"])
+        except ValueError as err:
+            raise ConfigError(f"{self.key}.constraints: {err}") from None
+        for c in constraints:
+            self.output(c.output, f"constraints ({c})")
+        return constraints

@@ -134,112 +134,161 @@ def _master(system: System, order: str, t_end: float, step: float) -> dict[str, 
         return master.run(t_end, step).series
 
 
-def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None, Comparison]]:
-    design = config["design"]
-    loop = config["closed_loop"]
+@dataclass(frozen=True)
+class Setup:
+    """What the comparisons share, from the config: the design, the closed loop's run, the
+    unforced Mechanism's experiment, the zero dynamics' period and sampling step."""
+
+    config: Mapping[str, Any]
+    design: Mapping[str, float]
+    loop: Mapping[str, Any]
+    mech: Mapping[str, float]  # the unforced Mechanism's parameters (t_end and dt apart)
+    mech_t: float
+    mech_dt: float
+    period: float
+    zd_step: float
+
+    @property
+    def t_end(self) -> float:
+        return self.loop["t_end"]
+
+    @property
+    def step(self) -> float:
+        return self.loop["step"]
+
+
+def setup_of(config: Mapping[str, Any]) -> Setup:
     mech = dict(config["mechanism_unforced"])
-    tol = config["tolerances"]
-    rtol = tol["integration_rtol"]
+    mech_t, mech_dt = mech.pop("t_end"), mech.pop("dt")
     zd_fmu = FMU(fmu_path("ZeroDynamics"))
     period = zd_fmu.parameters["T_r"]
     zd_step = period / config["zero_dynamics"]["samples"]
-    mech_t, mech_dt = mech.pop("t_end"), mech.pop("dt")
-    t_end, step = loop["t_end"], loop["step"]
+    return Setup(
+        config, config["design"], config["closed_loop"], mech, mech_t, mech_dt, period, zd_step
+    )
 
-    def fmi_versions(model: str, params: Mapping[str, float], t_end: float, step: float,
-                     names: list[str]) -> Comparison:  # fmt: skip
-        return lambda: max_relative_deviation(
-            _trajectory(fmu_path(model, 2), params, t_end, step, names),
-            _trajectory(fmu_path(model, 3), params, t_end, step, names),
-            names,
-        )
 
-    def fmi_loop() -> tuple[float, str]:
-        systems = [_loop(v, design, loop["start"]) for v in (2, 3)]
-        runs = [_master(s, "gauss-seidel", t_end, step) for s in systems]
+def fmi_versions(model: str, params: Mapping[str, float], t_end: float, step: float,
+                 names: list[str]) -> Comparison:  # fmt: skip
+    """The FMI 2 and FMI 3 builds of `model`, run by fmpy."""
+    return lambda: max_relative_deviation(
+        _trajectory(fmu_path(model, 2), params, t_end, step, names),
+        _trajectory(fmu_path(model, 3), params, t_end, step, names),
+        names,
+    )
+
+
+def fmi_loop(s: Setup) -> Comparison:
+    """The closed loop of the FMI 2 builds against that of the FMI 3 builds."""
+
+    def compare() -> tuple[float, str]:
+        systems = [_loop(v, s.design, s.loop["start"]) for v in (2, 3)]
+        runs = [_master(system, "gauss-seidel", s.t_end, s.step) for system in systems]
         return max_relative_deviation(*runs, [k for k in runs[0] if k != "time"])
 
-    def ecos_zd(version: int) -> Comparison:
-        path = fmu_path("ZeroDynamics", version)
+    return compare
 
-        def compare() -> tuple[float, str]:
-            names = [f"model.{n}" for n in ZD]
-            system = System("ZeroDynamics", [component("model", path, design)], [], names)
-            traj = _trajectory(path, design, period, zd_step, ZD)
-            fmpy_run = {"time": traj["time"], **{f"model.{n}": traj[n] for n in ZD}}
-            ecos_run = ecos_engine.simulate(system, period, zd_step)
-            return max_relative_deviation(fmpy_run, ecos_run, names)
 
-        return compare
+def ecos_zd(s: Setup, version: int) -> Comparison:
+    """The ZeroDynamics FMU at the design, run by Ecos and by fmpy."""
+    path = fmu_path("ZeroDynamics", version)
 
-    def ecos_loop(version: int, order: str) -> Comparison:
-        def compare() -> tuple[float, str]:
-            system = _loop(version, design, loop["start"])
-            ecos_run = ecos_engine.simulate(system, t_end, step)
-            names = [k for k in ecos_run if k != "time"]
-            if order == "gauss-seidel":  # the plant's state (u is one step earlier by design)
-                names = [f"plant.{m}" for m in system.outputs("plant")]
-            return max_relative_deviation(_master(system, order, t_end, step), ecos_run, names)
+    def compare() -> tuple[float, str]:
+        names = [f"model.{n}" for n in ZD]
+        system = System("ZeroDynamics", [component("model", path, s.design)], [], names)
+        traj = _trajectory(path, s.design, s.period, s.zd_step, ZD)
+        fmpy_run = {"time": traj["time"], **{f"model.{n}": traj[n] for n in ZD}}
+        ecos_run = ecos_engine.simulate(system, s.period, s.zd_step)
+        return max_relative_deviation(fmpy_run, ecos_run, names)
 
-        return compare
+    return compare
 
-    def ssp_run(engine: str) -> Comparison:
-        def compare() -> tuple[float, str]:
-            import tempfile
 
-            from ..cosim.ssp import export, simulate
+def ecos_loop(s: Setup, version: int, order: str) -> Comparison:
+    """The closed loop run by Ecos and by the Master with the `order` exchange."""
 
-            system = _loop(2, design, loop["start"])
-            ref = _master(system, "jacobi", t_end, step)
-            names = [k for k in ref if k != "time"]
-            with tempfile.TemporaryDirectory() as tmp:
-                path = export(Path(tmp) / "ClosedLoop.ssp", system, t_end, step)
-                if engine == "fmpy":
-                    got = simulate(path, step=step)
-                else:
-                    from ecospy import EcosSimulation
+    def compare() -> tuple[float, str]:
+        system = _loop(version, s.design, s.loop["start"])
+        ecos_run = ecos_engine.simulate(system, s.t_end, s.step)
+        names = [k for k in ecos_run if k != "time"]
+        if order == "gauss-seidel":  # the plant's state (u is one step earlier by design)
+            names = [f"plant.{m}" for m in system.outputs("plant")]
+        return max_relative_deviation(_master(system, order, s.t_end, s.step), ecos_run, names)
 
-                    sim = EcosSimulation(ssp_path=str(path), step_size=step)
-                    got = ecos_engine.run(sim, round(t_end / step), names, system.name)
-            return max_relative_deviation(ref, got, names)
+    return compare
 
-        return compare
 
-    def modelica(comparison: FmuComparison) -> Comparison:
-        def compare() -> tuple[float, str]:
-            from ..crosstools.modelica import compare_with_fmu
+def ssp_run(s: Setup, engine: str) -> Comparison:
+    """The closed loop exported as an SSP file, run by `engine` ("fmpy": fmpy.ssp read, the
+    Master run; else Ecos), against the System run by the Master."""
 
-            if comparison.fmu == "Mechanism":  # the examples' plant at the config's start
-                params, t_end, dt = mech, mech_t, mech_dt
-            elif comparison.model == "ZeroDynamics":  # the config's design
-                params, t_end, dt = design, period, zd_step
-            else:  # the zero-dynamics examples at their own designs and experiments
-                params, t_end, dt = {}, None, None
-            hold = config["modelica"]["hold_step"]
-            result = compare_with_fmu(comparison, fmu_path(comparison.fmu), params, t_end=t_end,
-                                      dt=dt, rtol=rtol, hold_step=hold)  # fmt: skip
-            return result.worst
+    def compare() -> tuple[float, str]:
+        import tempfile
 
-        return compare
+        from ..cosim.ssp import export, simulate
 
+        system = _loop(2, s.design, s.loop["start"])
+        ref = _master(system, "jacobi", s.t_end, s.step)
+        names = [k for k in ref if k != "time"]
+        with tempfile.TemporaryDirectory() as tmp:
+            path = export(Path(tmp) / "ClosedLoop.ssp", system, s.t_end, s.step)
+            if engine == "fmpy":
+                got = simulate(path, step=s.step)
+            else:
+                from ecospy import EcosSimulation
+
+                sim = EcosSimulation(ssp_path=str(path), step_size=s.step)
+                got = ecos_engine.run(sim, round(s.t_end / s.step), names, system.name)
+        return max_relative_deviation(ref, got, names)
+
+    return compare
+
+
+def modelica(s: Setup, comparison: FmuComparison) -> Comparison:
+    """One model of the Modelica library, simulated by rumoca, against its C FMU."""
+
+    def compare() -> tuple[float, str]:
+        from ..crosstools.modelica import compare_with_fmu
+
+        t_end: float | None
+        dt: float | None
+        if comparison.fmu == "Mechanism":  # the examples' plant at the config's start
+            params, t_end, dt = s.mech, s.mech_t, s.mech_dt
+        elif comparison.model == "ZeroDynamics":  # the config's design
+            params, t_end, dt = s.design, s.period, s.zd_step
+        else:  # the zero-dynamics examples at their own designs and experiments
+            params, t_end, dt = {}, None, None
+        hold = s.config["modelica"]["hold_step"]
+        rtol = s.config["tolerances"]["integration_rtol"]
+        result = compare_with_fmu(comparison, fmu_path(comparison.fmu), params, t_end=t_end,
+                                  dt=dt, rtol=rtol, hold_step=hold)  # fmt: skip
+        return result.worst
+
+    return compare
+
+
+def comparisons(config: Mapping[str, Any]) -> list[tuple[str, str, float | None, Comparison]]:
+    """Every row of the table: (tool, model, tolerance or None, the comparison)."""
+    s = setup_of(config)
+    tol = config["tolerances"]
     f23, ecos, mo = "FMI 2 vs FMI 3 (fmpy)", "Ecos vs fmpy", "rumoca Modelica vs C FMU"
-    loop_label = f"closed loop, h = {loop['step']:g} s"
+    loop_label = f"closed loop, h = {s.step:g} s"
     return [
         (f23, "Mechanism (default experiment)", tol["fmi2_vs_fmi3"],
          fmi_versions("Mechanism", {}, 1.0, 1e-3, MECH)),
         (f23, "ZeroDynamics", tol["fmi2_vs_fmi3"],
-         fmi_versions("ZeroDynamics", design, period, zd_step, ZD)),
-        (f23, loop_label, tol["fmi2_vs_fmi3"], fmi_loop),
-        (ecos, "ZeroDynamics (FMI 2)", tol["ecos_vs_fmpy"], ecos_zd(2)),
-        (ecos, "ZeroDynamics (FMI 3)", tol["ecos_vs_fmpy"], ecos_zd(3)),
-        (ecos, loop_label + " (FMI 2)", tol["ecos_vs_fmpy"], ecos_loop(2, "jacobi")),
-        (ecos, loop_label + " (FMI 3)", tol["ecos_vs_fmpy"], ecos_loop(3, "jacobi")),
+         fmi_versions("ZeroDynamics", s.design, s.period, s.zd_step, ZD)),
+        (f23, loop_label, tol["fmi2_vs_fmi3"], fmi_loop(s)),
+        (ecos, "ZeroDynamics (FMI 2)", tol["ecos_vs_fmpy"], ecos_zd(s, 2)),
+        (ecos, "ZeroDynamics (FMI 3)", tol["ecos_vs_fmpy"], ecos_zd(s, 3)),
+        (ecos, loop_label + " (FMI 2)", tol["ecos_vs_fmpy"], ecos_loop(s, 2, "jacobi")),
+        (ecos, loop_label + " (FMI 3)", tol["ecos_vs_fmpy"], ecos_loop(s, 3, "jacobi")),
         ("SSP file: read by fmpy.ssp, run by the Master vs the System", loop_label,
-         tol["ecos_vs_fmpy"], ssp_run("fmpy")),
-        ("SSP file: Ecos vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run("ecos")),
+         tol["ecos_vs_fmpy"], ssp_run(s, "fmpy")),
+        ("SSP file: Ecos vs fmpy", loop_label, tol["ecos_vs_fmpy"], ssp_run(s, "ecos")),
         ("Ecos vs the Gauss-Seidel Master", loop_label + ": Jacobi vs Gauss-Seidel",
-         None, ecos_loop(2, "gauss-seidel")),
-        *((mo, c.model, tol["modelica_vs_fmu"], modelica(c)) for c in FMU_COMPARISONS),
+         None, ecos_loop(s, 2, "gauss-seidel")),
+        *((mo, c.model, tol["modelica_vs_fmu"], modelica(s, c)) for c in FMU_COMPARISONS),
     ]  # fmt: skip
 
 

@@ -20,6 +20,7 @@ from ..fmi.evaluate import Evaluation, Evaluator
 from ..report import plots
 from ..runner import StudyRun
 from ..search import single_objective as so
+from ..search.problem import ProblemSpec
 from . import _common as c
 
 SCHEMA: dict[str, Any] = {
@@ -67,6 +68,58 @@ def design_report(
     return out
 
 
+def optimize_cost(
+    ev: Evaluator, problem: ProblemSpec, config: Mapping[str, Any], cost: str
+) -> tuple[dict[str, Any], Evaluation]:
+    """GA (true cost) and PSO (cost + barrier) on one objective, each polished; the summary's
+    entry of the objective and the better optimum's evaluation."""
+    penalty, pso_cfg = config["problem"]["penalty"], config["pso"]
+    true_cost = so.Objective(problem, cost, penalty)
+    barrier_cost = so.Objective(
+        problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
+    )
+    progress = config["progress"]
+    ga = so.run_search("GA", ev, true_cost, config["ga"], progress, f"GA {cost}")
+    so.polish(ga, ev, true_cost, config["polish"])
+    pso = so.run_search("PSO", ev, barrier_cost, pso_cfg, progress, f"PSO {cost}")
+    so.polish(pso, ev, true_cost, config["polish"])
+    best = min((ga, pso), key=lambda r: r.polished_f)
+    optimum = ev(best.polished_x)
+    report = design_report(ev, optimum, problem.names, config["masses"])
+    entry = {
+        "optimum": report | {"found_by": best.algorithm},
+        "ga": ga.as_dict(),
+        "pso": pso.as_dict(),
+        "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
+        "distance_ga_pso_polished": float(
+            np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
+        ),
+    }
+    return entry, optimum
+
+
+def print_results(
+    summary: Mapping[str, Any], config: Mapping[str, Any], costs: Sequence[str], out: Path
+) -> None:
+    """One line per objective's optimum (design, cost, masses, GA-PSO distance), one total."""
+    for cost in costs:
+        o = summary[cost]["optimum"]
+        p = ", ".join(f"{v:.6g}" for v in o["p"].values())
+        masses = ", ".join(
+            f"{m} = {o[m]:.4f} ({o['mass_change'][m + '_change_percent']:+.1f} %)"
+            for m in config["masses"]["outputs"]
+        )
+        print(
+            f"geometry {cost}: p = ({p}), {cost} = {o[cost]:.7g}, {masses}; GA-PSO "
+            f"distance {summary[cost]['distance_ga_pso']:.2e} "
+            f"(polished {summary[cost]['distance_ga_pso_polished']:.2e})"
+        )
+    print(
+        f"geometry: {summary['evaluations']} evaluations ({summary['infeasible']} infeasible), "
+        f"{summary['wall_time_s']:.1f} s -> {out}"
+    )
+
+
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     """Run study 2 from a config; returns the summary (also written to summary.json).
 
@@ -75,8 +128,6 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load(config_path)
     study = StudyRun("geometry", config, resume)
     problem = c.problem_of(config)
-    names = problem.names
-    penalty, pso_cfg = config["problem"]["penalty"], config["pso"]
     problems: dict[str, Any] = {}
     orbits: dict[str, dict[str, np.ndarray]] = {}
 
@@ -84,27 +135,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         study.uses(problem.fmu.name, ev.fmu)
         for cost in problem.objectives:
             with study.phase(cost):
-                true_cost = so.Objective(problem, cost, penalty)
-                barrier_cost = so.Objective(
-                    problem, cost, penalty, pso_cfg["barrier_c"], pso_cfg["barrier_output"]
-                )
-                progress = config["progress"]
-                ga = so.run_search("GA", ev, true_cost, config["ga"], progress, f"GA {cost}")
-                so.polish(ga, ev, true_cost, config["polish"])
-                pso = so.run_search("PSO", ev, barrier_cost, pso_cfg, progress, f"PSO {cost}")
-                so.polish(pso, ev, true_cost, config["polish"])
-                best = min((ga, pso), key=lambda r: r.polished_f)
-                optimum = ev(best.polished_x)
-                report = design_report(ev, optimum, names, config["masses"])
-                problems[cost] = {
-                    "optimum": report | {"found_by": best.algorithm},
-                    "ga": ga.as_dict(),
-                    "pso": pso.as_dict(),
-                    "distance_ga_pso": float(np.linalg.norm(np.subtract(ga.x, pso.x))),
-                    "distance_ga_pso_polished": float(
-                        np.linalg.norm(np.subtract(ga.polished_x, pso.polished_x))
-                    ),
-                }
+                problems[cost], optimum = optimize_cost(ev, problem, config, cost)
                 n_steps = config["orbit"]["n_steps"]
                 orbits[cost] = c.orbit_trajectory(ev, list(optimum.design), n_steps)
                 study.write_npz(f"orbit_{cost}.npz", orbits[cost])
@@ -121,22 +152,7 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
         )
     summary["figures"] = study.add_files(figures)
     study.finish(summary)
-    for cost in problem.objectives:
-        o = summary[cost]["optimum"]
-        p = ", ".join(f"{v:.6g}" for v in o["p"].values())
-        masses = ", ".join(
-            f"{m} = {o[m]:.4f} ({o['mass_change'][m + '_change_percent']:+.1f} %)"
-            for m in config["masses"]["outputs"]
-        )
-        print(
-            f"geometry {cost}: p = ({p}), {cost} = {o[cost]:.7g}, {masses}; GA-PSO "
-            f"distance {summary[cost]['distance_ga_pso']:.2e} "
-            f"(polished {summary[cost]['distance_ga_pso_polished']:.2e})"
-        )
-    print(
-        f"geometry: {summary['evaluations']} evaluations ({summary['infeasible']} infeasible), "
-        f"{summary['wall_time_s']:.1f} s -> {study.out}"
-    )
+    print_results(summary, config, problem.objectives, study.out)
     return summary
 
 
