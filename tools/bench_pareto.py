@@ -225,17 +225,12 @@ def one_run(config: dict[str, Any], workers: int, backend: Backend | None = None
     }
 
 
-def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> dict[str, Any]:
-    """Today's FMU (serial, pool, optionally Dask), the CVODE variant and the issue's FMU
-    (pool); prints a table and returns the numbers."""
-    today_fmu, cvode_fmu, issue_fmu = fmu_path("ZeroDynamics"), cvode_variant(), issue_variant()
-    config = study_config(n_gen, today_fmu)
-    s = config["nsga2"]
-    print(
-        f"\nPareto study, NSGA-II alone: population {s['pop_size']} x {n_gen} generations, "
-        f"tolerance {config['problem']['tolerance']:g}",
-        flush=True,
-    )
+def run_ways(
+    n_gen: int, cvode_fmu: Path, issue_fmu: Path | None, *, serial: bool, dask: bool
+) -> dict[str, dict[str, Any]]:
+    """Each way's run: today's FMU (serial, pool, optionally Dask), the CVODE variant and the
+    issue's FMU (pool); the pool runs behind the ratios twice, each keeping its faster run."""
+    config = study_config(n_gen, fmu_path("ZeroDynamics"))
     runs: dict[str, dict[str, Any]] = {}
     if serial:
         runs["today serial"] = one_run(config, 1)
@@ -260,14 +255,10 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
         second = one_run(cfg, WORKERS)
         if second["wall_time_s"] < runs[name]["wall_time_s"]:
             runs[name] = second
+    return runs
 
-    today = [r for k, r in runs.items() if k.startswith("today")]
-    same = all(np.array_equal(r["front"], today[0]["front"], equal_nan=True) for r in today)
-    ratio = runs["cvode pool"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
-    eval_ratio = runs["cvode pool"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
-    base = "issue pool" if issue_fmu else "cvode pool"  # what the target is measured against
-    target = runs[base]["wall_time_s"] / runs["today pool"]["wall_time_s"]
 
+def print_runs(runs: dict[str, dict[str, Any]]) -> None:
     print(
         f"{'way':13s} {'evals':>6s} {'wall s':>7s} {'evals/s':>8s} {'eval-only/s':>11s} "
         f"{'front':>6s} {'hypervolume':>12s}"
@@ -278,6 +269,59 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
             f"{r['evaluations_per_s']:8.0f} {r['evaluations_per_s_evaluating']:11.0f} "
             f"{r['front_size']:6d} {r['hypervolume']:12.6g}"
         )
+
+
+def pool_vs_serial(runs: dict[str, dict[str, Any]]) -> dict[str, float]:
+    """Today's pool against today's serial run, printed."""
+    serial, pool = runs["today serial"], runs["today pool"]
+    out = {
+        "speedup_pool_vs_serial": serial["wall_time_s"] / pool["wall_time_s"],
+        "speedup_pool_vs_serial_evaluations": (
+            serial["evaluation_time_s"] / pool["evaluation_time_s"]
+        ),
+    }
+    print(
+        f"pool of {WORKERS} vs serial (today): {out['speedup_pool_vs_serial']:.2f}x the "
+        f"run, {out['speedup_pool_vs_serial_evaluations']:.2f}x the evaluations alone"
+    )
+    return out
+
+
+def issue_vs_today(runs: dict[str, dict[str, Any]], target: float) -> dict[str, float]:
+    """The issue's FMU against today's, pool of WORKERS, printed."""
+    out = {
+        "ratio_issue_vs_today_pool": target,
+        "ratio_issue_vs_today_pool_evaluations": (
+            runs["issue pool"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+        ),
+    }
+    print(
+        f"{ISSUE_LABEL} / today, pool of {WORKERS}: {target:.2f}x the run "
+        f"({out['ratio_issue_vs_today_pool_evaluations']:.2f}x the evaluations alone)"
+    )
+    return out
+
+
+def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> dict[str, Any]:
+    """Today's FMU (serial, pool, optionally Dask), the CVODE variant and the issue's FMU
+    (pool); prints a table and returns the numbers."""
+    today_fmu, cvode_fmu, issue_fmu = fmu_path("ZeroDynamics"), cvode_variant(), issue_variant()
+    config = study_config(n_gen, today_fmu)
+    s = config["nsga2"]
+    print(
+        f"\nPareto study, NSGA-II alone: population {s['pop_size']} x {n_gen} generations, "
+        f"tolerance {config['problem']['tolerance']:g}",
+        flush=True,
+    )
+    runs = run_ways(n_gen, cvode_fmu, issue_fmu, serial=serial, dask=dask)
+
+    today = [r for k, r in runs.items() if k.startswith("today")]
+    same = all(np.array_equal(r["front"], today[0]["front"], equal_nan=True) for r in today)
+    ratio = runs["cvode pool"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
+    eval_ratio = runs["cvode pool"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
+    base = "issue pool" if issue_fmu else "cvode pool"  # what the target is measured against
+    target = runs[base]["wall_time_s"] / runs["today pool"]["wall_time_s"]
+    print_runs(runs)
     result: dict[str, Any] = {
         "n_gen": n_gen,
         "pop_size": s["pop_size"],
@@ -291,26 +335,9 @@ def compare(n_gen: int = N_GEN, *, serial: bool = True, dask: bool = False) -> d
         "identical_fronts_today": bool(same),
     }
     if serial:
-        result["speedup_pool_vs_serial"] = (
-            runs["today serial"]["wall_time_s"] / runs["today pool"]["wall_time_s"]
-        )
-        result["speedup_pool_vs_serial_evaluations"] = (
-            runs["today serial"]["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
-        )
-        print(
-            f"pool of {WORKERS} vs serial (today): {result['speedup_pool_vs_serial']:.2f}x the "
-            f"run, {result['speedup_pool_vs_serial_evaluations']:.2f}x the evaluations alone"
-        )
+        result.update(pool_vs_serial(runs))
     if issue_fmu:
-        r = runs["issue pool"]
-        result["ratio_issue_vs_today_pool"] = target
-        result["ratio_issue_vs_today_pool_evaluations"] = (
-            r["evaluation_time_s"] / runs["today pool"]["evaluation_time_s"]
-        )
-        print(
-            f"{ISSUE_LABEL} / today, pool of {WORKERS}: {target:.2f}x the run "
-            f"({result['ratio_issue_vs_today_pool_evaluations']:.2f}x the evaluations alone)"
-        )
+        result.update(issue_vs_today(runs, target))
     print(
         f"previous (CVODE) / today (ERK), pool of {WORKERS}: {ratio:.2f}x the run "
         f"({eval_ratio:.2f}x the evaluations alone); target >= {TARGET_RATIO:g}x against "

@@ -17,6 +17,7 @@ import math
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -52,15 +53,14 @@ def pose(x: float, y: float, p: dict[str, float]) -> dict:
     return got
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "linkage.png")
-    args = ap.parse_args()
-    p = defaults()
-    a, b = (p["A_x"], p["A_y"]), (p["B_x"], p["B_y"])
-    mm = 1e3
+MM = 1e3  # the figure's unit
 
-    fig, ax = plt.subplots(figsize=(9.0, 6.6))
+
+def draw_poses(ax: Any, p: dict[str, float]) -> dict:
+    """The stroke's end poses dashed, the pose at the stroke centre, the ground pivots;
+    returns the centre pose (mechanism_probe's)."""
+    a, b = (p["A_x"], p["A_y"]), (p["B_x"], p["B_y"])
+    mm = MM
     for x in (X_C + AMPLITUDE, X_C - AMPLITUDE):  # the stroke's ends
         g = pose(x, R_Y, p)
         pts = [a, g["C"], (x, R_Y), g["E"], b]
@@ -78,7 +78,13 @@ def main() -> None:
         for k in range(5):
             ax.plot([px - 8 + 4 * k, px - 12 + 4 * k], [py - 7, py - 11], "k-", lw=0.8)
         ax.plot([px - 4, px, px + 4], [py - 7, py, py - 7], "k-", lw=1)
+    return g
 
+
+def label_joints_and_links(ax: Any, p: dict[str, float], g: dict) -> None:
+    a, b = (p["A_x"], p["A_y"]), (p["B_x"], p["B_y"])
+    c, d, e = tuple(g["C"]), (X_C, R_Y), tuple(g["E"])
+    mm = MM
     names = {"A": (a, (-14, 6)), "C": (c, (-10, 8)), "D": (d, (-6, 10)),
              "E": (e, (8, 2)), "B": (b, (8, -4))}  # fmt: skip
     for n, (pt, off) in names.items():
@@ -94,7 +100,12 @@ def main() -> None:
         mid = ((p0[0] + p1[0]) / 2 * mm, (p0[1] + p1[1]) / 2 * mm)
         ax.annotate(text, mid, xytext=off, textcoords="offset points", fontsize=9, color="C0")
 
-    # the torque u on joint 1 at A, the springs k_b (link 4 to the frame, at B) and k_t (at E)
+
+def draw_loads_and_stroke(ax: Any, p: dict[str, float], g: dict) -> None:
+    """The torque u on joint 1 at A, the springs k_b (link 4 to the frame, at B) and k_t (at
+    E), and the reference stroke on y = r_y."""
+    a, b, e = (p["A_x"], p["A_y"]), (p["B_x"], p["B_y"]), tuple(g["E"])
+    mm = MM
     ax.add_patch(FancyArrowPatch((a[0] * mm + 14, a[1] * mm - 4), (a[0] * mm - 4, a[1] * mm + 14),
                                  connectionstyle="arc3,rad=0.6", arrowstyle="-|>",
                                  mutation_scale=14, color="C3", lw=1.5))  # fmt: skip
@@ -108,13 +119,23 @@ def main() -> None:
         ax.annotate(label, (pt[0] * mm, pt[1] * mm), xytext=off, textcoords="offset points",
                     color="C2", fontsize=11)  # fmt: skip
 
-    # the reference stroke on y = r_y
     lo, hi = (X_C + AMPLITUDE) * mm, (X_C - AMPLITUDE) * mm
     ax.annotate("", (hi, R_Y * mm + 7), (lo, R_Y * mm + 7),
                 arrowprops=dict(arrowstyle="<->", color="C1", lw=1.5))  # fmt: skip
     ax.annotate(f"stroke $r_x$ = {lo:.1f} ... {hi:.1f} mm\non $y = r_y$ = {R_Y * mm:.0f} mm",
                 (lo, R_Y * mm + 9), xytext=(-20, 30), textcoords="offset points",
                 color="C1", fontsize=9)  # fmt: skip
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "linkage.png")
+    args = ap.parse_args()
+    p = defaults()
+    fig, ax = plt.subplots(figsize=(9.0, 6.6))
+    g = draw_poses(ax, p)
+    label_joints_and_links(ax, p, g)
+    draw_loads_and_stroke(ax, p, g)
     q = g["q"]
     ax.set_title(
         f"Five-bar A-C-D-E-B at the stroke centre D = ({X_C:.4f}, {R_Y:.3f}) m (dashed: the "
