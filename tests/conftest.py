@@ -1,7 +1,8 @@
 """Shared fixtures: the built FMUs (see `make fmus`) and the reference values of
-docs/case_study.md sec. 7. The tests by layer: fmus/ (the FMUs and the C side), pipeline/ (the
-pipeline's units), studies/ (the studies); support/ holds their helpers (imported by name: it is
-put on sys.path here) and the reference data (support/data/)."""
+docs/case_study.md sec. 7. The tests by layer: fmus/ (the FMUs and the C side), orchestration/
+(the units of the `pipeline` package; not named pipeline/, which would shadow the package when
+tests/ is on sys.path), studies/ (the studies); support/ holds their helpers (imported by name:
+it is put on sys.path here) and the reference data (support/data/)."""
 
 import json
 import sys

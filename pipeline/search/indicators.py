@@ -56,7 +56,7 @@ def additive_epsilon(front: np.ndarray, reference: np.ndarray) -> float:
 def igd_plus(front: np.ndarray, reference: np.ndarray) -> float:
     """IGD+: the mean over reference points of the distance to the front counted only where
     the front is worse (pymoo's IGDPlus, in blocks; equal to it,
-    tests/pipeline/test_indicators.py)."""
+    tests/orchestration/test_indicators.py)."""
     return float(np.mean(_per_reference(front, reference, "igd+")))
 
 

@@ -1,4 +1,4 @@
-"""The Pareto study on a reduced config (tests/studies/test_pareto.py and the pipeline tests
+"""The Pareto study on a reduced config (tests/studies/test_pareto.py and the orchestration tests
 that run a small study: checkpoints, faults, file modes)."""
 
 from __future__ import annotations
