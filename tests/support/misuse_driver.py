@@ -194,193 +194,271 @@ class Runner:
         slot = int(op.get("slot", 0))
         c = self.instance(slot)
         env = self.env(slot)
-        lib, v = self.lib, self.v
         rec: dict[str, Any] = {"op": kind, "slot": slot}
-        status: Any = None
-        if kind == "instantiate":
-            name = op.get("name", "misuse")
-            token = self.h["token"] if op.get("token", "<good>") == "<good>" else op.get("token")
-            bname = None if name is None else name.encode()
-            btoken = None if token is None else token.encode()
-            if v == 2:
-                cb = Callbacks2(_logger2, _alloc, _free, STEPFIN2(), C.c_void_p(env))
-                if op.get("callbacks") == "null_logger":
-                    cb = Callbacks2(LOGGER2(), _alloc, _free, STEPFIN2(), C.c_void_p(env))
-                self.callbacks[slot] = cb
-                pcb = None if op.get("callbacks") == "null" else C.byref(cb)
-                res, dt, log = self.call(
-                    env,
-                    lib.Instantiate,
+        if kind == "cycles":
+            return self.cycles(op, rec)
+        if kind == "threads":
+            return self.threads(op, rec)
+        if kind not in self.OPS:
+            raise ValueError(f"unknown op {kind}")
+        status, dt, log = getattr(self, self.OPS[kind])(op, slot, c, env, rec)
+        rec.update(status=status, dt=dt, log=log)
+        return rec
+
+    # the method that makes each op's FMI call(s): (status, dt, log), the record's extras
+    OPS = {
+        "instantiate": "_op_instantiate",
+        "free": "_op_free",
+        "setup": "_op_setup",
+        "enter": "_op_enter",
+        "exit": "_op_transition",
+        "terminate": "_op_transition",
+        "reset": "_op_transition",
+        "enter_event": "_op_transition",
+        "enter_step": "_op_transition",
+        "enter_config": "_op_transition",
+        "cancel": "_op_transition",
+        "get": "_op_get",
+        "set": "_op_set",
+        "step": "_op_step",
+        "debug": "_op_debug",
+        "other_type": "_op_other_type",
+        "fmu_state": "_op_fmu_state",
+        "real_status": "_op_real_status",
+        "null_instance": "_op_null_instance",
+    }
+
+    def _op_instantiate(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        name = op.get("name", "misuse")
+        token = self.h["token"] if op.get("token", "<good>") == "<good>" else op.get("token")
+        bname = None if name is None else name.encode()
+        btoken = None if token is None else token.encode()
+        if v == 2:
+            cb = Callbacks2(_logger2, _alloc, _free, STEPFIN2(), C.c_void_p(env))
+            if op.get("callbacks") == "null_logger":
+                cb = Callbacks2(LOGGER2(), _alloc, _free, STEPFIN2(), C.c_void_p(env))
+            self.callbacks[slot] = cb
+            pcb = None if op.get("callbacks") == "null" else C.byref(cb)
+            res, dt, log = self.call(
+                env,
+                lib.Instantiate,
+                bname,
+                int(op.get("type", 1)),
+                btoken,
+                b"file:///nowhere",
+                pcb,
+                0,
+                int(op.get("logging", 0)),
+            )
+        else:
+            logger = LOGGER3() if op.get("callbacks") == "null_logger" else _logger3
+            n_req = int(op.get("required", 0))
+            fn = lib.InstantiateModelExchange if op.get("me") else lib.InstantiateCoSimulation
+            if op.get("me"):
+                args: tuple[Any, ...] = (
                     bname,
-                    int(op.get("type", 1)),
                     btoken,
-                    b"file:///nowhere",
-                    pcb,
-                    0,
-                    int(op.get("logging", 0)),
+                    None,
+                    False,
+                    False,
+                    C.c_void_p(env),
+                    logger,
                 )
             else:
-                logger = LOGGER3() if op.get("callbacks") == "null_logger" else _logger3
-                n_req = int(op.get("required", 0))
-                fn = lib.InstantiateModelExchange if op.get("me") else lib.InstantiateCoSimulation
-                if op.get("me"):
-                    args: tuple[Any, ...] = (
-                        bname,
-                        btoken,
-                        None,
-                        False,
-                        False,
-                        C.c_void_p(env),
-                        logger,
-                    )
-                else:
-                    args = (
-                        bname,
-                        btoken,
-                        None,
-                        False,
-                        bool(op.get("logging", 0)),
-                        bool(op.get("event_mode", 0)),
-                        False,
-                        _vrs([1] * n_req) if n_req else None,
-                        n_req,
-                        C.c_void_p(env),
-                        logger,
-                        None,
-                    )
-                res, dt, log = self.call(env, fn, *args)
-            self.slots[slot] = res
-            self.time[slot] = 0.0
-            status = OK if res else ERROR
-        elif kind == "free":
-            res, dt, log = self.call(env, lib.FreeInstance, c)
-            self.slots[slot] = None
-            status = OK
-        elif kind == "setup":  # FMI 2 only
-            a = op["args"]
+                args = (
+                    bname,
+                    btoken,
+                    None,
+                    False,
+                    bool(op.get("logging", 0)),
+                    bool(op.get("event_mode", 0)),
+                    False,
+                    _vrs([1] * n_req) if n_req else None,
+                    n_req,
+                    C.c_void_p(env),
+                    logger,
+                    None,
+                )
+            res, dt, log = self.call(env, fn, *args)
+        self.slots[slot] = res
+        self.time[slot] = 0.0
+        status = OK if res else ERROR
+        return status, dt, log
+
+    def _op_free(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib = self.lib
+        res, dt, log = self.call(env, lib.FreeInstance, c)
+        self.slots[slot] = None
+        status = OK
+        return status, dt, log
+
+    def _op_setup(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        """FMI 2 only"""
+        lib = self.lib
+        a = op["args"]
+        status, dt, log = self.call(
+            env, lib.SetupExperiment, c, int(a[0]), a[1], a[2], int(a[3]), a[4]
+        )
+        if status == OK:
+            self.time[slot] = float(a[2])
+        return status, dt, log
+
+    def _op_enter(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        if v == 2:
+            status, dt, log = self.call(env, lib.EnterInitializationMode, c)
+        else:
+            a = op.get("args", [0, 0.0, 0.0, 0, 0.0])
             status, dt, log = self.call(
-                env, lib.SetupExperiment, c, int(a[0]), a[1], a[2], int(a[3]), a[4]
+                env, lib.EnterInitializationMode, c, bool(a[0]), a[1], a[2], bool(a[3]), a[4]
             )
             if status == OK:
                 self.time[slot] = float(a[2])
-        elif kind == "enter":
-            if v == 2:
-                status, dt, log = self.call(env, lib.EnterInitializationMode, c)
-            else:
-                a = op.get("args", [0, 0.0, 0.0, 0, 0.0])
-                status, dt, log = self.call(
-                    env, lib.EnterInitializationMode, c, bool(a[0]), a[1], a[2], bool(a[3]), a[4]
-                )
-                if status == OK:
-                    self.time[slot] = float(a[2])
-        elif kind in (
-            "exit",
-            "terminate",
-            "reset",
-            "enter_event",
-            "enter_step",
-            "enter_config",
-            "cancel",
-        ):
-            fn = {
-                "exit": "ExitInitializationMode",
-                "terminate": "Terminate",
-                "reset": "Reset",
-                "enter_event": "EnterEventMode",
-                "enter_step": "EnterStepMode",
-                "enter_config": "EnterConfigurationMode",
-                "cancel": "CancelStep",
-            }[kind]
-            status, dt, log = self.call(env, getattr(lib, fn), c)
-            if kind == "reset" and status == OK:
-                self.time[slot] = 0.0
-        elif kind == "get":
-            vrs = self.h["outputs"] if op["vr"] == "outputs" else op["vr"]
-            n_values = op.get("n_values", len(vrs))
-            buf = (C.c_double * max(1, len(vrs), n_values))(
-                *([math.nan] * max(1, len(vrs), n_values))
-            )
-            vr = None if op.get("null_vr") else _vrs(vrs)
-            out = None if op.get("null_values") else buf
-            if v == 2:
-                status, dt, log = self.call(env, lib.GetReal, c, vr, len(vrs), out)
-            else:
-                status, dt, log = self.call(env, lib.GetFloat64, c, vr, len(vrs), out, n_values)
-            rec["values"] = [buf[k] for k in range(len(vrs))]
-        elif kind == "set":
-            vrs, vals = op["vr"], op["values"]
-            n_values = op.get("n_values", len(vrs))
-            vr = None if op.get("null_vr") else _vrs(vrs)
-            vv = (
-                None
-                if op.get("null_values")
-                else _reals(vals + [0.0] * max(0, n_values - len(vals)))
-            )
-            if v == 2:
-                status, dt, log = self.call(env, lib.SetReal, c, vr, len(vrs), vv)
-            else:
-                status, dt, log = self.call(env, lib.SetFloat64, c, vr, len(vrs), vv, n_values)
-        elif kind == "step":
-            t = self.time.get(slot, 0.0) if op.get("t", "now") == "now" else float(op["t"])
-            h = float(op["h"])
-            if v == 2:
-                status, dt, log = self.call(env, lib.DoStep, c, t, h, 1)
-            else:
-                flags = [C.c_bool(), C.c_bool(), C.c_bool()]
-                last = C.c_double(math.nan)
-                null_out = op.get("null_out")
-                refs = [None] * 4 if null_out else [C.byref(f) for f in flags] + [C.byref(last)]
-                status, dt, log = self.call(env, lib.DoStep, c, t, h, True, *refs)
-                if not null_out:
-                    rec["values"] = [last.value]
-                    rec["terminate"] = bool(flags[1].value)
-            if status == OK:
-                self.time[slot] = t + h
-        elif kind == "debug":
-            cats = op.get("categories")
-            n = int(op.get("n", 0 if cats is None else len(cats)))
-            arr = None
-            if cats is not None:
-                arr = (C.c_char_p * max(1, len(cats)))(
-                    *[None if x is None else x.encode() for x in cats]
-                )
-            status, dt, log = self.call(env, lib.SetDebugLogging, c, op.get("on", 1), n, arr)
-        elif kind == "other_type":  # Integer / Int32 access: the models have none
-            n = int(op.get("n", 1))
-            ints = (C.c_int32 * max(1, n))()
-            name = (
-                ("GetInteger" if v == 2 else "GetInt32")
-                if op.get("get", 1)
-                else ("SetInteger" if v == 2 else "SetInt32")
-            )
-            args = (c, _vrs(list(range(n))), n, ints) + (() if v == 2 else (n,))
-            status, dt, log = self.call(env, getattr(lib, name), *args)
-        elif kind == "fmu_state":
-            state = C.c_void_p()
-            name = "GetFMUstate" if v == 2 else "GetFMUState"
-            status, dt, log = self.call(env, getattr(lib, name), c, C.byref(state))
-        elif kind == "real_status":  # FMI 2 fmi2GetRealStatus(fmi2LastSuccessfulTime)
-            value = C.c_double(math.nan)
-            status, dt, log = self.call(env, lib.GetRealStatus, c, 2, C.byref(value))
-            rec["values"] = [value.value]
-        elif kind == "null_instance":  # every function with a NULL instance
-            results = []
-            dt, log = 0.0, []
-            for name, args in self.null_calls():
-                st, d, lg = self.call(env, getattr(lib, name), None, *args)
-                results.append([name, st])
-                dt = max(dt, d)
-                log += lg
-            rec["results"] = results
-            status = OK if all(st == ERROR or name == "FreeInstance" for name, st in results) else 1
-        elif kind == "cycles":
-            return self.cycles(op, rec)
-        elif kind == "threads":
-            return self.threads(op, rec)
+        return status, dt, log
+
+    def _op_transition(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        kind = op["op"]
+        lib = self.lib
+        fn = {
+            "exit": "ExitInitializationMode",
+            "terminate": "Terminate",
+            "reset": "Reset",
+            "enter_event": "EnterEventMode",
+            "enter_step": "EnterStepMode",
+            "enter_config": "EnterConfigurationMode",
+            "cancel": "CancelStep",
+        }[kind]
+        status, dt, log = self.call(env, getattr(lib, fn), c)
+        if kind == "reset" and status == OK:
+            self.time[slot] = 0.0
+        return status, dt, log
+
+    def _op_get(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        vrs = self.h["outputs"] if op["vr"] == "outputs" else op["vr"]
+        n_values = op.get("n_values", len(vrs))
+        buf = (C.c_double * max(1, len(vrs), n_values))(*([math.nan] * max(1, len(vrs), n_values)))
+        vr = None if op.get("null_vr") else _vrs(vrs)
+        out = None if op.get("null_values") else buf
+        if v == 2:
+            status, dt, log = self.call(env, lib.GetReal, c, vr, len(vrs), out)
         else:
-            raise ValueError(f"unknown op {kind}")
-        rec.update(status=status, dt=dt, log=log)
-        return rec
+            status, dt, log = self.call(env, lib.GetFloat64, c, vr, len(vrs), out, n_values)
+        rec["values"] = [buf[k] for k in range(len(vrs))]
+        return status, dt, log
+
+    def _op_set(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        vrs, vals = op["vr"], op["values"]
+        n_values = op.get("n_values", len(vrs))
+        vr = None if op.get("null_vr") else _vrs(vrs)
+        vv = None if op.get("null_values") else _reals(vals + [0.0] * max(0, n_values - len(vals)))
+        if v == 2:
+            status, dt, log = self.call(env, lib.SetReal, c, vr, len(vrs), vv)
+        else:
+            status, dt, log = self.call(env, lib.SetFloat64, c, vr, len(vrs), vv, n_values)
+        return status, dt, log
+
+    def _op_step(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        t = self.time.get(slot, 0.0) if op.get("t", "now") == "now" else float(op["t"])
+        h = float(op["h"])
+        if v == 2:
+            status, dt, log = self.call(env, lib.DoStep, c, t, h, 1)
+        else:
+            flags = [C.c_bool(), C.c_bool(), C.c_bool()]
+            last = C.c_double(math.nan)
+            null_out = op.get("null_out")
+            refs = [None] * 4 if null_out else [C.byref(f) for f in flags] + [C.byref(last)]
+            status, dt, log = self.call(env, lib.DoStep, c, t, h, True, *refs)
+            if not null_out:
+                rec["values"] = [last.value]
+                rec["terminate"] = bool(flags[1].value)
+        if status == OK:
+            self.time[slot] = t + h
+        return status, dt, log
+
+    def _op_debug(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib = self.lib
+        cats = op.get("categories")
+        n = int(op.get("n", 0 if cats is None else len(cats)))
+        arr = None
+        if cats is not None:
+            arr = (C.c_char_p * max(1, len(cats)))(
+                *[None if x is None else x.encode() for x in cats]
+            )
+        status, dt, log = self.call(env, lib.SetDebugLogging, c, op.get("on", 1), n, arr)
+        return status, dt, log
+
+    def _op_other_type(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        """Integer / Int32 access: the models have none"""
+        lib, v = self.lib, self.v
+        n = int(op.get("n", 1))
+        ints = (C.c_int32 * max(1, n))()
+        name = (
+            ("GetInteger" if v == 2 else "GetInt32")
+            if op.get("get", 1)
+            else ("SetInteger" if v == 2 else "SetInt32")
+        )
+        args = (c, _vrs(list(range(n))), n, ints) + (() if v == 2 else (n,))
+        status, dt, log = self.call(env, getattr(lib, name), *args)
+        return status, dt, log
+
+    def _op_fmu_state(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        lib, v = self.lib, self.v
+        state = C.c_void_p()
+        name = "GetFMUstate" if v == 2 else "GetFMUState"
+        status, dt, log = self.call(env, getattr(lib, name), c, C.byref(state))
+        return status, dt, log
+
+    def _op_real_status(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        """FMI 2 fmi2GetRealStatus(fmi2LastSuccessfulTime)"""
+        lib = self.lib
+        value = C.c_double(math.nan)
+        status, dt, log = self.call(env, lib.GetRealStatus, c, 2, C.byref(value))
+        rec["values"] = [value.value]
+        return status, dt, log
+
+    def _op_null_instance(
+        self, op: dict[str, Any], slot: int, c: Any, env: int, rec: dict[str, Any]
+    ) -> tuple[Any, float, list[Any]]:
+        """every function with a NULL instance"""
+        lib = self.lib
+        results = []
+        dt, log = 0.0, []
+        for name, args in self.null_calls():
+            st, d, lg = self.call(env, getattr(lib, name), None, *args)
+            results.append([name, st])
+            dt = max(dt, d)
+            log += lg
+        rec["results"] = results
+        status = OK if all(st == ERROR or name == "FreeInstance" for name, st in results) else 1
+        return status, dt, log
 
     def null_calls(self) -> list[tuple[str, tuple[Any, ...]]]:
         vr, val = _vrs([0]), _reals([0.0])
