@@ -536,22 +536,9 @@ def shiriaev_integral(
     return float(xd**2 - math.exp(log_psi(xs, x)) * (xds**2 - 2.0 * inner))
 
 
-def simulate_zero_dynamics(
-    design: Design,
-    t_end: float = TR,
-    t_eval: ArrayLike | None = None,
-    weights: CostWeights = DEFAULT_WEIGHTS,
-    ry: float = RY,
-    rtol: float = 1e-10,
-    atol: float = 1e-13,
-) -> dict[str, Any]:
-    """Integrate the zero dynamics from (x_c + A, 0) with the running costs (DOP853).
-
-    State (x, xd, int eps^T Q eps, int tau^2). Raises InfeasibleDesign when the orbit
-    leaves the minimal-form domain N (IK failure, |sin q2| or |sin q4| < 0.02, alpha
-    changing sign). Returns t, xbar, xbar_d, tau, r_x, r_x_d (at t_eval, or at the solver
-    steps), accuracy, energy, J1, J2, mass_penalty, x_end, xd_end and the dense solution.
-    """
+def _zd_terms(design: Design, ry: float) -> Callable[[float], dict[str, Any]]:
+    """The minimal form with alpha, beta, gamma at (x, ry), the last point memoized (the
+    solver and its events ask for the same x in turn)."""
     cache: dict[float, dict[str, Any]] = {}
 
     def terms(x: float) -> dict[str, Any]:
@@ -570,6 +557,47 @@ def simulate_zero_dynamics(
         cache[x] = mf
         return mf
 
+    return terms
+
+
+def _zd_domain_events(
+    terms: Callable[[float], dict[str, Any]], sign0: float
+) -> tuple[list[Callable[[float, Array], float]], list[str]]:
+    """The terminal events at the border of the minimal-form domain, and their names."""
+
+    def ev_sin_q2(t: float, z: Array) -> float:
+        return abs(terms(float(z[0]))["sin_q2"]) - SIN_MIN
+
+    def ev_sin_q4(t: float, z: Array) -> float:
+        return abs(terms(float(z[0]))["sin_q4"]) - SIN_MIN
+
+    def ev_alpha(t: float, z: Array) -> float:
+        return sign0 * terms(float(z[0]))["alpha"]
+
+    events = [ev_sin_q2, ev_sin_q4, ev_alpha]
+    names = ["|sin q2| < 0.02", "|sin q4| < 0.02", "alpha changes sign"]
+    for ev in events:
+        ev.terminal = True  # type: ignore[attr-defined]
+    return events, names
+
+
+def simulate_zero_dynamics(
+    design: Design,
+    t_end: float = TR,
+    t_eval: ArrayLike | None = None,
+    weights: CostWeights = DEFAULT_WEIGHTS,
+    ry: float = RY,
+    rtol: float = 1e-10,
+    atol: float = 1e-13,
+) -> dict[str, Any]:
+    """Integrate the zero dynamics from (x_c + A, 0) with the running costs (DOP853).
+
+    State (x, xd, int eps^T Q eps, int tau^2). Raises InfeasibleDesign when the orbit
+    leaves the minimal-form domain N (IK failure, |sin q2| or |sin q4| < 0.02, alpha
+    changing sign). Returns t, xbar, xbar_d, tau, r_x, r_x_d (at t_eval, or at the solver
+    steps), accuracy, energy, J1, J2, mass_penalty, x_end, xd_end and the dense solution.
+    """
+    terms = _zd_terms(design, ry)
     x_start = XC + AMP
     alpha0 = terms(x_start)["alpha"]
     if alpha0 == 0.0 or min(abs(terms(x_start)["sin_q2"]), abs(terms(x_start)["sin_q4"])) < SIN_MIN:
@@ -585,20 +613,7 @@ def simulate_zero_dynamics(
         ex, ev = z[0] - rx, xd - rxd
         return np.array([xd, xdd, weights.q * (ex * ex + ev * ev), tau * tau])
 
-    def ev_sin_q2(t: float, z: Array) -> float:
-        return abs(terms(float(z[0]))["sin_q2"]) - SIN_MIN
-
-    def ev_sin_q4(t: float, z: Array) -> float:
-        return abs(terms(float(z[0]))["sin_q4"]) - SIN_MIN
-
-    def ev_alpha(t: float, z: Array) -> float:
-        return sign0 * terms(float(z[0]))["alpha"]
-
-    events = [ev_sin_q2, ev_sin_q4, ev_alpha]
-    names = ["|sin q2| < 0.02", "|sin q4| < 0.02", "alpha changes sign"]
-    for ev in events:
-        ev.terminal = True  # type: ignore[attr-defined]
-
+    events, names = _zd_domain_events(terms, sign0)
     sol = solve_ivp(
         rhs,
         (0.0, t_end),
@@ -614,7 +629,14 @@ def simulate_zero_dynamics(
         raise InfeasibleDesign(f"{design}: orbit leaves the domain at t = {sol.t[-1]}: {which}")
     if not sol.success:
         raise InfeasibleDesign(f"{design}: zero-dynamics integration failed: {sol.message}")
+    return _zd_results(design, sol, t_end, t_eval, weights, ry)
 
+
+def _zd_results(
+    design: Design, sol: Any, t_end: float, t_eval: ArrayLike | None, weights: CostWeights,
+    ry: float,
+) -> dict[str, Any]:  # fmt: skip
+    """The costs at t_end and the orbit (at t_eval, or at the solver's steps)."""
     x_end, xd_end, acc_run, en_run = (float(v) for v in sol.y[:, -1])
     rx_end, rxd_end = reference(t_end)
     accuracy = acc_run + weights.s * ((x_end - rx_end) ** 2 + (xd_end - rxd_end) ** 2)

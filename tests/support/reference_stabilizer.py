@@ -17,6 +17,7 @@ routes that differ from the C code where it can:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -134,16 +135,11 @@ def _orbit(
     return orbit, T, t_turn, x_turn, delta_1, delta_2
 
 
-def design_stabilizer(
-    design: rm.Design,
-    xs: float = rm.XC + rm.AMP,
-    ry: float = rm.RY,
-    qc: tuple[float, float, float] = (100.0, 500.0, 100.0),
-    rc: float = 1.0,
-    tol: float = 1e-10,
-    max_passes: int = 30,
-) -> StabilizerDesign:
-    orbit, T, t_turn, x_turn, delta_1, delta_2 = _orbit(design, xs, ry)
+def _coefficients(
+    design: rm.Design, orbit: Callable[[float], Array], T: float, ry: float
+) -> tuple[Array, dict[str, CubicSpline]]:
+    """A(t) and B(t)'s varying entries along the orbit at N_NODES nodes, as periodic
+    splines; and the nodes."""
     ts = np.linspace(0.0, T, N_NODES + 1)
     rows = []
     for t in ts[:-1]:
@@ -156,7 +152,13 @@ def design_stabilizer(
         name: CubicSpline(ts, table[:, i], bc_type="periodic")
         for i, name in enumerate(["a11", "a12", "a13", "b1"])
     }
-    q = np.diag(qc)
+    return ts, coeffs
+
+
+def _linearization(
+    coeffs: dict[str, CubicSpline], T: float
+) -> Callable[[float], tuple[Array, Array]]:
+    """t -> (A(t), B(t)) of the transverse linearization, T-periodic."""
 
     def ab(t: float) -> tuple[Array, Array]:
         tw = float(np.mod(t, T))
@@ -170,6 +172,16 @@ def design_stabilizer(
         b = np.array([coeffs["b1"](tw), 0.0, 1.0])
         return a, b
 
+    return ab
+
+
+def _periodic_riccati(
+    ab: Callable[[float], tuple[Array, Array]], q: Array, rc: float, T: float, tol: float,
+    max_passes: int,
+) -> tuple[Any, Array, float, int]:  # fmt: skip
+    """Backward passes over [0, T] from P(T) = 0, each starting from the last P(0), until
+    P(0) changes by at most tol (relative): the last pass's solution, P(0) packed, the
+    residual and the passes made."""
     iu = np.triu_indices(3)
 
     def riccati(t: float, p6: Array) -> Array:
@@ -193,6 +205,23 @@ def design_stabilizer(
         if residual <= tol:
             break
     assert sol is not None
+    return sol, p_end, residual, passes
+
+
+def design_stabilizer(
+    design: rm.Design,
+    xs: float = rm.XC + rm.AMP,
+    ry: float = rm.RY,
+    qc: tuple[float, float, float] = (100.0, 500.0, 100.0),
+    rc: float = 1.0,
+    tol: float = 1e-10,
+    max_passes: int = 30,
+) -> StabilizerDesign:
+    orbit, T, t_turn, x_turn, delta_1, delta_2 = _orbit(design, xs, ry)
+    ts, coeffs = _coefficients(design, orbit, T, ry)
+    q = np.diag(qc)
+    ab = _linearization(coeffs, T)
+    sol, p_end, residual, passes = _periodic_riccati(ab, q, rc, T, tol, max_passes)
     p_sol = sol.sol
     p_min = min(float(np.linalg.eigvalsh(_sym(p_sol(t)))[0]) for t in ts)
 
