@@ -27,7 +27,8 @@ class Field:
     # "number", "integer", "string", "choice_list" (names from `choices`), "boolean", "vector",
     # "bounds", "string_list" (strings of the user's choosing), and tables whose keys are the
     # user's names (FMU variables, kept in the order written): "number_table" (name = number),
-    # "bound_table" (name = [low, high]), "vector_table" (name = [numbers])
+    # "bound_table" (name = [low, high]), "vector_table" (name = [numbers]), "design"
+    # (label = "text" and name = number)
     kind: str
     default: Any = REQUIRED
     min: float | None = None
@@ -58,6 +59,8 @@ class Field:
             return "a table of name = [low, high] with low < high"
         if self.kind == "vector_table":
             return "a table of name = [numbers]"
+        if self.kind == "design":
+            return 'a table of label = "text" and name = number (at least one)'
         return f"a list of {self.length} [low, high] pairs with low < high"
 
 
@@ -114,6 +117,15 @@ def bound_table(default: Any = REQUIRED, doc: str = "") -> Field:
     """A table name = [low, high] (e.g. design variables and their box), at least one entry."""
     return Field("bound_table", default, doc=doc)
 
+
+def design(doc: str = "") -> Field:
+    """A named design: a `label` and FMU parameter = number, in the order written."""
+    return Field("design", doc=doc)
+
+
+#: a schema key ending in PATTERN matches every key of the data with its prefix (e.g.
+#: "design_*": [design_2p], [design_4p]), each checked against its field; one at least
+PATTERN = "*"
 
 Schema = Mapping[str, "Field | Schema"]
 
@@ -180,6 +192,8 @@ def _check(f: Field, key: str, v: Any) -> Any:
                 raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected [numbers]")
             vectors[name] = [float(b) for b in x]
         return vectors
+    if f.kind == "design":
+        return _design(key, v, bad)
     if f.kind in ("number_table", "bound_table"):
         if not isinstance(v, Mapping):
             raise bad()
@@ -203,8 +217,39 @@ def _check(f: Field, key: str, v: Any) -> Any:
     raise AssertionError(f.kind)
 
 
+def _design(key: str, v: Any, bad: Callable[[], ConfigError]) -> dict[str, Any]:
+    if not isinstance(v, Mapping) or not isinstance(v.get("label"), str):
+        raise bad()
+    out: dict[str, Any] = {"label": v["label"]}
+    for name, x in v.items():
+        if name == "label":
+            continue
+        if not _is_number(x):
+            raise ConfigError(f"{key}.{name} = {x!r} is not allowed: expected a number")
+        out[name] = float(x)
+    if len(out) == 1:
+        raise ConfigError(f"{key} sets no parameter: name at least one besides its label")
+    return out
+
+
+def _expand_patterns(data: Mapping[str, Any], schema: Schema, prefix: str) -> Schema:
+    """`schema` with each PATTERN key replaced by the data's keys it matches."""
+    out: dict[str, Any] = {}
+    for name, spec in schema.items():
+        if not name.endswith(PATTERN):
+            out[name] = spec
+            continue
+        stem = name[: -len(PATTERN)]
+        matched = [k for k in data if k.startswith(stem) and len(k) > len(stem)]
+        if not matched:
+            raise ConfigError(f"missing table [{prefix}{stem}<name>]: expected at least one")
+        out.update({k: spec for k in matched})
+    return out
+
+
 def validate(data: Mapping[str, Any], schema: Schema, prefix: str = "") -> dict[str, Any]:
     """Check `data` against `schema`; fill defaults; raise ConfigError on the first problem."""
+    schema = _expand_patterns(data, schema, prefix)
     unknown = sorted(set(data) - set(schema))
     if unknown:
         raise ConfigError(

@@ -12,6 +12,7 @@ multipliers); `design_scalars` reads what it found.
 
 from __future__ import annotations
 
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,9 +22,9 @@ import numpy as np
 from ..fmi.fmu import FMU
 from .system import InvalidSystem, Master, System, SystemResult, component
 
-#: what the loop records besides the measured signals: the plant's joint angles (the
-#: figure's last panel) and the controller's signals
-PLANT_RECORD = ("q1", "q2", "q3", "q4")
+#: what the loop records besides the measured signals: the plant's joint angles q1, q2, ...
+#: (whichever it has: the figure's last panel) and the controller's signals
+JOINT_ANGLE = re.compile(r"q[1-9][0-9]*")
 CONTROLLER_RECORD = ("u", "e", "edot", "I", "phase", "dist", "tau_0", "v", "x_orbit", "xdot_orbit")
 #: the controller's output that drives the plant
 ACTUATION = "u"
@@ -54,7 +55,8 @@ DESIGN_SCALARS = [
     "floquet_3_im",
     "floquet_max_abs",
 ]
-#: the mechanism parameters the plant and the controller share (same names in both FMUs)
+#: the five-bar's mechanism parameters the plant and the controller share (same names in
+#: both FMUs); another mechanism's designs name their own (controller_parameters)
 DESIGN_KEYS = ("k_b", "k_t", "delta_b", "delta_t")
 
 
@@ -75,7 +77,8 @@ def closed_loop_system(
         *(f"plant.{m} -> controller.{m}" for m in measured),
         *(f"controller.{a} -> plant.{a}" for a in actuation),
     ]
-    plant_record = list(dict.fromkeys([*measured, *PLANT_RECORD]))
+    angles = [n for n in p.fmu.outputs if JOINT_ANGLE.fullmatch(n)]
+    plant_record = list(dict.fromkeys([*measured, *sorted(angles, key=lambda n: int(n[1:]))]))
     twice = sorted(set(plant_record) & set(CONTROLLER_RECORD))
     if twice:
         raise InvalidSystem(f"plant and controller both record {twice[0]!r}", "controller")
@@ -199,7 +202,8 @@ class ClosedLoop:
 def controller_parameters(
     design: Mapping[str, float], settings: Mapping[str, float]
 ) -> dict[str, float]:
-    """Controller FMU parameters from a design and the [controller] settings."""
-    params = {k: float(design[k]) for k in DESIGN_KEYS}
+    """Controller FMU parameters from a design (the mechanism parameters it sets, e.g. the
+    five-bar's DESIGN_KEYS) and the [controller] settings."""
+    params = {k: float(v) for k, v in design.items()}
     params.update({k: float(v) for k, v in settings.items()})
     return params

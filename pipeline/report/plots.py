@@ -36,6 +36,18 @@ def save(fig: Figure, base: Path) -> list[Path]:
     return paths
 
 
+def math_name(name: str) -> str:
+    """A variable name as TeX math: k_b -> k_b, m_tip -> m_{tip}."""
+    stem, _, sub = name.partition("_")
+    return f"{stem}_{{{sub}}}" if len(sub) > 1 else name
+
+
+def axis_label(name: str, unit: str = "") -> str:
+    """`$name$ [unit]`, the unit without FMI's multiplication dots (N.m/rad -> Nm/rad)."""
+    label = f"${math_name(name)}$"
+    return f"{label} [{unit.replace('.', '')}]" if unit else label
+
+
 def cost_map_figure(
     base: Path,
     k_b: np.ndarray,
@@ -45,19 +57,24 @@ def cost_map_figure(
     path: np.ndarray,
     zoom: Sequence[Sequence[float]],
     local_minima: np.ndarray | None = None,
+    names: Sequence[str] = ("k_b", "k_t"),
+    units: Sequence[str] = ("N.m/rad", "N.m/rad"),
 ) -> list[Path]:
-    """Paper Fig. 3: the map J1(k_b, k_t) with the global minimum (red triangle) and a local
+    """Paper Fig. 3: the map J1(p_1, p_2) with the global minimum (red triangle) and a local
     solver's path (blue, start square, end triangle); a 3-D surface of the map in `zoom`.
 
-    `cost[i, j]` belongs to (k_b[i], k_t[j]); NaN marks infeasible designs.
-    `local_minima` (rows k_b, k_t) are drawn as small white dots.
+    `cost[i, j]` belongs to (k_b[i], k_t[j]), the two design variables `names` (with their
+    `units`, the axis labels); NaN marks infeasible designs. `local_minima` (rows: the two
+    variables) are drawn as small white dots.
     """
+    xlabel, ylabel = (axis_label(n, u) for n, u in zip(names, units, strict=True))
+    cost_label = f"$J({math_name(names[0])}, {math_name(names[1])})$"
     fig = plt.figure(figsize=(12, 5.0), layout="constrained")
     ax = fig.add_subplot(1, 2, 1)
     finite = cost[np.isfinite(cost) & (cost > 0)]
     norm = LogNorm(vmin=finite.min(), vmax=finite.max())
     mesh = ax.pcolormesh(k_b, k_t, cost.T, norm=norm, cmap="viridis", shading="auto")
-    fig.colorbar(mesh, ax=ax, label=r"$J(k_b, k_t)$ (log scale)")
+    fig.colorbar(mesh, ax=ax, label=f"{cost_label} (log scale)")
     levels = np.geomspace(finite.min(), finite.max(), 30)
     ax.contour(k_b, k_t, cost.T, levels=levels, colors="white", linewidths=0.35, alpha=0.7)
     if local_minima is not None and len(local_minima):
@@ -77,8 +94,8 @@ def cost_map_figure(
     ax.plot(path[0, 0], path[0, 1], "s", color="tab:blue", label="start", **marks)
     ax.plot(path[-1, 0], path[-1, 1], "^", color="tab:blue", label="end", **marks)
     ax.plot(optimum[0], optimum[1], "^", color="red", label="global minimum", **marks)
-    ax.set_xlabel(r"$k_b$ [Nm/rad]")
-    ax.set_ylabel(r"$k_t$ [Nm/rad]")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.set_xlim(k_b[0], k_b[-1])
     ax.set_ylim(k_t[0], k_t[-1])
     ax.legend(loc="upper left", fontsize=8, framealpha=0.8)
@@ -95,9 +112,9 @@ def cost_map_figure(
     ax3.scatter(
         [optimum[0]], [optimum[1]], [j_opt], color="red", marker="^", s=60, depthshade=False
     )
-    ax3.set_xlabel(r"$k_b$ [Nm/rad]")
-    ax3.set_ylabel(r"$k_t$ [Nm/rad]")
-    ax3.set_zlabel(r"$J(k_b, k_t)$")
+    ax3.set_xlabel(xlabel)
+    ax3.set_ylabel(ylabel)
+    ax3.set_zlabel(cost_label)
     ax3.view_init(elev=28, azim=-125)
     ax3.set_title("Surface around the global minimum")
     return save(fig, base)

@@ -17,6 +17,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..cosim.closed_loop import JOINT_ANGLE  # noqa: E402
 from .plots import save  # noqa: E402
 
 PLANT = {"color": "tab:blue", "lw": 1.2}
@@ -57,10 +58,13 @@ def closed_loop_figure(
     a[5].set(xlabel="(f) time [s]", ylabel="$u$ [N m]")
     a[6].semilogy(t, np.maximum(series["dist"], 1e-12), **PLANT)
     a[6].set(xlabel="(g) time [s]", ylabel=r"$d((x, \dot x), \Gamma_x)$")
-    for i in range(4):
-        a[7].plot(t, series[f"q{i + 1}"], color=Q_COLORS[i], lw=1.2, label=f"$q_{i + 1}$")
+    angles = [n for n in series if JOINT_ANGLE.fullmatch(n)]  # the plant's q1, q2, ...
+    for i, name in enumerate(angles):
+        a[7].plot(
+            t, series[name], color=Q_COLORS[i % len(Q_COLORS)], lw=1.2, label=f"$q_{name[1:]}$"
+        )
     a[7].set(xlabel="(h) time [s]", ylabel="$q$ [rad]")
-    a[7].legend(fontsize=8, ncol=4, loc="center")
+    a[7].legend(fontsize=8, ncol=max(1, len(angles)), loc="center")
     for ax in a:
         ax.grid(alpha=0.3)
     fig.suptitle(title)

@@ -27,9 +27,18 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from ..config import ConfigError, boolean, integer, load_config, number, string, vector
+from ..config import (
+    ConfigError,
+    boolean,
+    integer,
+    load_config,
+    number,
+    string,
+    string_list,
+    vector,
+)
+from ..config import design as design_table
 from ..cosim.closed_loop import (
-    DESIGN_KEYS,
     PLANT_START,
     ClosedLoop,
     ClosedLoopResult,
@@ -40,34 +49,23 @@ from ..cosim.scenarios import PERTURBED  # the Monte Carlo's masses, inertias, s
 from ..cosim.system import InvalidSystem
 from ..files import write_csv_atomic
 from ..fmi.fmu import FMU
-from ..paths import ROOT, configured_fmu, fmu_path
+from ..paths import ROOT, configured_fmu
 from ..report.plots_stabilize import closed_loop_figure, robustness_figure, step_sweep_figure
 from ..runner import StudyRun
 
-
-def _design_schema(label: str, k_b: float, k_t: float, db: float, dt: float) -> dict[str, Any]:
-    return {
-        "label": string(label),
-        "k_b": number(k_b, min=0.0, doc="bottom spring stiffness [N m/rad]"),
-        "k_t": number(k_t, min=0.0, doc="top spring stiffness [N m/rad]"),
-        "delta_b": number(db, min=1e-4, doc="depth of link 4 [m]"),
-        "delta_t": number(dt, min=1e-4, doc="depth of link 3 [m]"),
-    }
-
+#: significant digits of a design parameter in the figure titles and CSV headers (the
+#: five-bar's as they were); any other parameter gets DEFAULT_DIGITS
+DISPLAY_DIGITS = {"k_b": 6, "k_t": 3, "delta_b": 4, "delta_t": 4}
+DEFAULT_DIGITS = 6
 
 SCHEMA = {
     "output": string("stabilize", doc="results folder (relative to results/ or absolute)"),
     "progress": boolean(True),
     "plant_fmu": string("", doc="plant FMU (relative to the repository); empty: the FMI 2 build"),
     "controller_fmu": string("", doc="controller FMU; empty: the FMI 2 OrbitalStabilizer build"),
-    "design_2p": _design_schema("2-parameter optimum", 0.128323, 0.0, 0.02, 0.02),
-    "design_4p": _design_schema(
-        "4-parameter J2 optimum",
-        0.11421447691156189,
-        0.0,
-        0.02076720822554762,
-        0.013293487256619595,
-    ),
+    "zd_fmu": string("", doc="ZeroDynamics FMU of the target orbit; empty: the FMI 2 build"),
+    # [design_<tag>] tables, in order: a label and the mechanism parameters the design sets
+    "design_*": design_table(doc="a label and the mechanism parameters it sets"),
     "controller": {
         "r_y": number(0.175, doc="height of the virtual constraint [m]"),
         "x_start": number(-0.0235, doc="orbit start x = r_x(t*) at zero velocity [m]"),
@@ -88,6 +86,7 @@ SCHEMA = {
         "seed": integer(2024, min=0),
         "spread": number(0.05, min=0.0, max=0.5, doc="uniform relative perturbation (+-)"),
         "predict_half_step": boolean(True, doc="runs with the half-step prediction"),
+        "perturbed": string_list(list(PERTURBED), doc="the plant parameters perturbed"),
         "converged_distance": number(
             0.05, min=0.0, doc="converged: max d over the last period below this"
         ),
@@ -98,7 +97,10 @@ SCHEMA = {
 FMU_KEYS = {
     "plant": ("plant_fmu", "Mechanism"),
     "controller": ("controller_fmu", "OrbitalStabilizer"),
+    "ZeroDynamics": ("zd_fmu", "ZeroDynamics"),
 }
+#: the closed loop's two FMUs (the ZeroDynamics FMU only draws the target orbit)
+LOOP_ROLES = ("plant", "controller")
 
 
 def fmu_file(config: dict[str, Any], role: str) -> Path:
@@ -106,6 +108,17 @@ def fmu_file(config: dict[str, Any], role: str) -> Path:
     repository root) or, when empty, the built FMI 2 FMU."""
     key, default = FMU_KEYS[role]
     return configured_fmu(config[key], default)
+
+
+def designs(config: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The config's [design_<tag>] tables by tag, in order."""
+    return {k.removeprefix("design_"): v for k, v in config.items() if k.startswith("design_")}
+
+
+def design_parameters(config: dict[str, Any]) -> list[str]:
+    """Every mechanism parameter a design of the config sets, in order of appearance."""
+    names = (n for d in designs(config).values() for n in d if n != "label")
+    return list(dict.fromkeys(names))
 
 
 def _check(config: dict[str, Any]) -> None:
@@ -117,16 +130,17 @@ def _check(config: dict[str, Any]) -> None:
 
 def _check_fmus(config: dict[str, Any]) -> None:
     """The plant and controller FMUs fit the closed loop and the parameters the study sets."""
+    design = design_parameters(config)
     needs = {
-        "plant": [*DESIGN_KEYS, *PLANT_START, *PERTURBED],
-        "controller": [*DESIGN_KEYS, *config["controller"], "delay_compensation"],
+        "plant": [*design, *PLANT_START, *config["robustness"]["perturbed"]],
+        "controller": [*design, *config["controller"], "delay_compensation"],
     }
     try:
         system = closed_loop_system(fmu_file(config, "plant"), fmu_file(config, "controller"))
         for role, names in needs.items():
             system.check_parameters(role, names)
     except InvalidSystem as err:
-        roles = [err.component] if err.component in FMU_KEYS else list(FMU_KEYS)
+        roles = [err.component] if err.component in FMU_KEYS else list(LOOP_ROLES)
         keys = ", ".join(
             f"{FMU_KEYS[r][0]} = {config[FMU_KEYS[r][0]]!r} ({fmu_file(config, r)})" for r in roles
         )
@@ -211,7 +225,7 @@ class Design:
     """One design of the study: its structure, the controller's parameters and design, the
     horizon and the start off the orbit."""
 
-    key: str
+    tag: str
     entry: dict[str, Any]
     design: dict[str, float]
     cparams: dict[str, float]
@@ -220,27 +234,22 @@ class Design:
     start: tuple[float, ...]
 
     @property
-    def tag(self) -> str:
-        return self.key.removeprefix("design_")
-
-    @property
     def label(self) -> str:
-        d = self.design
-        return (
-            f"{self.entry['label']}: k_b = {d['k_b']:.6g}, k_t = {d['k_t']:.3g}, "
-            f"delta_b = {d['delta_b']:.4g}, delta_t = {d['delta_t']:.4g}"
+        values = ", ".join(
+            f"{n} = {v:.{DISPLAY_DIGITS.get(n, DEFAULT_DIGITS)}g}" for n, v in self.design.items()
         )
+        return f"{self.entry['label']}: {values}"
 
 
-def _design(ctx: Context, key: str) -> Design:
-    """The design of config table `key`, with the controller designed for it."""
-    entry, ctrl = ctx.config[key], ctx.config["controller"]
-    design = {k: entry[k] for k in DESIGN_KEYS}
+def _design(ctx: Context, tag: str) -> Design:
+    """The design [design_<tag>], with the controller designed for it."""
+    entry, ctrl = designs(ctx.config)[tag], ctx.config["controller"]
+    design = {k: v for k, v in entry.items() if k != "label"}
     cparams = controller_parameters(design, ctrl)
     cdesign = ctx.loop.design(cparams)
     dx, dy = ctx.sim["perturbation"]
     start = (ctrl["x_start"] + dx, ctrl["r_y"] + dy, 0.0, 0.0)
-    return Design(key, entry, design, cparams, cdesign, ctx.sim["periods"] * cdesign["T_q"], start)
+    return Design(tag, entry, design, cparams, cdesign, ctx.sim["periods"] * cdesign["T_q"], start)
 
 
 def _simulate(
@@ -275,7 +284,7 @@ def _closed_loops(ctx: Context, d: Design) -> tuple[ClosedLoopResult, ClosedLoop
             [
                 d.label,
                 f"communication step {run_.step:.9g} s, {what}",
-                *(f"{r} {ctx.fmus[r].path.name} {ctx.fmus[r].sha256}" for r in FMU_KEYS),
+                *(f"{r} {ctx.fmus[r].path.name} {ctx.fmus[r].sha256}" for r in LOOP_ROLES),
             ],
         )
         ctx.files += [f"{base.name}.png", f"{base.name}.pdf", f"{base.name}.csv"]
@@ -303,20 +312,21 @@ def _step_sweep(ctx: Context, d: Design) -> list[dict[str, Any]]:
 def _monte_carlo(ctx: Context, d: Design, nominal: ClosedLoopResult) -> dict[str, Any]:
     """The plant perturbed, the controller nominal: the runs, their figure, the summary."""
     rob = ctx.config["robustness"]
+    perturbed = rob["perturbed"]
     defaults = ctx.loop.plant_fmu.parameters
     runs, series = [], []
     bar = tqdm(
         range(rob["samples"]), desc=f"robustness {d.tag}", disable=not ctx.config["progress"]
     )
     for _ in bar:
-        factors = ctx.rng.uniform(1 - rob["spread"], 1 + rob["spread"], len(PERTURBED))
+        factors = ctx.rng.uniform(1 - rob["spread"], 1 + rob["spread"], len(perturbed))
         plant = dict(d.design)
-        for name, f in zip(PERTURBED, factors, strict=True):
+        for name, f in zip(perturbed, factors, strict=True):
             plant[name] = (d.design[name] if name in d.design else defaults[name]) * f
         r = _simulate(ctx, d, ctx.sim["step"], rob["predict_half_step"], plant)
         m = _metrics(r, ctx.sim["periods"])
         m["converged"] = bool(r.ok and m["max_d_last_period"] < rob["converged_distance"])
-        m["factors"] = dict(zip(PERTURBED, factors.tolist(), strict=True))
+        m["factors"] = dict(zip(perturbed, factors.tolist(), strict=True))
         runs.append(m)
         series.append(r.series)
     base = ctx.out / f"robustness_{d.tag}"
@@ -331,7 +341,7 @@ def _monte_carlo(ctx: Context, d: Design, nominal: ClosedLoopResult) -> dict[str
         "samples": rob["samples"],
         "seed": rob["seed"],
         "spread": rob["spread"],
-        "perturbed_parameters": list(PERTURBED),
+        "perturbed_parameters": list(perturbed),
         "predict_half_step": rob["predict_half_step"],
         "converged_distance": rob["converged_distance"],
         "converged_share": (sum(m["converged"] for m in runs) / len(runs) if runs else math.nan),
@@ -383,7 +393,7 @@ def run(config_path: Path, resume: bool = False) -> None:
     fmus = {
         "plant": loop.plant_fmu,
         "controller": loop.controller_fmu,
-        "ZeroDynamics": FMU(fmu_path("ZeroDynamics")),
+        "ZeroDynamics": FMU(fmu_file(config, "ZeroDynamics")),
     }
     for role, fmu in fmus.items():
         study.uses(role, fmu)
@@ -391,11 +401,11 @@ def run(config_path: Path, resume: bool = False) -> None:
         config, study.out, loop, fmus, np.random.default_rng(config["robustness"]["seed"])
     )
     summary: dict[str, Any] = {
-        "fmus": {role: str(fmus[role].path) for role in FMU_KEYS},
+        "fmus": {role: str(fmus[role].path) for role in LOOP_ROLES},
         "designs": {},
     }
-    for key in ("design_2p", "design_4p"):
-        d = _design(ctx, key)
+    for tag in designs(config):
+        d = _design(ctx, tag)
         summary["designs"][d.tag] = _design_summary(ctx, d)
     loop.close()
     study.add_files(ctx.files)

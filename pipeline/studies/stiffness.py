@@ -1,5 +1,6 @@
 """Study 1 (paper Sec. 3.1): the spring stiffness p = (k_b, k_t) at delta_b = delta_t = 0.02 m
-(the config's [problem]: any two design variables and one objective).
+(the config's [problem]: any two design variables of any FMU, and one objective; the
+figures' axes are labelled with the variables' names and units).
 
 1. The cost map J1(k_b, k_t) on a grid (saved as map.npz) and its grid-local minima.
 2. pymoo GA (Omega > 0 as an inequality constraint) and PSO (J1 + B, B = -c log(Omega/(1+Omega))),
@@ -33,8 +34,11 @@ SCHEMA: dict[str, Any] = {
     **c.COMMON_SCHEMA,
     "problem": c.PROBLEM_SCHEMA,
     "map": {
-        "n_kb": integer(201, min=3),
-        "n_kt": integer(201, min=3),
+        "n_1": integer(201, min=3, doc="grid points along the first design variable"),
+        "n_2": integer(201, min=3, doc="grid points along the second design variable"),
+        # the five-bar's former names of n_1, n_2 (0: not given)
+        "n_kb": integer(0, min=0, doc="= n_1 (the five-bar's k_b)"),
+        "n_kt": integer(0, min=0, doc="= n_2 (the five-bar's k_t)"),
         "zoom": bounds(2, [[0.0, 0.3], [0.0, 0.3]], doc="window of the 3-D surface"),
         "block": integer(2000, min=1, doc="designs per progress update"),
     },
@@ -64,10 +68,23 @@ def check(config: dict[str, Any]) -> None:
         raise ConfigError(
             f"problem.objectives = {config['problem']['objectives']}: this study minimises one"
         )
+    _grid_sizes(config["map"])
     box = list(variables.values())
     for key, x in (("local.x0", config["local"]["x0"]),):
         if not all(lo <= v <= hi for v, (lo, hi) in zip(x, box, strict=True)):
             raise ConfigError(f"{key} = {x} lies outside problem.variables = {variables}")
+
+
+def _grid_sizes(m: dict[str, Any]) -> None:
+    """map.n_kb, map.n_kt, where given, are map.n_1, map.n_2 (not both names at once)."""
+    for old, new in (("n_kb", "n_1"), ("n_kt", "n_2")):
+        if m[old] == 0:
+            continue
+        if m[old] < 3:
+            raise ConfigError(f"map.{old} = {m[old]} is not allowed: expected an integer >= 3")
+        if m[new] != SCHEMA["map"][new].default and m[new] != m[old]:
+            raise ConfigError(f"map.{old} = {m[old]} and map.{new} = {m[new]}: give one of them")
+        m[new] = m[old]
 
 
 def load(path: str | Path) -> dict[str, Any]:
@@ -76,8 +93,8 @@ def load(path: str | Path) -> dict[str, Any]:
 
 def cost_map(ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]) -> dict[str, np.ndarray]:
     (b0, b1), (t0, t1) = problem.bounds
-    kb = np.linspace(b0, b1, config["map"]["n_kb"])
-    kt = np.linspace(t0, t1, config["map"]["n_kt"])
+    kb = np.linspace(b0, b1, config["map"]["n_1"])
+    kt = np.linspace(t0, t1, config["map"]["n_2"])
     grid = np.stack(np.meshgrid(kb, kt, indexing="ij"), axis=-1).reshape(-1, 2)
     block = config["map"]["block"]
     results: list[Evaluation] = []
@@ -184,6 +201,103 @@ def neighbour_check(
     }
 
 
+def _map_phase(ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]) -> dict[str, Any]:
+    """1. The cost map, its grid-local minima and its best feasible node."""
+    names, cost = problem.names, problem.objectives[0]
+    cmap = cost_map(ev, problem, config)
+    kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
+    minima = c.grid_local_minima(jmap, cmap["feasible"])
+    flat = np.argmin(np.where(cmap["feasible"], jmap, np.inf))
+    i, j = np.unravel_index(flat, jmap.shape)
+    return {
+        "map": cmap,
+        "axes": (kb, kt),
+        "cost": jmap,
+        "minima": minima,
+        "grid_best": {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])},
+        "counts": {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible},
+    }
+
+
+def _global_phase(
+    ev: Evaluator, problem: ProblemSpec, config: dict[str, Any]
+) -> tuple[so.SearchResult, so.SearchResult, so.Objective]:
+    """2. GA and PSO, each polished on the true cost; returns them and the true cost."""
+    cost, penalty, pso = problem.objectives[0], config["problem"]["penalty"], config["pso"]
+    true_cost = so.Objective(problem, cost, penalty)
+    barrier_cost = so.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
+    ga = so.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
+    so.polish(ga, ev, true_cost, config["polish"])
+    pso_run = so.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
+    so.polish(pso_run, ev, true_cost, config["polish"])
+    return ga, pso_run, true_cost
+
+
+def _local_phase(
+    ev: Evaluator, true_cost: so.Objective, config: dict[str, Any], grid: dict[str, Any],
+    optimum: Evaluation,
+) -> dict[str, Any]:  # fmt: skip
+    """3. The interior-point local solver from local.x0, and where it ends on the map."""
+    cost, box = true_cost.problem.objectives[0], true_cost.problem.bounds.tolist()
+    kb, kt = grid["axes"]
+    local = trust_constr(ev, true_cost, config)
+    steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
+    local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
+    ki = int(np.argmin(np.abs(kb - local["x"][0])))
+    kj = int(np.argmin(np.abs(kt - local["x"][1])))
+    local["nearest_grid_node"] = [float(kb[ki]), float(kt[kj])]
+    local["nearest_grid_node_is_grid_local_minimum"] = bool(
+        any((m == (ki, kj)).all() for m in grid["minima"])
+    )
+    local["cost_ratio_to_global"] = local["J1"] / optimum.values[cost]
+    local["distance_to_global"] = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
+    return local
+
+
+def _map_summary(grid: dict[str, Any], box: list[list[float]]) -> dict[str, Any]:
+    kb, kt = grid["axes"]
+    jmap = grid["cost"]
+    return {
+        "file": "map.npz",
+        "shape": list(jmap.shape),
+        "bounds": box,
+        "local_minima": len(grid["minima"]),
+        "local_minima_points": [
+            [float(kb[a]), float(kt[b]), float(jmap[a, b])] for a, b in grid["minima"]
+        ],
+        "grid_minimum": grid["grid_best"],
+        **grid["counts"],
+    }
+
+
+def _figures(
+    study: StudyRun, units: list[str], problem: ProblemSpec, config: dict[str, Any],
+    grid: dict[str, Any], summary: dict[str, Any], optimum: Evaluation,
+    traj: dict[str, np.ndarray],
+) -> list[Path]:  # fmt: skip
+    """4. Fig. 3 (the map, the local solver's path) and Fig. 4 (the optimal orbit)."""
+    names, cost = problem.names, problem.objectives[0]
+    kb, kt = grid["axes"]
+    figures = plots.cost_map_figure(
+        study.path("fig3_cost_map"),
+        kb,
+        kt,
+        np.where(grid["map"]["feasible"], grid["cost"], np.nan),
+        optimum=list(optimum.design),
+        path=np.array(summary["local"]["path"]),
+        zoom=config["map"]["zoom"],
+        local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
+        names=names,
+        units=units,
+    )
+    figures += plots.orbit_figure(
+        study.path("fig4_orbit"),
+        [("J1 optimum", traj)],
+        title=_orbit_title(optimum, names, cost),
+    )
+    return figures
+
+
 def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     """Run study 1 from a config; returns the summary (also written to summary.json).
 
@@ -192,47 +306,21 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
     config = load(config_path)
     study = StudyRun("stiffness", config, resume)
     problem = c.problem_of(config)
-    names, cost = problem.names, problem.objectives[0]
-    box = problem.bounds.tolist()
-    penalty, pso = config["problem"]["penalty"], config["pso"]
-    true_cost = so.Objective(problem, cost, penalty)
-    barrier_cost = so.Objective(problem, cost, penalty, pso["barrier_c"], pso["barrier_output"])
+    names = problem.names
 
     with problem.evaluator(config["workers"]) as ev:
         study.uses(problem.fmu.name, ev.fmu)
-        with study.phase("map"):  # 1. cost map and its local minima
-            cmap = cost_map(ev, problem, config)
-            study.write_npz("map.npz", cmap)
-            kb, kt, jmap = cmap[names[0]], cmap[names[1]], cmap[cost]
-            minima = c.grid_local_minima(jmap, cmap["feasible"])
-            flat = np.argmin(np.where(cmap["feasible"], jmap, np.inf))
-            i, j = np.unravel_index(flat, jmap.shape)
-            grid_best = {"p": [float(kb[i]), float(kt[j])], cost: float(jmap[i, j])}
-            map_counts = {"evaluations": ev.counts.evaluations, "infeasible": ev.counts.infeasible}
-
-        with study.phase("global"):  # 2. global searches, each polished on the true cost J1
-            ga = so.run_search("GA", ev, true_cost, config["ga"], config["progress"], "GA")
-            so.polish(ga, ev, true_cost, config["polish"])
-            pso_run = so.run_search("PSO", ev, barrier_cost, pso, config["progress"], "PSO")
-            so.polish(pso_run, ev, true_cost, config["polish"])
+        units = [getattr(ev.fmu.variables[n], "unit", None) or "" for n in names]
+        with study.phase("map"):
+            grid = _map_phase(ev, problem, config)
+            study.write_npz("map.npz", grid["map"])
+        with study.phase("global"):
+            ga, pso_run, true_cost = _global_phase(ev, problem, config)
         best = min((ga, pso_run), key=lambda r: r.polished_f)
         optimum = ev(best.polished_x)
-
-        with study.phase("local"):  # 3. the interior-point local solver from (0.8, 0.8)
-            local = trust_constr(ev, true_cost, config)
-            steps = (float(kb[1] - kb[0]), float(kt[1] - kt[0]))
-            local["neighbour_check"] = neighbour_check(ev, cost, local["x"], steps, box)
-            ki = int(np.argmin(np.abs(kb - local["x"][0])))
-            kj = int(np.argmin(np.abs(kt - local["x"][1])))
-            local["nearest_grid_node"] = [float(kb[ki]), float(kt[kj])]
-            local["nearest_grid_node_is_grid_local_minimum"] = bool(
-                any((m == (ki, kj)).all() for m in minima)
-            )
-            local["cost_ratio_to_global"] = local["J1"] / optimum.values[cost]
-            dist = float(np.linalg.norm(np.subtract(local["x"], optimum.design)))
-            local["distance_to_global"] = dist
-
-        with study.phase("orbit"):  # 4. the optimal orbit
+        with study.phase("local"):
+            local = _local_phase(ev, true_cost, config, grid, optimum)
+        with study.phase("orbit"):  # the optimal orbit
             traj = c.orbit_trajectory(ev, list(optimum.design), config["orbit"]["n_steps"])
             study.write_npz("orbit.npz", traj)
         wall = study.elapsed()
@@ -246,37 +334,13 @@ def run(config_path: Path, resume: bool = False) -> dict[str, Any]:
             "distance_ga_pso_polished": float(
                 np.linalg.norm(np.subtract(ga.polished_x, pso_run.polished_x))
             ),
-            "map": {
-                "file": "map.npz",
-                "shape": list(jmap.shape),
-                "bounds": box,
-                "local_minima": len(minima),
-                "local_minima_points": [
-                    [float(kb[a]), float(kt[b]), float(jmap[a, b])] for a, b in minima
-                ],
-                "grid_minimum": grid_best,
-                **map_counts,
-            },
+            "map": _map_summary(grid, problem.bounds.tolist()),
             "local": local,
             "orbit": {"file": "orbit.npz", "p": list(optimum.design)},
         }
 
     with study.phase("figures"):  # not part of the timed computation above
-        figures = plots.cost_map_figure(
-            study.path("fig3_cost_map"),
-            kb,
-            kt,
-            np.where(cmap["feasible"], jmap, np.nan),
-            optimum=list(optimum.design),
-            path=np.array(local["path"]),
-            zoom=config["map"]["zoom"],
-            local_minima=np.array(summary["map"]["local_minima_points"])[:, :2],
-        )
-        figures += plots.orbit_figure(
-            study.path("fig4_orbit"),
-            [("J1 optimum", traj)],
-            title=_orbit_title(optimum, names, cost),
-        )
+        figures = _figures(study, units, problem, config, grid, summary, optimum, traj)
     summary["figures"] = study.add_files(figures)
     study.finish(summary)
     _report(summary, study.out)
