@@ -21,7 +21,7 @@ import pytest
 from fmu_files import built
 
 from pipeline.config import ConfigError, load_config
-from pipeline.cosim.closed_loop import ClosedLoop, controller_parameters
+from pipeline.cosim.closed_loop import ClosedLoop, closed_loop_system, controller_parameters
 from pipeline.fmi.fmu import FMU
 from pipeline.paths import CONFIGS
 from pipeline.studies import stabilize
@@ -211,7 +211,6 @@ def misfit(kind: str, folder: Path) -> Path:
         ("no ydot", r"plant \(NoYdot.fmu\) has no output 'ydot'; its outputs: x, y, xdot, "
                     r"ydot_renamed, q1, q2, q3, q4, E, u_applied, t_saturated, u_energy$"),
         ("no Jc_3_ref", r"plant \(NoJc3.fmu\) has no parameter 'Jc_3_ref'; its parameters: k_b,"),
-        ("no q4", r"record plant.q4: plant \(NoQ4.fmu\) has no output or input or parameter 'q4'"),
     ],
 )  # fmt: skip
 def test_a_plant_that_does_not_fit_is_refused_before_anything_runs(tmp_path, plant, message):
@@ -227,3 +226,12 @@ def test_the_default_config_names_the_fmi2_builds():
     assert config["plant_fmu"] == config["controller_fmu"] == ""
     assert stabilize.fmu_file(config, "plant") == built("Mechanism", 2)
     assert stabilize.fmu_file(config, "controller") == built("OrbitalStabilizer", 2)
+
+
+def test_the_loop_records_the_joint_angles_the_plant_has(tmp_path):
+    """The figure's q panel shows the plant's own q1, q2, ... (a pendubot has two): a plant
+    without q4 records q1..q3 and nothing in its place."""
+    for plant, angles in ((built("Mechanism", 2), 4), (misfit("no q4", tmp_path), 3)):
+        system = closed_loop_system(plant, built("OrbitalStabilizer", 2))
+        recorded = [v for c, v in system.record if c == "plant" and re.fullmatch(r"q\d+", v)]
+        assert recorded == [f"q{i}" for i in range(1, angles + 1)], plant
