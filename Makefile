@@ -27,7 +27,7 @@ CONFIG ?=
 RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
-.PHONY: setup system-packages python-env sundials fmus cosim demo test bench lint valgrind \
+.PHONY: setup system-packages python-env sundials fmus mechanism-fmus cosim demo test bench lint valgrind \
         study-stiffness study-geometry pareto pareto-reference pareto-torque codesign stabilize crosscheck clean
 
 setup: system-packages python-env sundials
@@ -75,10 +75,30 @@ sundials: system-packages python-env
 	  for arch in x86_64 aarch64; do \
 	    bash tools/build_sundials.sh $(SUNDIALS_MACOS_PREFIX)-$$arch macos-$$arch || exit 1; done; fi
 
-fmus: setup
-	$(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) \
+FMU_MAKE = $(MAKE) -C fmus PYTHON=$(abspath $(PY)) SUNDIALS_DIR=$(SUNDIALS_DIR) \
 	  SUNDIALS_WIN64_DIR=$(SUNDIALS_WIN64_DIR) SUNDIALS_MACOS_PREFIX=$(SUNDIALS_MACOS_PREFIX) \
-	  WINDOWS=$(if $(WIN64),1,0) MACOS=$(if $(MAC),1,0) OUT=$(abspath $(BUILD)/fmus)
+	  WINDOWS=$(if $(WIN64),1,0) MACOS=$(if $(MAC),1,0)
+# $(call mechanism_fmus,configs/mechanisms/<name>.toml): validate the description, generate the
+# generic kernel's tables into build/mechanisms/<name>, build the three FMUs on them into
+# build/fmus/<name>/fmi2 and fmi3
+mechanism_name = $(basename $(notdir $(1)))
+define mechanism_fmus
+	$(PY) -m pipeline.mechanisms $(1) $(BUILD)/mechanisms/$(call mechanism_name,$(1))
+	$(FMU_MAKE) GENERIC=$(abspath $(BUILD)/mechanisms/$(call mechanism_name,$(1))) \
+	  OUT=$(abspath $(BUILD)/fmus/$(call mechanism_name,$(1)))
+endef
+# the descriptions the tests build FMUs from (make test)
+TEST_MECHANISMS := configs/mechanisms/pendubot.toml configs/mechanisms/fivebar.toml
+
+# MECHANISM=configs/mechanisms/<name>.toml builds that mechanism's FMUs instead of the
+# five-bar's on its hand-written kernel
+fmus: setup
+	$(if $(MECHANISM),$(call mechanism_fmus,$(MECHANISM)),$(FMU_MAKE) OUT=$(abspath $(BUILD)/fmus))
+
+# the FMUs of every description the tests use
+mechanism-fmus: setup
+	$(foreach m,$(TEST_MECHANISMS),$(call mechanism_fmus,$(m))
+	)
 
 # the C step loop of the co-simulation master (pipeline/cosim/fast_loop.py's FastMaster); it
 # calls the FMUs through the functions fmpy loaded, so it links nothing
@@ -92,7 +112,7 @@ $(BUILD)/cosim/libfast_loop.so: pipeline/cosim/fast_loop.c
 demo: fmus cosim
 	$(PY) -m pipeline demo --config configs/demo.toml
 
-test: fmus cosim
+test: fmus mechanism-fmus cosim
 	$(PY) -m ruff check pipeline tests tools
 	SYNERGY_WINDOWS=$(if $(WIN64),1,0) SYNERGY_MACOS=$(if $(MAC),1,0) $(PY) -m pytest tests
 

@@ -69,7 +69,8 @@ export ZIG_LOCAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
 mac_cc = $(ZIG) cc -target $(1)-macos.$(MACOS_MIN)
 mac_libs = $(call sundials_libs,$(SUNDIALS_MACOS_PREFIX)-$(1))
 
-HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h)
+HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h generic/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h) \
+  $(if $(GENERIC),$(GENERIC)/linkage_vars.h)
 OBJ := $(OUT)/obj
 WOBJ := $(OUT)/obj-win64
 MOBJ := $(OUT)/obj-macos
@@ -87,6 +88,21 @@ endef
 $(foreach m,$(MODELS),$(eval $(call read_sources,$(m))))
 objects = $(patsubst %.c,$(1)/%.o,$(2))
 
+# GENERIC=<dir> (absolute): every model on the generic kernel (generic/) instead of its own,
+# with the tables python -m pipeline.mechanisms generated from a description into <dir>
+# (make fmus MECHANISM=configs/mechanisms/<name>.toml at the top does both)
+GENERIC ?=
+ifneq ($(GENERIC),)
+$(if $(wildcard $(GENERIC)/linkage_vars.h $(GENERIC)/tables.c),,$(error GENERIC = $(GENERIC) has no linkage_vars.h and tables.c: run python -m pipeline.mechanisms <file.toml> $(GENERIC)))
+GENERIC_SOURCES := generic/generic.c generic/generic_cs.c $(GENERIC)/tables.c
+$(foreach m,$(MODELS),$(eval SOURCES.$(m) := $(filter-out $(LINKAGE.$(m))/%,$(SOURCES.$(m))) $(GENERIC_SOURCES)))
+$(foreach m,$(MODELS),$(eval LINKAGE.$(m) := $(GENERIC)))
+KERNEL_CPPFLAGS := -Igeneric
+endif
+# the kernel the interface probe (tests/linkage_probe.c) links: the generic one or the five-bar's
+PROBE_KERNEL := $(if $(GENERIC),$(GENERIC),mechanism)
+PROBE_SOURCES := $(if $(GENERIC),$(GENERIC_SOURCES),mechanism/mechanism.c mechanism/mechanism_cs.c mechanism/params.c)
+
 # the platforms in the archives; a change of WINDOWS or MACOS repackages every FMU
 PLATFORMS := linux $(if $(WIN64),win64) $(if $(MAC),macos)
 PLATFORMS_STAMP := $(OBJ)/platforms
@@ -96,10 +112,10 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 .SECONDARY:
 .DELETE_ON_ERROR:
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
-  $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
-  $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs \
-  $(OUT)/bin/closed_loop \
-  $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
+  $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) $(OUT)/bin/linkage_probe \
+  $(if $(GENERIC),,$(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop \
+    $(OUT)/bin/zd_designs $(OUT)/bin/closed_loop \
+    $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe))
 
 check-sundials:
 	$(call check_sundials,$(SUNDIALS_LIBS),SUNDIALS_DIR=$(SUNDIALS_DIR),run tools/build_sundials.sh or set SUNDIALS_DIR)
@@ -115,17 +131,17 @@ check-macos:
 
 $(OBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(KERNEL_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 $(WOBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(WIN64_CC) $(WIN64_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(WIN64_CC) $(WIN64_CPPFLAGS) $(KERNEL_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 # $(call mac_rules,arch)
 define mac_rules
 $(MOBJ)-$(1)/%.o: %.c $(HEADERS)
 	@mkdir -p $$(dir $$@)
-	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(MODEL_CPPFLAGS) $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
+	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(KERNEL_CPPFLAGS) $$(MODEL_CPPFLAGS) $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
 endef
 $(foreach a,$(MAC_ARCHS),$(eval $(call mac_rules,$(a))))
 
@@ -198,6 +214,12 @@ $(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 # raw C loops over the FMI API (the valgrind driver, one design at a time), and the FMI 2/3
 # driver of the cross-platform check, for Linux and for Windows (under Wine)
 $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+
+# the kernel's numbers through linkage.h only, for holding two kernels against each other
+$(OBJ)/tests/linkage_probe.o: MODEL_CPPFLAGS := -I$(PROBE_KERNEL)
+$(OUT)/bin/linkage_probe: $(OBJ)/tests/linkage_probe.o $(call objects,$(OBJ),$(PROBE_SOURCES))
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
 
