@@ -28,7 +28,8 @@ RESUME ?= 0
 RESUME_FLAG := $(if $(filter 1 yes true,$(RESUME)),--resume,)
 
 .PHONY: setup system-packages python-env sundials fmus mechanism-fmus cosim demo test bench lint valgrind \
-        study-stiffness study-geometry pareto pareto-reference pareto-torque codesign stabilize crosscheck clean
+        study-stiffness study-geometry pareto pareto-reference pareto-torque codesign stabilize crosscheck \
+        pendubot clean
 
 setup: system-packages python-env sundials
 
@@ -150,6 +151,14 @@ codesign: fmus cosim
 
 stabilize: fmus
 	$(PY) -m pipeline stabilize --config $(or $(CONFIG),configs/stabilize.toml)
+
+# the spring pendubot (docs/pendubot.md): its FMUs from its description, then its cost map and
+# J1 optimum, its Pareto front and the closed loop at the J1 optimum (results/pendubot_*)
+pendubot: setup
+	$(MAKE) fmus MECHANISM=configs/mechanisms/pendubot.toml
+	$(PY) -m pipeline stiffness --config configs/pendubot_stiffness.toml
+	$(PY) -m pipeline pareto --config configs/pendubot_pareto.toml $(RESUME_FLAG)
+	$(PY) -m pipeline stabilize --config configs/pendubot_stabilize.toml
 
 crosscheck: fmus
 	$(PY) -m pipeline crosscheck --config $(or $(CONFIG),configs/crosscheck.toml)
