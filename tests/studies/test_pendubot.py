@@ -1,0 +1,162 @@
+"""The studies on the spring pendubot (configs/pendubot_*.toml, issue 22) at reduced size,
+held against the independent joint-space model tests/support/pendubot_model.py.
+
+* cost map: its best node's J1 is the model's there (1e-6 relative);
+* GA and PSO, each polished, agree on the J1 optimum (1e-3 per coordinate) and it is the
+  model's: J1 = accuracy + R energy where accuracy does not depend on k_1 (a spring on the
+  actuated joint does not enter the zero dynamics) and energy is a quadratic in k_1 (tau_0 is
+  affine in k_1), so at the optimum's k_2 the model's k_1* is the vertex of a parabola
+  through three points;
+* the Pareto front is nondominated, and its accuracy, energy and mass at seeded front rows
+  are the model's (1e-6; mass exactly m_1 + m_2 + m_tip);
+* stabilize at the J1 optimum from the start 2 mm, 1 mm off the orbit: the distance to the
+  orbit falls period by period below 1e-3 (from ~3e-2).
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pendubot_model as pm
+import pytest
+
+from pipeline import toml_write
+from pipeline.config import ConfigError
+from pipeline.paths import CONFIGS, FMU_DIR
+from pipeline.studies import pareto, stabilize, stiffness
+
+COST_REL = 1e-6
+P_TOL = 1e-3
+#: the full study's J1 optimum (configs/pendubot_stabilize.toml [design_J1])
+OPTIMUM = (1.1082518473477614, 0.9980359555259272)
+
+
+def fmu(name: str) -> str:
+    path = FMU_DIR / "pendubot" / "fmi2" / f"{name}.fmu"
+    assert path.is_file(), (
+        f"{path} is missing: build it with `make fmus MECHANISM=configs/mechanisms/pendubot.toml`"
+    )
+    return str(path)
+
+
+def config_of(name: str, out: Path, **tables: dict) -> dict:
+    """configs/<name>.toml with its output in `out`, the pendubot's FMUs from FMU_DIR (as
+    SYNERGY_FMU_DIR says) and `tables` merged in."""
+    config = tomllib.loads((CONFIGS / f"{name}.toml").read_text())
+    config.update(output=str(out), progress=False)
+    if "problem" in config:
+        config["problem"]["fmu"] = fmu("ZeroDynamics")
+    for table, values in tables.items():
+        config[table] = {**config.get(table, {}), **values} if isinstance(values, dict) else values
+    return config
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("pendubot_stiffness")
+    config = config_of(
+        "pendubot_stiffness",
+        tmp / "out",
+        map={"n_1": 21, "n_2": 41},
+        ga={"pop_size": 30, "n_gen": 30},
+        pso={"pop_size": 30, "n_gen": 30},
+        local={"maxiter": 30},
+        orbit={"n_steps": 36},
+    )
+    return stiffness.run(toml_write.write(tmp / "stiffness.toml", config))
+
+
+def model_j1(k_1: float, k_2: float) -> float:
+    return pm.zero_dynamics(pm.Pendubot(k_1, k_2))["J1"]
+
+
+def test_cost_map_minimum_is_the_models_J1(study):
+    best = study["map"]["grid_minimum"]
+    assert study["map"]["shape"] == [21, 41]
+    k_1, k_2 = best["p"]
+    assert (k_1, k_2) == pytest.approx((1.1, 1.0), abs=1e-12)  # the node next to the optimum
+    assert best["J1"] == pytest.approx(model_j1(k_1, k_2), rel=COST_REL)
+
+
+def test_ga_and_pso_agree_on_the_models_optimum(study):
+    ga, pso_run = study["ga"]["polished_x"], study["pso"]["polished_x"]
+    assert np.allclose(ga, pso_run, rtol=0, atol=P_TOL)
+    o = study["optimum"]
+    p = (o["p"]["k_1"], o["p"]["k_2"])
+    assert p == pytest.approx(OPTIMUM, abs=P_TOL)
+    assert o["J1"] == pytest.approx(model_j1(*p), rel=COST_REL)
+    # the model's best k_1 at this k_2: the vertex of J1(k_1), a parabola
+    ks = np.array([0.5, 1.1, 1.7])
+    a, b, _ = np.polyfit(ks, [model_j1(k, p[1]) for k in ks], 2)
+    assert p[0] == pytest.approx(-b / (2 * a), abs=P_TOL)
+
+
+def test_the_maps_grid_sizes_take_the_five_bars_names_too(tmp_path):
+    base = config_of("pendubot_stiffness", tmp_path / "out")
+    del base["map"]["n_1"], base["map"]["n_2"]
+    base["map"].update(n_kb=11, n_kt=13)
+    loaded = stiffness.load(toml_write.write(tmp_path / "a.toml", base))
+    assert (loaded["map"]["n_1"], loaded["map"]["n_2"]) == (11, 13)
+    base["map"]["n_1"] = 21
+    with pytest.raises(ConfigError, match=r"map\.n_kb = 11 and map\.n_1 = 21: give one of them"):
+        stiffness.load(toml_write.write(tmp_path / "b.toml", base))
+
+
+@pytest.fixture(scope="module")
+def front(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("pendubot_pareto")
+    config = config_of(
+        "pendubot_pareto",
+        tmp / "out",
+        nsga2={"pop_size": 40},
+        termination={"n_gen": 15},
+        refine={"rounds": 1, "inside": 6, "maxiter": 4, "max_evals_per_solve": 40,
+                "max_evaluations": 0},
+        densify={"passes": 0, "evaluations": 0},
+        criticality={"enabled": False},
+        checkpoint={"every": 0},
+    )  # fmt: skip
+    pareto.run(toml_write.write(tmp / "pareto.toml", config))
+    return pd.read_csv(tmp / "out" / "front.csv", comment="#")
+
+
+def test_front_is_nondominated_and_the_models(front):
+    f = front[["accuracy", "energy", "mass"]].to_numpy()
+    assert len(f) > 50
+    dominated = [bool(np.any(np.all(f <= row, axis=1) & np.any(f < row, axis=1))) for row in f]
+    assert not any(dominated)
+    rows = np.random.default_rng(22).choice(len(front), 3, replace=False)
+    for i in rows:
+        k_1, k_2, m_tip = (float(front.loc[i, n]) for n in ("k_1", "k_2", "m_tip"))
+        model = pm.Pendubot(k_1, k_2, m_tip)
+        expected = pm.zero_dynamics(model)
+        assert front.loc[i, "accuracy"] == pytest.approx(expected["accuracy"], rel=COST_REL)
+        assert front.loc[i, "energy"] == pytest.approx(expected["energy"], rel=COST_REL, abs=1e-14)
+        assert front.loc[i, "mass"] == pytest.approx(model.mass, rel=1e-15)
+
+
+def test_stabilize_converges_from_a_start_off_the_orbit(tmp_path):
+    config = tomllib.loads((CONFIGS / "pendubot_stabilize.toml").read_text())
+    config.update(
+        output=str(tmp_path / "out"),
+        progress=False,
+        plant_fmu=fmu("Mechanism"),
+        controller_fmu=fmu("OrbitalStabilizer"),
+        zd_fmu=fmu("ZeroDynamics"),
+    )
+    config["simulation"].update(periods=4, sweep_steps=[1e-3])
+    config["robustness"]["samples"] = 1
+    stabilize.run(toml_write.write(tmp_path / "stabilize.toml", config))
+    s = json.loads((tmp_path / "out" / "summary.json").read_text())["designs"]["J1"]
+    assert s["start"][:2] == pytest.approx([-0.23 + 0.002, 0.10 + 0.001], abs=1e-15)
+    assert s["design"] == {"k_1": OPTIMUM[0], "k_2": OPTIMUM[1], "m_tip": 0.05}
+    loop = s["closed_loop"]
+    assert loop["completed"]
+    d = loop["d_at_period_ends"]
+    assert d[0] < 0.01 and d[-1] < 1e-3
+    assert np.all(np.diff(d[:3]) < 0)
+    assert s["controller"]["floquet_max_modulus"] < 1.0
