@@ -35,7 +35,7 @@ from ..config import ConfigError, bound_table, number, number_table, string, str
 from ..fmi.evaluate import Evaluation, Evaluator
 from ..fmi.fmu import FMU, extracted
 from ..fmi.rule import Constraint, Rule, parse_constraints
-from ..paths import fmu_path
+from ..paths import fmu_path, in_repository
 
 SCHEMA: dict[str, Any] = {
     "fmu": string("ZeroDynamics", doc="a built FMU by name, or a path to an .fmu file"),
@@ -53,10 +53,11 @@ _REAL = ("Real", "Float64")
 
 
 def resolve_fmu(name: str) -> Path:
-    """A built FMU by name (build/fmus/fmi2/<name>.fmu) or a path to an .fmu file."""
+    """A built FMU by name (build/fmus/fmi2/<name>.fmu) or a path to an .fmu file (relative
+    to the repository root unless absolute, as every config path)."""
     path = Path(name)
     if path.suffix == ".fmu" or path.parent != Path("."):
-        return path
+        return in_repository(path)
     return fmu_path(name)
 
 

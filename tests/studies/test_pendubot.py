@@ -26,7 +26,8 @@ import pytest
 
 from pipeline import toml_write
 from pipeline.config import ConfigError
-from pipeline.paths import CONFIGS, FMU_DIR
+from pipeline.paths import CONFIGS, FMU_DIR, ROOT
+from pipeline.search.problem import resolve_fmu
 from pipeline.studies import pareto, stabilize, stiffness
 
 COST_REL = 1e-6
@@ -160,3 +161,13 @@ def test_stabilize_converges_from_a_start_off_the_orbit(tmp_path):
     assert d[0] < 0.01 and d[-1] < 1e-3
     assert np.all(np.diff(d[:3]) < 0)
     assert s["controller"]["floquet_max_modulus"] < 1.0
+
+
+def test_a_configs_fmu_path_is_relative_to_the_repository_root(tmp_path, monkeypatch):
+    """`[problem] fmu = "build/fmus/pendubot/fmi2/ZeroDynamics.fmu"` names the same file from
+    any working directory (as plant_fmu and controller_fmu do)."""
+    monkeypatch.chdir(tmp_path)
+    relative = "build/fmus/pendubot/fmi2/ZeroDynamics.fmu"
+    assert resolve_fmu(relative) == ROOT / relative
+    assert resolve_fmu(str(tmp_path / "a.fmu")) == tmp_path / "a.fmu"
+    assert resolve_fmu("ZeroDynamics") == FMU_DIR / "fmi2" / "ZeroDynamics.fmu"
