@@ -55,7 +55,7 @@ from ..config import (
 from ..files import config_hash
 from ..fmi.backends import Backend, DaskBackend
 from ..fmi.evaluate import Evaluation, Evaluator, evaluate_on
-from ..report.front_page import write_front_page
+from ..report.front_page import UNITS, write_front_page
 from ..runner import StudyRun
 from ..search import checkpoint as checkpoints
 from ..search import criticality, decision, densify, refine, verify
@@ -643,6 +643,7 @@ def write_front_and_picks(
             out / "front.html",
             objectives=problem.objectives,
             design_variables=problem.names,
+            units=_fmu_units(problem),
         )
         study.add_files([page])
         if len(rows) < 2:
@@ -650,6 +651,13 @@ def write_front_and_picks(
         else:
             study.add_files(_figures(out, problem, s.state, front, reference, picks, config))
     return picks, reference
+
+
+def _fmu_units(problem: ProblemSpec) -> dict[str, str]:
+    """The units the FMU declares for columns the page's own table (front_page.UNITS, the
+    five-bar's) does not know: another mechanism's variables (N.m/rad -> N m/rad)."""
+    variables = problem.fmu.variables.items()
+    return {n: v.unit.replace(".", " ") for n, v in variables if v.unit and n not in UNITS}
 
 
 def summary_of(
