@@ -171,3 +171,51 @@ def test_a_configs_fmu_path_is_relative_to_the_repository_root(tmp_path, monkeyp
     assert resolve_fmu(relative) == ROOT / relative
     assert resolve_fmu(str(tmp_path / "a.fmu")) == tmp_path / "a.fmu"
     assert resolve_fmu("ZeroDynamics") == FMU_DIR / "fmi2" / "ZeroDynamics.fmu"
+
+
+def stabilize_config(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "stabilize.toml"
+    body = (CONFIGS / "pendubot_stabilize.toml").read_text()
+    for name in ("Mechanism", "OrbitalStabilizer", "ZeroDynamics"):
+        body = body.replace(f'"build/fmus/pendubot/fmi2/{name}.fmu"', f'"{fmu(name)}"')
+    head, _, rest = body.partition("[design_J1]")
+    path.write_text(head + text + "\n[controller]" + rest.partition("[controller]")[2])
+    return path
+
+
+@pytest.mark.parametrize(
+    "designs, message",
+    [
+        ("", r"missing table \[design_<name>\]: expected at least one"),
+        ('[design_a]\nlabel = "a"\nk_1 = "stiff"\n', r"design_a\.k_1 = 'stiff' is not allowed"),
+        ('[design_a]\nk_1 = 1.0\n', r'design_a = .* expected a table of label = "text"'),
+        ('[design_a]\nlabel = "a"\n', r"design_a sets no parameter"),
+        ('[design_a]\nlabel = "a"\nk_b = 0.1\n', r"plant \(Mechanism.fmu\) has no parameter 'k_b'"),
+    ],
+)  # fmt: skip
+def test_stabilize_designs_are_tables_of_the_fmus_parameters(tmp_path, designs, message):
+    """[design_<tag>] tables of a label and any parameters the plant and the controller
+    have; each error names the table and the key, before anything runs."""
+    with pytest.raises(ConfigError, match=message):
+        stabilize.run(stabilize_config(tmp_path, designs))
+    assert not (tmp_path / "out").exists()
+
+
+def test_two_designs_run_in_order_under_their_tags(tmp_path):
+    path = stabilize_config(
+        tmp_path,
+        '[design_soft]\nlabel = "soft"\nk_2 = 0.9\n[design_J1]\nlabel = "J1"\n'
+        f"k_1 = {OPTIMUM[0]!r}\nk_2 = {OPTIMUM[1]!r}\n",
+    )
+    config = stabilize.load_config(path, stabilize.SCHEMA, stabilize._check)
+    assert list(stabilize.designs(config)) == ["soft", "J1"]
+    assert stabilize.design_parameters(config) == ["k_2", "k_1"]
+
+
+def test_figure_labels_come_from_the_variable_names():
+    from pipeline.report.plots import axis_label
+
+    assert axis_label("k_1", "N.m/rad") == "$k_1$ [Nm/rad]"
+    assert axis_label("k_b", "N.m/rad") == "$k_b$ [Nm/rad]"  # the five-bar's, as before
+    assert axis_label("m_tip", "kg") == "$m_{tip}$ [kg]"
+    assert axis_label("x") == "$x$"
