@@ -61,19 +61,29 @@ def joint_descriptions(desc: Description) -> list[tuple[str, str]]:
         if i == 0:
             out.append(("q1", f"absolute angle of link {link.name}{actuated}"))
         else:
-            out.append((f"q{i + 1}", f"angle of link {link.name} relative to link {desc.links[i - 1].name}{actuated}"))
+            out.append(
+                (
+                    f"q{i + 1}",
+                    f"angle of link {link.name} relative to link {desc.links[i - 1].name}{actuated}",
+                )
+            )
     return out
 
 
 def dyad_parts(desc: Description) -> list[tuple[str, str]]:
     """Each dyad's condition: ("dyad A-C-D", "|sin q2|")."""
-    return [(f"dyad {d.pivot_name}-{d.elbow}-{desc.effector_point}", f"|sin q{2 * i + 2}|") for i, d in enumerate(desc.dyads)]
+    return [
+        (f"dyad {d.pivot_name}-{d.elbow}-{desc.effector_point}", f"|sin q{2 * i + 2}|")
+        for i, d in enumerate(desc.dyads)
+    ]
 
 
 def linkage_vars_h(desc: Description) -> str:
     params = desc.parameters
     guard = "GENERATED_" + re.sub(r"[^A-Za-z0-9]", "_", desc.name).upper() + "_LINKAGE_VARS_H"
-    enum = ", ".join(vr_name(p.name) + (" = VR_FIRST" if i == 0 else "") for i, p in enumerate(params))
+    enum = ", ".join(
+        vr_name(p.name) + (" = VR_FIRST" if i == 0 else "") for i, p in enumerate(params)
+    )
     parts = dyad_parts(desc)
     measures = [m for _, m in parts]
     singular_text = measures[0] if len(measures) == 1 else f"min({', '.join(measures)})"
@@ -144,7 +154,11 @@ def tables_c(desc: Description) -> str:
     unreachable, dead = [], []
     for d, (part, measure) in enumerate(parts):
         a, b = desc.links[2 * d].name, desc.links[2 * d + 1].name
-        unreachable.append(c_string(f"end-effector out of reach of links {a}-{b} (inverse kinematics of {part} failed)"))
+        unreachable.append(
+            c_string(
+                f"end-effector out of reach of links {a}-{b} (inverse kinematics of {part} failed)"
+            )
+        )
         dead.append(c_string(f"{part} near singular: {measure} < {desc.singular_min:g}"))
     body = [
         "    *p = (LinkageParams){0};",
@@ -165,9 +179,13 @@ def tables_c(desc: Description) -> str:
             f"{c_expr(link.along, v)}, {c_expr(link.across, v)});"
         )
         for pm in link.point_masses:
-            body.append(f"    gen_add_point_mass(p, {i}, {c_expr(pm.mass, v)}, {c_expr(pm.along, v)}, {c_expr(pm.across, v)});")
+            body.append(
+                f"    gen_add_point_mass(p, {i}, {c_expr(pm.mass, v)}, {c_expr(pm.along, v)}, {c_expr(pm.across, v)});"
+            )
     for s in desc.springs:
-        body.append(f"    gen_add_spring(p, {_c_angle(s.angle)}, {c_expr(s.stiffness, v)}, {c_expr(s.rest, v)});")
+        body.append(
+            f"    gen_add_spring(p, {_c_angle(s.angle)}, {c_expr(s.stiffness, v)}, {c_expr(s.rest, v)});"
+        )
     body.append(f"    p->actuated = {_c_angle(desc.actuated)};")
     for j, o in enumerate(desc.structure_outputs):
         body.append(f"    p->structure[{j}] = {c_expr(o.value, v)};")
@@ -175,7 +193,9 @@ def tables_c(desc: Description) -> str:
     cost_of = {p.name: f"cost[{i}]" for i, p in enumerate(desc.cost_parameters)}
     cost = ["    double j2 = j1;"]
     for term in desc.cost_terms:
-        cost.append(f"    {{ double d = {v[term.parameter]} - ({c_expr(term.offset, cost_of)}); j2 += {c_expr(term.weight, cost_of)} * d * d; }}")
+        cost.append(
+            f"    {{ double d = {v[term.parameter]} - ({c_expr(term.offset, cost_of)}); j2 += {c_expr(term.weight, cost_of)} * d * d; }}"
+        )
     cost.append("    return j2;")
     n_out = len(desc.structure_outputs)
     out = [

@@ -200,7 +200,9 @@ class _Reader:
 
 def _expr(r: _Reader, key: str, names: set[str], default: Any = ...) -> Expr:
     """A number, or names and numbers joined by * and /, every name a declared parameter."""
-    allowed = "a number or a product/quotient of parameters and numbers, e.g. 'm_ref * delta / delta_ref'"
+    allowed = (
+        "a number or a product/quotient of parameters and numbers, e.g. 'm_ref * delta / delta_ref'"
+    )
     value = r.get(key, (int, float, str), allowed, default)
     if isinstance(value, (int, float)):
         return (("*", float(value)),)
@@ -218,7 +220,10 @@ def _expr(r: _Reader, key: str, names: set[str], default: Any = ...) -> Expr:
         elif NAME.match(term):
             if term not in names:
                 declared = ", ".join(sorted(names)) or "none"
-                raise r.fail(key, f"= {value!r} references the parameter {term!r}, which is not declared (declared: {declared})")
+                raise r.fail(
+                    key,
+                    f"= {value!r} references the parameter {term!r}, which is not declared (declared: {declared})",
+                )
             out.append((op, term))
         else:
             raise r.fail(key, f"= {value!r} is not allowed; expected {allowed}")
@@ -238,16 +243,26 @@ def _parameter(r: _Reader, centre_allowed: bool) -> tuple[Parameter, bool]:
     name = r.string("name", "a C identifier, e.g. 'k_1'")
     if not NAME.match(name):
         raise r.fail("name", f"= {name!r} is not allowed; expected a C identifier, e.g. 'k_1'")
-    raw = r.get("default", (int, float, str), f"a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}")
+    raw = r.get(
+        "default",
+        (int, float, str),
+        f"a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}",
+    )
     at_centre = raw == STROKE_CENTRE and centre_allowed
     if isinstance(raw, str) and not at_centre:
-        raise r.fail("default", f"= {raw!r} is not allowed; expected a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}")
+        raise r.fail(
+            "default",
+            f"= {raw!r} is not allowed; expected a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}",
+        )
     lo, hi = r.number("min"), r.number("max")
     if not lo < hi:
         raise r.fail("max", f"= {hi!r} is not allowed; expected a number above min = {lo!r}")
     default = 0.0 if at_centre else float(raw)
     if not at_centre and not lo <= default <= hi:
-        raise r.fail("default", f"= {default!r} is not allowed; expected a number in [min, max] = [{lo!r}, {hi!r}]")
+        raise r.fail(
+            "default",
+            f"= {default!r} is not allowed; expected a number in [min, max] = [{lo!r}, {hi!r}]",
+        )
     p = Parameter(
         name=name,
         default=default,
@@ -269,14 +284,19 @@ def _angle(r: _Reader, key: str, n_links: int) -> Angle:
         raise r.fail(key, f"= {text!r} is not allowed; expected {allowed}")
     i = int(m.group(2))
     if i > n_links:
-        raise r.fail(key, f"= {text!r}: the mechanism has no such joint ({n_links} links); expected {allowed}")
+        raise r.fail(
+            key,
+            f"= {text!r}: the mechanism has no such joint ({n_links} links); expected {allowed}",
+        )
     return Angle("th" if m.group(1) == "th" or i == 1 else "q", i - 1)
 
 
 # ------------------------------------------------------------------ kinematics at the defaults
 
 
-def dyad_points(desc: Description, values: dict[str, float]) -> list[tuple[float, float, float, float]]:
+def dyad_points(
+    desc: Description, values: dict[str, float]
+) -> list[tuple[float, float, float, float]]:
     """(pivot x, pivot y, la, lb) of every dyad at the given parameter values."""
     out = []
     for d, dyad in enumerate(desc.dyads):
@@ -336,16 +356,25 @@ def load_description(path: str | Path) -> Description:
         "text": mech.string("description", "a sentence or two: what the mechanism is"),
         "effector": mech.string("effector", "the end-effector in words, e.g. 'tip D'"),
         "effector_point": mech.string("effector_point", "the end-effector's point name, e.g. 'D'"),
-        "actuated_joint": mech.string("actuated_joint", "the actuated joint in words, e.g. 'joint 1'"),
+        "actuated_joint": mech.string(
+            "actuated_joint", "the actuated joint in words, e.g. 'joint 1'"
+        ),
         "actuator": mech.string("actuator", "the actuator in words, e.g. 'joint 1 at O'"),
         "mass_text": mech.string("mass_text", default=""),
     }
     gravity = mech.get("gravity", list, "a list of 2 numbers [g_x, g_y] in m/s2", [0.0, 0.0])
-    if len(gravity) != 2 or not all(isinstance(g, (int, float)) and not isinstance(g, bool) for g in gravity):
-        raise mech.fail("gravity", f"= {gravity!r} is not allowed; expected a list of 2 numbers [g_x, g_y] in m/s2")
+    if len(gravity) != 2 or not all(
+        isinstance(g, (int, float)) and not isinstance(g, bool) for g in gravity
+    ):
+        raise mech.fail(
+            "gravity",
+            f"= {gravity!r} is not allowed; expected a list of 2 numbers [g_x, g_y] in m/s2",
+        )
     singular_min = mech.number("singular_min", "a number in (0, 1)", 0.02)
     if not 0 < singular_min < 1:
-        raise mech.fail("singular_min", f"= {singular_min!r} is not allowed; expected a number in (0, 1)")
+        raise mech.fail(
+            "singular_min", f"= {singular_min!r} is not allowed; expected a number in (0, 1)"
+        )
     actuated_raw = mech  # read after the links are known
 
     # parameters
@@ -364,14 +393,25 @@ def load_description(path: str | Path) -> Description:
     link_tables = top.tables("link", "a list of 2 or 4 [[link]] tables, along the chain")
     dyad_tables = top.tables("dyad", "a list of 1 or 2 [[dyad]] tables")
     if len(dyad_tables) not in (1, 2):
-        raise top.fail("dyad", f"has {len(dyad_tables)} entries; expected 1 (a serial arm) or 2 (a five-bar)")
+        raise top.fail(
+            "dyad", f"has {len(dyad_tables)} entries; expected 1 (a serial arm) or 2 (a five-bar)"
+        )
     if len(link_tables) != 2 * len(dyad_tables):
-        raise top.fail("link", f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} (two per dyad, along the chain)")
+        raise top.fail(
+            "link",
+            f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} (two per dyad, along the chain)",
+        )
     links = []
     for r in link_tables:
         pms = []
         for pr in r.tables("point_mass", "a list of [[link.point_mass]] tables", []):
-            pms.append(PointMass(_expr(pr, "mass", names), _expr(pr, "along", names), _expr(pr, "across", names, 0.0)))
+            pms.append(
+                PointMass(
+                    _expr(pr, "mass", names),
+                    _expr(pr, "along", names),
+                    _expr(pr, "across", names, 0.0),
+                )
+            )
             pr.no_unknown_keys()
         links.append(
             Link(
@@ -389,13 +429,26 @@ def load_description(path: str | Path) -> Description:
     for r in dyad_tables:
         pivot = r.get("pivot", list, "a list of 2 numbers or parameter names [x, y]")
         if len(pivot) != 2:
-            raise r.fail("pivot", f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter names [x, y]")
+            raise r.fail(
+                "pivot",
+                f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter names [x, y]",
+            )
         px = _expr(_Reader(path, {"x": pivot[0]}, f"{r.where}.pivot"), "x", names)
         py = _expr(_Reader(path, {"y": pivot[1]}, f"{r.where}.pivot"), "y", names)
         branch = r.get("branch", int, "-1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
         if branch not in (-1, 1):
-            raise r.fail("branch", f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
-        dyads.append(Dyad((px, py), r.string("pivot_name", "the pivot's point name, e.g. 'O'"), r.string("elbow", "the elbow's point name, e.g. 'E'"), branch))
+            raise r.fail(
+                "branch",
+                f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle < 0) or +1 (> 0)",
+            )
+        dyads.append(
+            Dyad(
+                (px, py),
+                r.string("pivot_name", "the pivot's point name, e.g. 'O'"),
+                r.string("elbow", "the elbow's point name, e.g. 'E'"),
+                branch,
+            )
+        )
         r.no_unknown_keys()
     n_links = len(links)
     actuated = _angle(actuated_raw, "actuated", n_links)
@@ -403,39 +456,68 @@ def load_description(path: str | Path) -> Description:
 
     springs = []
     for r in top.tables("spring", "a list of [[spring]] tables", []):
-        springs.append(Spring(_angle(r, "angle", n_links), _expr(r, "stiffness", names), _expr(r, "rest", names)))
+        springs.append(
+            Spring(
+                _angle(r, "angle", n_links), _expr(r, "stiffness", names), _expr(r, "rest", names)
+            )
+        )
         r.no_unknown_keys()
 
     # J2's structure cost
     sc = top.sub("structure_cost")
     cost_params = []
-    for r in sc.tables("parameter", "a list of [[structure_cost.parameter]] tables (weights, offsets)"):
+    for r in sc.tables(
+        "parameter", "a list of [[structure_cost.parameter]] tables (weights, offsets)"
+    ):
         p, _ = _parameter(r, centre_allowed=False)
         if p.name in names or any(q.name == p.name for q in cost_params):
             raise r.fail("name", f"= {p.name!r} is declared twice; parameter names must be unique")
         cost_params.append(p)
     cost_names = {p.name for p in cost_params}
     terms = []
-    for r in sc.tables("term", "a list of [[structure_cost.term]] tables: weight * (parameter - offset)^2"):
+    for r in sc.tables(
+        "term", "a list of [[structure_cost.term]] tables: weight * (parameter - offset)^2"
+    ):
         pname = r.string("parameter", "a declared [[parameter]]")
         if pname not in names:
-            raise r.fail("parameter", f"= {pname!r} is not a declared [[parameter]] (declared: {', '.join(sorted(names))})")
-        terms.append(CostTerm(pname, _expr(r, "weight", cost_names), _expr(r, "offset", cost_names, 0.0)))
+            raise r.fail(
+                "parameter",
+                f"= {pname!r} is not a declared [[parameter]] (declared: {', '.join(sorted(names))})",
+            )
+        terms.append(
+            CostTerm(pname, _expr(r, "weight", cost_names), _expr(r, "offset", cost_names, 0.0))
+        )
         r.no_unknown_keys()
     if not terms:
-        raise sc.fail("term", "is empty; expected at least one term weight * (parameter - offset)^2")
-    cost_text = sc.string("text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'")
+        raise sc.fail(
+            "term", "is empty; expected at least one term weight * (parameter - offset)^2"
+        )
+    cost_text = sc.string(
+        "text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'"
+    )
     sc.no_unknown_keys()
 
     outputs = []
     for r in top.tables("structure_output", "a list of at least one [[structure_output]] table"):
         oname = r.string("name", "an output name, e.g. 'tip_mass'")
         if not NAME.match(oname) or oname in names | cost_names:
-            raise r.fail("name", f"= {oname!r} is not allowed; expected a C identifier that is no parameter's name")
-        outputs.append(StructureOutput(oname, _expr(r, "value", names), r.string("unit", default=""), r.string("description")))
+            raise r.fail(
+                "name",
+                f"= {oname!r} is not allowed; expected a C identifier that is no parameter's name",
+            )
+        outputs.append(
+            StructureOutput(
+                oname,
+                _expr(r, "value", names),
+                r.string("unit", default=""),
+                r.string("description"),
+            )
+        )
         r.no_unknown_keys()
     if not outputs:
-        raise top.fail("structure_output", "is empty; expected at least one output (e.g. a link mass)")
+        raise top.fail(
+            "structure_output", "is empty; expected at least one output (e.g. a link mass)"
+        )
 
     tr = top.sub("task")
     task = Task(tr.number("x_c"), tr.number("amplitude"), tr.number("T_r"), tr.number("r_y"))
@@ -474,7 +556,12 @@ def _mass_terms(links: list[Link]) -> list[str]:
     out = []
     for link in links:
         for e in (link.mass, *(pm.mass for pm in link.point_masses)):
-            out.append(" ".join(("" if i == 0 else op + " ") + (t if isinstance(t, str) else f"{t:g}") for i, (op, t) in enumerate(e)))
+            out.append(
+                " ".join(
+                    ("" if i == 0 else op + " ") + (t if isinstance(t, str) else f"{t:g}")
+                    for i, (op, t) in enumerate(e)
+                )
+            )
     return out
 
 
@@ -494,7 +581,9 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
             bound = f" (parameter {p.name} in [{p.min!r}, {p.max!r}])"
         if not ok:
             rel = "> 0" if positive else ">= 0"
-            raise DescriptionError(f"{desc.path}: {where}.{key} = {v!r}{bound} is not allowed; expected {what} {rel}")
+            raise DescriptionError(
+                f"{desc.path}: {where}.{key} = {v!r}{bound} is not allowed; expected {what} {rel}"
+            )
 
     for i, link in enumerate(desc.links):
         w = f"link[{i + 1}]"
@@ -506,11 +595,16 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
     for j, s in enumerate(desc.springs):
         for name in (t for _, t in s.rest if isinstance(t, str)):
             if name in at_centre and len(s.rest) != 1:
-                raise DescriptionError(f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is {STROKE_CENTRE!r} must be the rest angle alone")
+                raise DescriptionError(
+                    f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is {STROKE_CENTRE!r} must be the rest angle alone"
+                )
 
     # the stroke x in x_c +- A on y = r_y, at the default parameters
     t = desc.task
-    xs = [t.x_c - abs(t.amplitude) + 2 * abs(t.amplitude) * k / (STROKE_SAMPLES - 1) for k in range(STROKE_SAMPLES)]
+    xs = [
+        t.x_c - abs(t.amplitude) + 2 * abs(t.amplitude) * k / (STROKE_SAMPLES - 1)
+        for k in range(STROKE_SAMPLES)
+    ]
     for d, (px, py, la, lb) in enumerate(dyad_points(desc, values)):
         dyad = desc.dyads[d]
         part = f"dyad[{d + 1}] ({dyad.pivot_name}-{dyad.elbow}-{desc.effector_point})"
@@ -544,17 +638,21 @@ def _with_rest_defaults(desc: Description, at_centre: set[str], top: _Reader) ->
     th = link_angles(desc, values, desc.task.x_c, desc.task.r_y)
     rest: dict[str, float] = {}
     for s in desc.springs:
-        (_, term), = s.rest if len(s.rest) == 1 else ((None, None),)
+        ((_, term),) = s.rest if len(s.rest) == 1 else ((None, None),)
         if isinstance(term, str) and term in at_centre:
             rest[term] = angle_value(s.angle, th)
     for name in at_centre - rest.keys():
-        raise DescriptionError(f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for a spring's rest angle")
+        raise DescriptionError(
+            f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for a spring's rest angle"
+        )
     params = []
     for p in desc.parameters:
         if p.name in rest:
             v = rest[p.name]
             if not p.min <= v <= p.max:
-                raise DescriptionError(f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre {v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]")
+                raise DescriptionError(
+                    f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre {v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]"
+                )
             p = Parameter(p.name, v, p.min, p.max, p.unit, p.description, p.tunable)
         params.append(p)
     defaults = {p.name: p.default for p in params}
