@@ -29,6 +29,15 @@ NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 ANGLE = re.compile(r"^(q|th)([1-9][0-9]*)$")
 STROKE_CENTRE = "stroke_centre"
 STROKE_SAMPLES = 401
+# the units the FMUs' model descriptions declare: the table of fmus/core/describe.c
+DESCRIBE_C = Path(__file__).resolve().parents[2] / "fmus" / "core" / "describe.c"
+
+
+def known_units() -> list[str]:
+    text = DESCRIBE_C.read_text()
+    table = text[text.index("static const Unit UNITS[]") :]
+    table = table[: table.index("};")]
+    return ["", *re.findall(r'\{"([^"]+)",', table)]
 
 
 class DescriptionError(ValueError):
@@ -154,7 +163,8 @@ class _Reader:
 
     def fail(self, key: str, message: str) -> DescriptionError:
         dotted = f"{self.where}.{key}" if self.where else key
-        return DescriptionError(f"{self.path}: {dotted}: {message}")
+        sep = " " if message.startswith("= ") else ": "  # "length = 0.0 is ...", "length: missing"
+        return DescriptionError(f"{self.path}: {dotted}{sep}{message}")
 
     def get(self, key: str, kind: type | tuple[type, ...], allowed: str, default: Any = ...) -> Any:
         self.used.add(key)
@@ -222,7 +232,8 @@ def _expr(r: _Reader, key: str, names: set[str], default: Any = ...) -> Expr:
                 declared = ", ".join(sorted(names)) or "none"
                 raise r.fail(
                     key,
-                    f"= {value!r} references the parameter {term!r}, which is not declared (declared: {declared})",
+                    f"= {value!r} references the parameter {term!r}, which is not declared "
+                    f"(declared: {declared})",
                 )
             out.append((op, term))
         else:
@@ -252,7 +263,8 @@ def _parameter(r: _Reader, centre_allowed: bool) -> tuple[Parameter, bool]:
     if isinstance(raw, str) and not at_centre:
         raise r.fail(
             "default",
-            f"= {raw!r} is not allowed; expected a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}",
+            f"= {raw!r} is not allowed; expected a number"
+            + (f" or {STROKE_CENTRE!r}" if centre_allowed else ""),
         )
     lo, hi = r.number("min"), r.number("max")
     if not lo < hi:
@@ -268,12 +280,22 @@ def _parameter(r: _Reader, centre_allowed: bool) -> tuple[Parameter, bool]:
         default=default,
         min=lo,
         max=hi,
-        unit=r.string("unit", default=""),
+        unit=_unit(r),
         description=r.string("description"),
         tunable=bool(r.get("tunable", bool, "true or false", False)),
     )
     r.no_unknown_keys()
     return p, at_centre
+
+
+def _unit(r: _Reader) -> str:
+    unit = r.string("unit", default="")
+    units = known_units()
+    if unit not in units:
+        raise r.fail(
+            "unit", f"= {unit!r} is not allowed; expected one of {units} (fmus/core/describe.c)"
+        )
+    return unit
 
 
 def _angle(r: _Reader, key: str, n_links: int) -> Angle:
@@ -399,7 +421,8 @@ def load_description(path: str | Path) -> Description:
     if len(link_tables) != 2 * len(dyad_tables):
         raise top.fail(
             "link",
-            f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} (two per dyad, along the chain)",
+            f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} "
+            "(two per dyad, along the chain)",
         )
     links = []
     for r in link_tables:
@@ -431,7 +454,8 @@ def load_description(path: str | Path) -> Description:
         if len(pivot) != 2:
             raise r.fail(
                 "pivot",
-                f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter names [x, y]",
+                f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter "
+                "names [x, y]",
             )
         px = _expr(_Reader(path, {"x": pivot[0]}, f"{r.where}.pivot"), "x", names)
         py = _expr(_Reader(path, {"y": pivot[1]}, f"{r.where}.pivot"), "y", names)
@@ -439,7 +463,8 @@ def load_description(path: str | Path) -> Description:
         if branch not in (-1, 1):
             raise r.fail(
                 "branch",
-                f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle < 0) or +1 (> 0)",
+                f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle "
+                "< 0) or +1 (> 0)",
             )
         dyads.append(
             Dyad(
@@ -482,7 +507,8 @@ def load_description(path: str | Path) -> Description:
         if pname not in names:
             raise r.fail(
                 "parameter",
-                f"= {pname!r} is not a declared [[parameter]] (declared: {', '.join(sorted(names))})",
+                f"= {pname!r} is not a declared [[parameter]] "
+                f"(declared: {', '.join(sorted(names))})",
             )
         terms.append(
             CostTerm(pname, _expr(r, "weight", cost_names), _expr(r, "offset", cost_names, 0.0))
@@ -596,7 +622,8 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
         for name in (t for _, t in s.rest if isinstance(t, str)):
             if name in at_centre and len(s.rest) != 1:
                 raise DescriptionError(
-                    f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is {STROKE_CENTRE!r} must be the rest angle alone"
+                    f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is "
+                    f"{STROKE_CENTRE!r} must be the rest angle alone"
                 )
 
     # the stroke x in x_c +- A on y = r_y, at the default parameters
@@ -613,21 +640,27 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
         reach = f"its links reach distances in [{abs(la - lb):.6g}, {la + lb:.6g}] m from the pivot"
         if all(s < 0 for s in sins):
             raise DescriptionError(
-                f"{desc.path}: {part}: the branch never closes on the task's stroke: the end-effector is "
-                f"{min(rhos):.6g}..{max(rhos):.6g} m from the pivot, {reach}; change task or the link lengths"
+                f"{desc.path}: {part}: the branch never closes on the task's stroke: the "
+                f"end-effector is {min(rhos):.6g}..{max(rhos):.6g} m from the pivot, {reach}; "
+                "change task or the link lengths"
             )
-        for x, s in zip(xs, sins):
+        stroke = (
+            f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m "
+            f"on y = r_y = {t.r_y:.6g} m"
+        )
+        for x, s in zip(xs, sins, strict=True):
             if s < 0:
                 raise DescriptionError(
-                    f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m on y = r_y = {t.r_y:.6g} m "
-                    f"is out of reach of {part} at x = {x:.6g} m ({reach}); allowed: a stroke inside its reach"
+                    f"{stroke} is out of reach of {part} at x = {x:.6g} m ({reach}); "
+                    "allowed: a stroke inside its reach"
                 )
-        for x, s in zip(xs, sins):
+        measure = f"|sin q{2 * d + 2}|"
+        for x, s in zip(xs, sins, strict=True):
             if s < desc.singular_min:
                 raise DescriptionError(
-                    f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m on y = r_y = {t.r_y:.6g} m "
-                    f"passes through a dead point of {part} at x = {x:.6g} m (|sin q{2 * d + 2}| = {s:.3g} < singular_min = "
-                    f"{desc.singular_min:g}); allowed: a stroke where |sin q{2 * d + 2}| >= singular_min"
+                    f"{stroke} passes through a dead point of {part} at x = {x:.6g} m "
+                    f"({measure} = {s:.3g} < singular_min = {desc.singular_min:g}); "
+                    f"allowed: a stroke where {measure} >= singular_min"
                 )
 
 
@@ -643,7 +676,8 @@ def _with_rest_defaults(desc: Description, at_centre: set[str], top: _Reader) ->
             rest[term] = angle_value(s.angle, th)
     for name in at_centre - rest.keys():
         raise DescriptionError(
-            f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for a spring's rest angle"
+            f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for "
+            "a spring's rest angle"
         )
     params = []
     for p in desc.parameters:
@@ -651,7 +685,8 @@ def _with_rest_defaults(desc: Description, at_centre: set[str], top: _Reader) ->
             v = rest[p.name]
             if not p.min <= v <= p.max:
                 raise DescriptionError(
-                    f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre {v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]"
+                    f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre "
+                    f"{v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]"
                 )
             p = Parameter(p.name, v, p.min, p.max, p.unit, p.description, p.tunable)
         params.append(p)
