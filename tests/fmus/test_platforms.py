@@ -365,6 +365,40 @@ def test_bad_parameter_is_the_same_fmi_error_on_windows(name, version, linux_run
         assert result["rerun_status"] == 0 and result["rerun_identical"] is True
 
 
+# ------------------------------------------------------------------ a mechanism, its description
+
+PENDUBOT = FMU_DIR / "pendubot"  # make fmus MECHANISM=configs/mechanisms/pendubot.toml
+
+
+@windows_only
+@pytest.mark.parametrize("name,version", CASES, ids=IDS)
+def test_pendubot_binaries_of_every_platform_and_windows_under_wine(name, version, wine, tmp_path):
+    """The FMUs built from configs/mechanisms/pendubot.toml on the generic kernel: every
+    platform's binary in the archive, and the Windows one under Wine as the Linux one (the
+    same tolerances), a refused k_1 the same FMI error on both."""
+    fmu = PENDUBOT / f"fmi{version}" / f"{name}.fmu"
+    if not fmu.exists():
+        pytest.skip(f"{fmu} is not built (make mechanism-fmus)")
+    with zipfile.ZipFile(fmu) as z:
+        listed = sorted(
+            n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")
+        )
+        z.extractall(tmp_path)
+    assert listed == expected_binaries(name, version)
+    bad = "k_1=-0.1"
+    linux = run([str(DRIVER), str(tmp_path), bad])
+    windows = wine.run(WINDOWS_DRIVER, "Z:" + str(tmp_path).replace("/", "\\"), bad)
+    assert windows["status"] == linux["status"] == 0
+    assert windows["names"] == linux["names"] and len(windows["rows"]) == len(linux["rows"]) > 100
+    dev = deviations(linux, windows)
+    too_far = {n: d for n, d in dev.items() if d > tolerance(name, n)}
+    assert not too_far, too_far
+    for result in (linux, windows):
+        assert result["bad"]["status"] == 3
+        assert "k_1 = -0.1 is outside" in result["bad"]["messages"][0]
+        assert result["rerun_status"] == 0 and result["rerun_identical"] is True
+
+
 # ------------------------------------------------------------------ the FMI headers
 
 
