@@ -29,6 +29,15 @@ NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 ANGLE = re.compile(r"^(q|th)([1-9][0-9]*)$")
 STROKE_CENTRE = "stroke_centre"
 STROKE_SAMPLES = 401
+# the units the FMUs' model descriptions declare: the table of fmus/core/describe.c
+DESCRIBE_C = Path(__file__).resolve().parents[2] / "fmus" / "core" / "describe.c"
+
+
+def known_units() -> list[str]:
+    text = DESCRIBE_C.read_text()
+    table = text[text.index("static const Unit UNITS[]") :]
+    table = table[: table.index("};")]
+    return ["", *re.findall(r'\{"([^"]+)",', table)]
 
 
 class DescriptionError(ValueError):
@@ -154,7 +163,8 @@ class _Reader:
 
     def fail(self, key: str, message: str) -> DescriptionError:
         dotted = f"{self.where}.{key}" if self.where else key
-        return DescriptionError(f"{self.path}: {dotted}: {message}")
+        sep = " " if message.startswith("= ") else ": "  # "length = 0.0 is ...", "length: missing"
+        return DescriptionError(f"{self.path}: {dotted}{sep}{message}")
 
     def get(self, key: str, kind: type | tuple[type, ...], allowed: str, default: Any = ...) -> Any:
         self.used.add(key)
@@ -200,7 +210,9 @@ class _Reader:
 
 def _expr(r: _Reader, key: str, names: set[str], default: Any = ...) -> Expr:
     """A number, or names and numbers joined by * and /, every name a declared parameter."""
-    allowed = "a number or a product/quotient of parameters and numbers, e.g. 'm_ref * delta / delta_ref'"
+    allowed = (
+        "a number or a product/quotient of parameters and numbers, e.g. 'm_ref * delta / delta_ref'"
+    )
     value = r.get(key, (int, float, str), allowed, default)
     if isinstance(value, (int, float)):
         return (("*", float(value)),)
@@ -218,7 +230,11 @@ def _expr(r: _Reader, key: str, names: set[str], default: Any = ...) -> Expr:
         elif NAME.match(term):
             if term not in names:
                 declared = ", ".join(sorted(names)) or "none"
-                raise r.fail(key, f"= {value!r} references the parameter {term!r}, which is not declared (declared: {declared})")
+                raise r.fail(
+                    key,
+                    f"= {value!r} references the parameter {term!r}, which is not declared "
+                    f"(declared: {declared})",
+                )
             out.append((op, term))
         else:
             raise r.fail(key, f"= {value!r} is not allowed; expected {allowed}")
@@ -238,27 +254,48 @@ def _parameter(r: _Reader, centre_allowed: bool) -> tuple[Parameter, bool]:
     name = r.string("name", "a C identifier, e.g. 'k_1'")
     if not NAME.match(name):
         raise r.fail("name", f"= {name!r} is not allowed; expected a C identifier, e.g. 'k_1'")
-    raw = r.get("default", (int, float, str), f"a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}")
+    raw = r.get(
+        "default",
+        (int, float, str),
+        f"a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}",
+    )
     at_centre = raw == STROKE_CENTRE and centre_allowed
     if isinstance(raw, str) and not at_centre:
-        raise r.fail("default", f"= {raw!r} is not allowed; expected a number{' or ' + repr(STROKE_CENTRE) if centre_allowed else ''}")
+        raise r.fail(
+            "default",
+            f"= {raw!r} is not allowed; expected a number"
+            + (f" or {STROKE_CENTRE!r}" if centre_allowed else ""),
+        )
     lo, hi = r.number("min"), r.number("max")
     if not lo < hi:
         raise r.fail("max", f"= {hi!r} is not allowed; expected a number above min = {lo!r}")
     default = 0.0 if at_centre else float(raw)
     if not at_centre and not lo <= default <= hi:
-        raise r.fail("default", f"= {default!r} is not allowed; expected a number in [min, max] = [{lo!r}, {hi!r}]")
+        raise r.fail(
+            "default",
+            f"= {default!r} is not allowed; expected a number in [min, max] = [{lo!r}, {hi!r}]",
+        )
     p = Parameter(
         name=name,
         default=default,
         min=lo,
         max=hi,
-        unit=r.string("unit", default=""),
+        unit=_unit(r),
         description=r.string("description"),
         tunable=bool(r.get("tunable", bool, "true or false", False)),
     )
     r.no_unknown_keys()
     return p, at_centre
+
+
+def _unit(r: _Reader) -> str:
+    unit = r.string("unit", default="")
+    units = known_units()
+    if unit not in units:
+        raise r.fail(
+            "unit", f"= {unit!r} is not allowed; expected one of {units} (fmus/core/describe.c)"
+        )
+    return unit
 
 
 def _angle(r: _Reader, key: str, n_links: int) -> Angle:
@@ -269,14 +306,19 @@ def _angle(r: _Reader, key: str, n_links: int) -> Angle:
         raise r.fail(key, f"= {text!r} is not allowed; expected {allowed}")
     i = int(m.group(2))
     if i > n_links:
-        raise r.fail(key, f"= {text!r}: the mechanism has no such joint ({n_links} links); expected {allowed}")
+        raise r.fail(
+            key,
+            f"= {text!r}: the mechanism has no such joint ({n_links} links); expected {allowed}",
+        )
     return Angle("th" if m.group(1) == "th" or i == 1 else "q", i - 1)
 
 
 # ------------------------------------------------------------------ kinematics at the defaults
 
 
-def dyad_points(desc: Description, values: dict[str, float]) -> list[tuple[float, float, float, float]]:
+def dyad_points(
+    desc: Description, values: dict[str, float]
+) -> list[tuple[float, float, float, float]]:
     """(pivot x, pivot y, la, lb) of every dyad at the given parameter values."""
     out = []
     for d, dyad in enumerate(desc.dyads):
@@ -336,16 +378,25 @@ def load_description(path: str | Path) -> Description:
         "text": mech.string("description", "a sentence or two: what the mechanism is"),
         "effector": mech.string("effector", "the end-effector in words, e.g. 'tip D'"),
         "effector_point": mech.string("effector_point", "the end-effector's point name, e.g. 'D'"),
-        "actuated_joint": mech.string("actuated_joint", "the actuated joint in words, e.g. 'joint 1'"),
+        "actuated_joint": mech.string(
+            "actuated_joint", "the actuated joint in words, e.g. 'joint 1'"
+        ),
         "actuator": mech.string("actuator", "the actuator in words, e.g. 'joint 1 at O'"),
         "mass_text": mech.string("mass_text", default=""),
     }
     gravity = mech.get("gravity", list, "a list of 2 numbers [g_x, g_y] in m/s2", [0.0, 0.0])
-    if len(gravity) != 2 or not all(isinstance(g, (int, float)) and not isinstance(g, bool) for g in gravity):
-        raise mech.fail("gravity", f"= {gravity!r} is not allowed; expected a list of 2 numbers [g_x, g_y] in m/s2")
+    if len(gravity) != 2 or not all(
+        isinstance(g, (int, float)) and not isinstance(g, bool) for g in gravity
+    ):
+        raise mech.fail(
+            "gravity",
+            f"= {gravity!r} is not allowed; expected a list of 2 numbers [g_x, g_y] in m/s2",
+        )
     singular_min = mech.number("singular_min", "a number in (0, 1)", 0.02)
     if not 0 < singular_min < 1:
-        raise mech.fail("singular_min", f"= {singular_min!r} is not allowed; expected a number in (0, 1)")
+        raise mech.fail(
+            "singular_min", f"= {singular_min!r} is not allowed; expected a number in (0, 1)"
+        )
     actuated_raw = mech  # read after the links are known
 
     # parameters
@@ -364,14 +415,26 @@ def load_description(path: str | Path) -> Description:
     link_tables = top.tables("link", "a list of 2 or 4 [[link]] tables, along the chain")
     dyad_tables = top.tables("dyad", "a list of 1 or 2 [[dyad]] tables")
     if len(dyad_tables) not in (1, 2):
-        raise top.fail("dyad", f"has {len(dyad_tables)} entries; expected 1 (a serial arm) or 2 (a five-bar)")
+        raise top.fail(
+            "dyad", f"has {len(dyad_tables)} entries; expected 1 (a serial arm) or 2 (a five-bar)"
+        )
     if len(link_tables) != 2 * len(dyad_tables):
-        raise top.fail("link", f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} (two per dyad, along the chain)")
+        raise top.fail(
+            "link",
+            f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} "
+            "(two per dyad, along the chain)",
+        )
     links = []
     for r in link_tables:
         pms = []
         for pr in r.tables("point_mass", "a list of [[link.point_mass]] tables", []):
-            pms.append(PointMass(_expr(pr, "mass", names), _expr(pr, "along", names), _expr(pr, "across", names, 0.0)))
+            pms.append(
+                PointMass(
+                    _expr(pr, "mass", names),
+                    _expr(pr, "along", names),
+                    _expr(pr, "across", names, 0.0),
+                )
+            )
             pr.no_unknown_keys()
         links.append(
             Link(
@@ -389,13 +452,28 @@ def load_description(path: str | Path) -> Description:
     for r in dyad_tables:
         pivot = r.get("pivot", list, "a list of 2 numbers or parameter names [x, y]")
         if len(pivot) != 2:
-            raise r.fail("pivot", f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter names [x, y]")
+            raise r.fail(
+                "pivot",
+                f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter "
+                "names [x, y]",
+            )
         px = _expr(_Reader(path, {"x": pivot[0]}, f"{r.where}.pivot"), "x", names)
         py = _expr(_Reader(path, {"y": pivot[1]}, f"{r.where}.pivot"), "y", names)
         branch = r.get("branch", int, "-1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
         if branch not in (-1, 1):
-            raise r.fail("branch", f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
-        dyads.append(Dyad((px, py), r.string("pivot_name", "the pivot's point name, e.g. 'O'"), r.string("elbow", "the elbow's point name, e.g. 'E'"), branch))
+            raise r.fail(
+                "branch",
+                f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle "
+                "< 0) or +1 (> 0)",
+            )
+        dyads.append(
+            Dyad(
+                (px, py),
+                r.string("pivot_name", "the pivot's point name, e.g. 'O'"),
+                r.string("elbow", "the elbow's point name, e.g. 'E'"),
+                branch,
+            )
+        )
         r.no_unknown_keys()
     n_links = len(links)
     actuated = _angle(actuated_raw, "actuated", n_links)
@@ -403,39 +481,69 @@ def load_description(path: str | Path) -> Description:
 
     springs = []
     for r in top.tables("spring", "a list of [[spring]] tables", []):
-        springs.append(Spring(_angle(r, "angle", n_links), _expr(r, "stiffness", names), _expr(r, "rest", names)))
+        springs.append(
+            Spring(
+                _angle(r, "angle", n_links), _expr(r, "stiffness", names), _expr(r, "rest", names)
+            )
+        )
         r.no_unknown_keys()
 
     # J2's structure cost
     sc = top.sub("structure_cost")
     cost_params = []
-    for r in sc.tables("parameter", "a list of [[structure_cost.parameter]] tables (weights, offsets)"):
+    for r in sc.tables(
+        "parameter", "a list of [[structure_cost.parameter]] tables (weights, offsets)"
+    ):
         p, _ = _parameter(r, centre_allowed=False)
         if p.name in names or any(q.name == p.name for q in cost_params):
             raise r.fail("name", f"= {p.name!r} is declared twice; parameter names must be unique")
         cost_params.append(p)
     cost_names = {p.name for p in cost_params}
     terms = []
-    for r in sc.tables("term", "a list of [[structure_cost.term]] tables: weight * (parameter - offset)^2"):
+    for r in sc.tables(
+        "term", "a list of [[structure_cost.term]] tables: weight * (parameter - offset)^2"
+    ):
         pname = r.string("parameter", "a declared [[parameter]]")
         if pname not in names:
-            raise r.fail("parameter", f"= {pname!r} is not a declared [[parameter]] (declared: {', '.join(sorted(names))})")
-        terms.append(CostTerm(pname, _expr(r, "weight", cost_names), _expr(r, "offset", cost_names, 0.0)))
+            raise r.fail(
+                "parameter",
+                f"= {pname!r} is not a declared [[parameter]] "
+                f"(declared: {', '.join(sorted(names))})",
+            )
+        terms.append(
+            CostTerm(pname, _expr(r, "weight", cost_names), _expr(r, "offset", cost_names, 0.0))
+        )
         r.no_unknown_keys()
     if not terms:
-        raise sc.fail("term", "is empty; expected at least one term weight * (parameter - offset)^2")
-    cost_text = sc.string("text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'")
+        raise sc.fail(
+            "term", "is empty; expected at least one term weight * (parameter - offset)^2"
+        )
+    cost_text = sc.string(
+        "text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'"
+    )
     sc.no_unknown_keys()
 
     outputs = []
     for r in top.tables("structure_output", "a list of at least one [[structure_output]] table"):
         oname = r.string("name", "an output name, e.g. 'tip_mass'")
         if not NAME.match(oname) or oname in names | cost_names:
-            raise r.fail("name", f"= {oname!r} is not allowed; expected a C identifier that is no parameter's name")
-        outputs.append(StructureOutput(oname, _expr(r, "value", names), r.string("unit", default=""), r.string("description")))
+            raise r.fail(
+                "name",
+                f"= {oname!r} is not allowed; expected a C identifier that is no parameter's name",
+            )
+        outputs.append(
+            StructureOutput(
+                oname,
+                _expr(r, "value", names),
+                r.string("unit", default=""),
+                r.string("description"),
+            )
+        )
         r.no_unknown_keys()
     if not outputs:
-        raise top.fail("structure_output", "is empty; expected at least one output (e.g. a link mass)")
+        raise top.fail(
+            "structure_output", "is empty; expected at least one output (e.g. a link mass)"
+        )
 
     tr = top.sub("task")
     task = Task(tr.number("x_c"), tr.number("amplitude"), tr.number("T_r"), tr.number("r_y"))
@@ -474,7 +582,12 @@ def _mass_terms(links: list[Link]) -> list[str]:
     out = []
     for link in links:
         for e in (link.mass, *(pm.mass for pm in link.point_masses)):
-            out.append(" ".join(("" if i == 0 else op + " ") + (t if isinstance(t, str) else f"{t:g}") for i, (op, t) in enumerate(e)))
+            out.append(
+                " ".join(
+                    ("" if i == 0 else op + " ") + (t if isinstance(t, str) else f"{t:g}")
+                    for i, (op, t) in enumerate(e)
+                )
+            )
     return out
 
 
@@ -494,7 +607,9 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
             bound = f" (parameter {p.name} in [{p.min!r}, {p.max!r}])"
         if not ok:
             rel = "> 0" if positive else ">= 0"
-            raise DescriptionError(f"{desc.path}: {where}.{key} = {v!r}{bound} is not allowed; expected {what} {rel}")
+            raise DescriptionError(
+                f"{desc.path}: {where}.{key} = {v!r}{bound} is not allowed; expected {what} {rel}"
+            )
 
     for i, link in enumerate(desc.links):
         w = f"link[{i + 1}]"
@@ -506,11 +621,17 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
     for j, s in enumerate(desc.springs):
         for name in (t for _, t in s.rest if isinstance(t, str)):
             if name in at_centre and len(s.rest) != 1:
-                raise DescriptionError(f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is {STROKE_CENTRE!r} must be the rest angle alone")
+                raise DescriptionError(
+                    f"{desc.path}: spring[{j + 1}].rest: a parameter whose default is "
+                    f"{STROKE_CENTRE!r} must be the rest angle alone"
+                )
 
     # the stroke x in x_c +- A on y = r_y, at the default parameters
     t = desc.task
-    xs = [t.x_c - abs(t.amplitude) + 2 * abs(t.amplitude) * k / (STROKE_SAMPLES - 1) for k in range(STROKE_SAMPLES)]
+    xs = [
+        t.x_c - abs(t.amplitude) + 2 * abs(t.amplitude) * k / (STROKE_SAMPLES - 1)
+        for k in range(STROKE_SAMPLES)
+    ]
     for d, (px, py, la, lb) in enumerate(dyad_points(desc, values)):
         dyad = desc.dyads[d]
         part = f"dyad[{d + 1}] ({dyad.pivot_name}-{dyad.elbow}-{desc.effector_point})"
@@ -519,21 +640,27 @@ def _check_physics(desc: Description, top: _Reader, at_centre: set[str]) -> None
         reach = f"its links reach distances in [{abs(la - lb):.6g}, {la + lb:.6g}] m from the pivot"
         if all(s < 0 for s in sins):
             raise DescriptionError(
-                f"{desc.path}: {part}: the branch never closes on the task's stroke: the end-effector is "
-                f"{min(rhos):.6g}..{max(rhos):.6g} m from the pivot, {reach}; change task or the link lengths"
+                f"{desc.path}: {part}: the branch never closes on the task's stroke: the "
+                f"end-effector is {min(rhos):.6g}..{max(rhos):.6g} m from the pivot, {reach}; "
+                "change task or the link lengths"
             )
-        for x, s in zip(xs, sins):
+        stroke = (
+            f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m "
+            f"on y = r_y = {t.r_y:.6g} m"
+        )
+        for x, s in zip(xs, sins, strict=True):
             if s < 0:
                 raise DescriptionError(
-                    f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m on y = r_y = {t.r_y:.6g} m "
-                    f"is out of reach of {part} at x = {x:.6g} m ({reach}); allowed: a stroke inside its reach"
+                    f"{stroke} is out of reach of {part} at x = {x:.6g} m ({reach}); "
+                    "allowed: a stroke inside its reach"
                 )
-        for x, s in zip(xs, sins):
+        measure = f"|sin q{2 * d + 2}|"
+        for x, s in zip(xs, sins, strict=True):
             if s < desc.singular_min:
                 raise DescriptionError(
-                    f"{desc.path}: task: the stroke x_c +- |amplitude| = [{xs[0]:.6g}, {xs[-1]:.6g}] m on y = r_y = {t.r_y:.6g} m "
-                    f"passes through a dead point of {part} at x = {x:.6g} m (|sin q{2 * d + 2}| = {s:.3g} < singular_min = "
-                    f"{desc.singular_min:g}); allowed: a stroke where |sin q{2 * d + 2}| >= singular_min"
+                    f"{stroke} passes through a dead point of {part} at x = {x:.6g} m "
+                    f"({measure} = {s:.3g} < singular_min = {desc.singular_min:g}); "
+                    f"allowed: a stroke where {measure} >= singular_min"
                 )
 
 
@@ -544,17 +671,23 @@ def _with_rest_defaults(desc: Description, at_centre: set[str], top: _Reader) ->
     th = link_angles(desc, values, desc.task.x_c, desc.task.r_y)
     rest: dict[str, float] = {}
     for s in desc.springs:
-        (_, term), = s.rest if len(s.rest) == 1 else ((None, None),)
+        ((_, term),) = s.rest if len(s.rest) == 1 else ((None, None),)
         if isinstance(term, str) and term in at_centre:
             rest[term] = angle_value(s.angle, th)
     for name in at_centre - rest.keys():
-        raise DescriptionError(f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for a spring's rest angle")
+        raise DescriptionError(
+            f"{desc.path}: parameter {name}: default = {STROKE_CENTRE!r} is allowed only for "
+            "a spring's rest angle"
+        )
     params = []
     for p in desc.parameters:
         if p.name in rest:
             v = rest[p.name]
             if not p.min <= v <= p.max:
-                raise DescriptionError(f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre {v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]")
+                raise DescriptionError(
+                    f"{desc.path}: parameter {p.name}: the rest angle at the stroke centre "
+                    f"{v!r} is outside [min, max] = [{p.min!r}, {p.max!r}]"
+                )
             p = Parameter(p.name, v, p.min, p.max, p.unit, p.description, p.tunable)
         params.append(p)
     defaults = {p.name: p.default for p in params}
