@@ -87,18 +87,16 @@ define mechanism_fmus
 	$(FMU_MAKE) GENERIC=$(abspath $(BUILD)/mechanisms/$(call mechanism_name,$(1))) \
 	  OUT=$(abspath $(BUILD)/fmus/$(call mechanism_name,$(1)))
 endef
-# the descriptions the tests build FMUs from (make test)
-TEST_MECHANISMS := configs/mechanisms/pendubot.toml configs/mechanisms/fivebar.toml
 
 # MECHANISM=configs/mechanisms/<name>.toml builds that mechanism's FMUs instead of the
 # five-bar's on its hand-written kernel
 fmus: setup
 	$(if $(MECHANISM),$(call mechanism_fmus,$(MECHANISM)),$(FMU_MAKE) OUT=$(abspath $(BUILD)/fmus))
 
-# the FMUs of every description the tests use
+# the FMUs of the descriptions the tests use (make test)
 mechanism-fmus: setup
-	$(foreach m,$(TEST_MECHANISMS),$(call mechanism_fmus,$(m))
-	)
+	$(call mechanism_fmus,configs/mechanisms/pendubot.toml)
+	$(call mechanism_fmus,configs/mechanisms/fivebar.toml)
 
 # the C step loop of the co-simulation master (pipeline/cosim/fast_loop.py's FastMaster); it
 # calls the FMUs through the functions fmpy loaded, so it links nothing

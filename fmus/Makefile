@@ -189,7 +189,9 @@ binaries2 = $(OBJ)/$(1)/fmi2.so=linux64/$(1).so \
 binaries3 = $(OBJ)/$(1)/fmi3.so=x86_64-linux/$(1).so \
   $(if $(WIN64),$(WOBJ)/$(1)/fmi3.dll=x86_64-windows/$(1).dll) \
   $(if $(MAC),$(foreach a,$(MAC_ARCHS),$(MOBJ)-$(a)/$(1)/fmi3.dylib=$(a)-darwin/$(1).dylib))
-$(foreach m,$(MODELS),$(eval PACKAGE_DEPS.$(m) := $(OBJ)/$(m)/describe models/$(m)/documentation.html \
+# the documentation's prose: the model's own, or the one generated from the description
+doc_template = $(if $(GENERIC),$(GENERIC)/documentation/$(1).html,models/$(1)/documentation.html)
+$(foreach m,$(MODELS),$(eval PACKAGE_DEPS.$(m) := $(OBJ)/$(m)/describe $(call doc_template,$(m)) \
   ../tools/make_reference.py ../tools/make_documentation.py $(PLATFORMS_STAMP)))
 
 # $(call stage_binary,binaries folder,built file folder/name): one shell command
@@ -202,7 +204,7 @@ define package
 	@rm -rf $(OBJ)/$(2)/stage$(1) && mkdir -p $(OBJ)/$(2)/stage$(1)/documentation $(dir $@)
 	$(foreach b,$(call binaries$(1),$(2)),$(call stage_binary,$(OBJ)/$(2)/stage$(1)/binaries,$(subst =, ,$(b))))
 	$(OBJ)/$(2)/describe $(1) > $(OBJ)/$(2)/stage$(1)/modelDescription.xml
-	$(PYTHON) ../tools/make_documentation.py models/$(2)/documentation.html $(OBJ)/$(2)/describe $(OBJ)/$(2)/stage$(1)/documentation/index.html $(OBJ)/$(2)/stage$(1)/binaries
+	$(PYTHON) ../tools/make_documentation.py $(call doc_template,$(2)) $(OBJ)/$(2)/describe $(OBJ)/$(2)/stage$(1)/documentation/index.html $(OBJ)/$(2)/stage$(1)/binaries
 	cd $(OBJ)/$(2)/stage$(1) && rm -f ../noref$(1).fmu && $(abspath $(PYTHON)) -m zipfile -c ../noref$(1).fmu modelDescription.xml binaries documentation
 	$(PYTHON) ../tools/make_reference.py $(OBJ)/$(2)/noref$(1).fmu $(OBJ)/$(2)/stage$(1)/documentation/$(2)_ref.csv
 	cd $(OBJ)/$(2)/stage$(1) && rm -f $(abspath $@) && $(abspath $(PYTHON)) -m zipfile -c $(abspath $@) modelDescription.xml binaries documentation

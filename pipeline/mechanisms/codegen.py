@@ -1,8 +1,9 @@
 """C tables for the generic kernel (fmus/generic) from a validated description.
 
 `write_tables(desc, outdir)` writes outdir/linkage_vars.h (what the FMUs' variable tables take
-from a kernel, fmus/linkage/linkage.h) and outdir/tables.c (LINKAGE, the status texts, the
-parameters from an FMU's values, J2's structure cost and outputs). The physics stays in the
+from a kernel, fmus/linkage/linkage.h), outdir/tables.c (LINKAGE, the status texts, the
+parameters from an FMU's values, J2's structure cost and outputs) and the prose of each
+FMU's documentation (outdir/documentation/<Model>.html). The physics stays in the
 generic kernel; only the description's numbers, names and expressions are generated.
 """
 
@@ -244,14 +245,66 @@ def tables_c(desc: Description) -> str:
     return "\n".join(out)
 
 
+WHAT = {
+    "Mechanism": "The plant: the mechanism in minimal coordinates chi = (x, y), the position of "
+    "the end-effector, M_chi chi_dd + n_chi + G_chi = B_chi u, the input u held over a "
+    "communication step; outputs the state, the joint angles and the energy E.",
+    "ZeroDynamics": "The internal dynamics under perfect tracking of the virtual constraint "
+    "y = r_y, alpha(x) xdd + beta(x) xd^2 + gamma(x) = 0, with the costs of the reference "
+    "stroke r_x = x_c + A cos(2 pi t / T_r) integrated inside: one doStep over [0, T_r] gives "
+    "J1, J2, accuracy, energy, mass, Omega and the margins of the orbit.",
+    "OrbitalStabilizer": "The transverse-linearization controller of the zero-dynamics orbit "
+    "(periodic Riccati equation, Floquet multipliers): inputs x, y, xdot, ydot, output u.",
+}
+
+
+def documentation_html(desc: Description, model: str) -> str:
+    """The prose of an FMU's documentation/index.html (tools/make_documentation.py adds the
+    platforms and the variable table at <!-- VARIABLES -->)."""
+    import html
+
+    parts = dyad_parts(desc)
+    measures = " and ".join(f"{m} &ge; {desc.singular_min:g}" for _, m in parts)
+    return "\n".join(
+        [
+            "<!DOCTYPE html>",
+            f'<html lang="en"><head><meta charset="utf-8"><title>{model}</title>',
+            "<style>body{font-family:sans-serif;max-width:60em;margin:2em auto}"
+            "td,th{border:1px solid #ccc;padding:2px 6px}table{border-collapse:collapse}</style>",
+            "</head><body>",
+            f"<h1>{model}: {html.escape(desc.title)}</h1>",
+            f"<p>{html.escape(desc.text)}</p>",
+            f"<p>{html.escape(WHAT[model])}</p>",
+            "<p>Built from the description <code>"
+            + html.escape(desc.path.as_posix())
+            + "</code> on the generic kernel (fmus/generic, docs/mechanisms.md).</p>",
+            "<h2>Limits</h2>",
+            "<ul>",
+            "<li>The minimal form exists only in the domain N where every dyad closes and is away "
+            f"from its dead points: {measures}. A state outside it is an error naming the "
+            "condition.</li>",
+            "<li>Every parameter is checked against the range in the table below; a value "
+            "outside it is refused with an error that names it.</li>",
+            "</ul>",
+            "<h2>Variables</h2>",
+            "<!-- VARIABLES -->",
+            "</body></html>",
+            "",
+        ]
+    )
+
+
 def write_tables(desc: Description, outdir: str | Path) -> list[Path]:
     """Write linkage_vars.h and tables.c into outdir (only when their text changes, so make
     rebuilds only what a changed description touches)."""
     outdir = Path(outdir)
     outdir.mkdir(parents=True, exist_ok=True)
     written = []
-    for name, text in (("linkage_vars.h", linkage_vars_h(desc)), ("tables.c", tables_c(desc))):
+    files = [("linkage_vars.h", linkage_vars_h(desc)), ("tables.c", tables_c(desc))]
+    files += [(f"documentation/{m}.html", documentation_html(desc, m)) for m in WHAT]
+    for name, text in files:
         path = outdir / name
+        path.parent.mkdir(parents=True, exist_ok=True)
         if not path.exists() or path.read_text() != text:
             path.write_text(text)
         written.append(path)
