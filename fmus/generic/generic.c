@@ -40,6 +40,7 @@ void gen_add_point_mass(LinkageParams *p, int i, double mass, double along, doub
 }
 
 void gen_add_spring(LinkageParams *p, GenAngle angle, double k, double rest) {
+    if (p->n_springs >= GEN_MAX_SPRINGS) return; /* the generator allows no more */
     int j = p->n_springs++;
     p->spring_angle[j] = angle;
     p->k[j] = k;

@@ -27,6 +27,7 @@
 #define GEN_MAX_DYADS 2
 #define GEN_MAX_LINKS (2 * GEN_MAX_DYADS)
 #define GEN_MAX_SPRINGS GEN_MAX_LINKS
+#define GEN_MAX_STRUCTURE 8 /* structure outputs (pipeline/mechanisms/description.py) */
 
 /* A spring's angle: the absolute angle th_i of a link, or the joint angle q_i (i >= 1,
  * th_i - th_{i-1}; q_0 is th_0). */
@@ -53,7 +54,7 @@ struct LinkageParams {
     double gravity[2];
     double singular_min;
     /* the structure outputs (lk_structure_outputs), computed with the parameters */
-    double structure[LINKAGE_MAX_MARGINS];
+    double structure[GEN_MAX_STRUCTURE];
 };
 
 /* The texts of the statuses, per dyad (generated). */

@@ -29,6 +29,11 @@ NUMBER = re.compile(r"^[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 ANGLE = re.compile(r"^(q|th)([1-9][0-9]*)$")
 STROKE_CENTRE = "stroke_centre"
 STROKE_SAMPLES = 401
+# the generic kernel's bounds (fmus/generic/generic.h: GEN_MAX_SPRINGS, GEN_MAX_STRUCTURE)
+MAX_SPRINGS, MAX_STRUCTURE_OUTPUTS = 4, 8
+# build/fmus/<name> sits beside the hand kernel's build folders: not one of their names
+RESERVED_NAMES = ("bin", "fmi2", "fmi3", "obj", "obj-win64", "obj-macos", "obj-macos-x86_64",
+                  "obj-macos-aarch64")  # fmt: skip
 # the units the FMUs' model descriptions declare: the table of fmus/core/describe.c
 DESCRIBE_C = Path(__file__).resolve().parents[2] / "fmus" / "core" / "describe.c"
 
@@ -245,7 +250,7 @@ def evaluate(expr: Expr, values: dict[str, float]) -> float:
     acc = 1.0
     for op, term in expr:
         x = values[term] if isinstance(term, str) else term
-        acc = acc * x if op == "*" else acc / x
+        acc = acc * x if op == "*" else (acc / x if x != 0 else math.nan)
     return acc
 
 
@@ -370,6 +375,12 @@ def load_description(path: str | Path) -> Description:
     except OSError as exc:
         raise DescriptionError(f"{path}: cannot be read: {exc}") from exc
     top = _Reader(path, data, "")
+    if not re.match(r"^[A-Za-z0-9_-]+$", path.stem) or path.stem in RESERVED_NAMES:
+        raise DescriptionError(
+            f"{path}: the file name {path.name!r} is not allowed: its stem names "
+            "build/fmus/<stem>; expected letters, digits, '_' or '-', none of "
+            f"{', '.join(RESERVED_NAMES)}"
+        )
 
     mech = top.sub("mechanism")
     title = mech.string("title", "the mechanism's name, e.g. 'spring pendubot'")
@@ -480,7 +491,12 @@ def load_description(path: str | Path) -> Description:
     mech.no_unknown_keys()
 
     springs = []
-    for r in top.tables("spring", "a list of [[spring]] tables", []):
+    spring_tables = top.tables("spring", "a list of [[spring]] tables", [])
+    if len(spring_tables) > MAX_SPRINGS:
+        raise top.fail(
+            "spring", f"has {len(spring_tables)} entries; expected at most {MAX_SPRINGS}"
+        )
+    for r in spring_tables:
         springs.append(
             Spring(
                 _angle(r, "angle", n_links), _expr(r, "stiffness", names), _expr(r, "rest", names)
@@ -540,6 +556,11 @@ def load_description(path: str | Path) -> Description:
             )
         )
         r.no_unknown_keys()
+    if len(outputs) > MAX_STRUCTURE_OUTPUTS:
+        raise top.fail(
+            "structure_output",
+            f"has {len(outputs)} entries; expected at most {MAX_STRUCTURE_OUTPUTS}",
+        )
     if not outputs:
         raise top.fail(
             "structure_output", "is empty; expected at least one output (e.g. a link mass)"

@@ -170,6 +170,20 @@ def test_a_bad_description_is_refused_naming_the_field(case, tmp_path):
         assert part in message, f"{part!r} not in {message!r}"
 
 
+def test_a_file_name_that_would_clash_with_the_build_folders_is_refused(tmp_path):
+    path = write(tmp_path, PENDUBOT, "obj.toml")
+    with pytest.raises(
+        DescriptionError, match=r"obj.toml: the file name 'obj.toml' is not allowed"
+    ):
+        load_description(path)
+
+
+def test_more_springs_than_the_kernel_holds_are_refused(tmp_path):
+    spring = '\n[[spring]]\nangle = "q2"\nstiffness = "k_2"\nrest = "q2_rest"\n'
+    text = edited("# J2 = J1", spring * 3 + "# J2 = J1")
+    assert "spring: has 5 entries; expected at most 4" in refused(tmp_path, text)
+
+
 def test_not_toml_is_refused(tmp_path):
     message = refused(tmp_path, "[mechanism\n")
     assert "not valid TOML" in message
