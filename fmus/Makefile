@@ -69,7 +69,8 @@ export ZIG_LOCAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
 mac_cc = $(ZIG) cc -target $(1)-macos.$(MACOS_MIN)
 mac_libs = $(call sundials_libs,$(SUNDIALS_MACOS_PREFIX)-$(1))
 
-HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h)
+HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h generic/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h) \
+  $(if $(GENERIC),$(GENERIC)/linkage_vars.h)
 OBJ := $(OUT)/obj
 WOBJ := $(OUT)/obj-win64
 MOBJ := $(OUT)/obj-macos
@@ -87,6 +88,21 @@ endef
 $(foreach m,$(MODELS),$(eval $(call read_sources,$(m))))
 objects = $(patsubst %.c,$(1)/%.o,$(2))
 
+# GENERIC=<dir> (absolute): every model on the generic kernel (generic/) instead of its own,
+# with the tables python -m pipeline.mechanisms generated from a description into <dir>
+# (make fmus MECHANISM=configs/mechanisms/<name>.toml at the top does both)
+GENERIC ?=
+ifneq ($(GENERIC),)
+$(if $(wildcard $(GENERIC)/linkage_vars.h $(GENERIC)/tables.c),,$(error GENERIC = $(GENERIC) has no linkage_vars.h and tables.c: run python -m pipeline.mechanisms <file.toml> $(GENERIC)))
+GENERIC_SOURCES := generic/generic.c generic/generic_cs.c $(GENERIC)/tables.c
+$(foreach m,$(MODELS),$(eval SOURCES.$(m) := $(filter-out $(LINKAGE.$(m))/%,$(SOURCES.$(m))) $(GENERIC_SOURCES)))
+$(foreach m,$(MODELS),$(eval LINKAGE.$(m) := $(GENERIC)))
+KERNEL_CPPFLAGS := -Igeneric
+endif
+# the kernel the interface probe (tests/linkage_probe.c) links: the generic one or the five-bar's
+PROBE_KERNEL := $(if $(GENERIC),$(GENERIC),mechanism)
+PROBE_SOURCES := $(if $(GENERIC),$(GENERIC_SOURCES),mechanism/mechanism.c mechanism/mechanism_cs.c mechanism/params.c)
+
 # the platforms in the archives; a change of WINDOWS or MACOS repackages every FMU
 PLATFORMS := linux $(if $(WIN64),win64) $(if $(MAC),macos)
 PLATFORMS_STAMP := $(OBJ)/platforms
@@ -96,10 +112,10 @@ $(shell mkdir -p $(OBJ) && (echo "$(PLATFORMS)" | cmp -s - $(PLATFORMS_STAMP) ||
 .SECONDARY:
 .DELETE_ON_ERROR:
 all: check-sundials $(if $(WIN64),check-win64) $(if $(MAC),check-macos) \
-  $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) \
-  $(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop $(OUT)/bin/zd_designs \
-  $(OUT)/bin/closed_loop \
-  $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe)
+  $(foreach m,$(MODELS),$(OUT)/fmi2/$(m).fmu $(OUT)/fmi3/$(m).fmu) $(OUT)/bin/linkage_probe \
+  $(if $(GENERIC),,$(OUT)/bin/mechanism_probe $(OUT)/bin/cheb_probe $(OUT)/bin/fmu_loop \
+    $(OUT)/bin/zd_designs $(OUT)/bin/closed_loop \
+    $(OUT)/bin/fmi_run $(if $(WIN64),$(OUT)/bin/fmi_run.exe))
 
 check-sundials:
 	$(call check_sundials,$(SUNDIALS_LIBS),SUNDIALS_DIR=$(SUNDIALS_DIR),run tools/build_sundials.sh or set SUNDIALS_DIR)
@@ -115,17 +131,17 @@ check-macos:
 
 $(OBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(CC) $(CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(CC) $(CPPFLAGS) $(KERNEL_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 $(WOBJ)/%.o: %.c $(HEADERS)
 	@mkdir -p $(dir $@)
-	$(WIN64_CC) $(WIN64_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
+	$(WIN64_CC) $(WIN64_CPPFLAGS) $(KERNEL_CPPFLAGS) $(MODEL_CPPFLAGS) $(CFLAGS) $(if $(findstring _cs,$<),-fcx-limited-range) -c $< -o $@
 
 # $(call mac_rules,arch)
 define mac_rules
 $(MOBJ)-$(1)/%.o: %.c $(HEADERS)
 	@mkdir -p $$(dir $$@)
-	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(MODEL_CPPFLAGS) $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
+	$$(call mac_cc,$(1)) -I$(FMI_HEADERS) -I$(SUNDIALS_MACOS_PREFIX)-$(1)/include $$(KERNEL_CPPFLAGS) $$(MODEL_CPPFLAGS) $$(CFLAGS) $$(if $$(findstring _cs,$$<),-fcx-limited-range) -c $$< -o $$@
 endef
 $(foreach a,$(MAC_ARCHS),$(eval $(call mac_rules,$(a))))
 
@@ -173,7 +189,9 @@ binaries2 = $(OBJ)/$(1)/fmi2.so=linux64/$(1).so \
 binaries3 = $(OBJ)/$(1)/fmi3.so=x86_64-linux/$(1).so \
   $(if $(WIN64),$(WOBJ)/$(1)/fmi3.dll=x86_64-windows/$(1).dll) \
   $(if $(MAC),$(foreach a,$(MAC_ARCHS),$(MOBJ)-$(a)/$(1)/fmi3.dylib=$(a)-darwin/$(1).dylib))
-$(foreach m,$(MODELS),$(eval PACKAGE_DEPS.$(m) := $(OBJ)/$(m)/describe models/$(m)/documentation.html \
+# the documentation's prose: the model's own, or the one generated from the description
+doc_template = $(if $(GENERIC),$(GENERIC)/documentation/$(1).html,models/$(1)/documentation.html)
+$(foreach m,$(MODELS),$(eval PACKAGE_DEPS.$(m) := $(OBJ)/$(m)/describe $(call doc_template,$(m)) \
   ../tools/make_reference.py ../tools/make_documentation.py $(PLATFORMS_STAMP)))
 
 # $(call stage_binary,binaries folder,built file folder/name): one shell command
@@ -186,7 +204,7 @@ define package
 	@rm -rf $(OBJ)/$(2)/stage$(1) && mkdir -p $(OBJ)/$(2)/stage$(1)/documentation $(dir $@)
 	$(foreach b,$(call binaries$(1),$(2)),$(call stage_binary,$(OBJ)/$(2)/stage$(1)/binaries,$(subst =, ,$(b))))
 	$(OBJ)/$(2)/describe $(1) > $(OBJ)/$(2)/stage$(1)/modelDescription.xml
-	$(PYTHON) ../tools/make_documentation.py models/$(2)/documentation.html $(OBJ)/$(2)/describe $(OBJ)/$(2)/stage$(1)/documentation/index.html $(OBJ)/$(2)/stage$(1)/binaries
+	$(PYTHON) ../tools/make_documentation.py $(call doc_template,$(2)) $(OBJ)/$(2)/describe $(OBJ)/$(2)/stage$(1)/documentation/index.html $(OBJ)/$(2)/stage$(1)/binaries
 	cd $(OBJ)/$(2)/stage$(1) && rm -f ../noref$(1).fmu && $(abspath $(PYTHON)) -m zipfile -c ../noref$(1).fmu modelDescription.xml binaries documentation
 	$(PYTHON) ../tools/make_reference.py $(OBJ)/$(2)/noref$(1).fmu $(OBJ)/$(2)/stage$(1)/documentation/$(2)_ref.csv
 	cd $(OBJ)/$(2)/stage$(1) && rm -f $(abspath $@) && $(abspath $(PYTHON)) -m zipfile -c $(abspath $@) modelDescription.xml binaries documentation
@@ -198,6 +216,12 @@ $(foreach m,$(MODELS),$(eval $(call model_rules,$(m))))
 # raw C loops over the FMI API (the valgrind driver, one design at a time), and the FMI 2/3
 # driver of the cross-platform check, for Linux and for Windows (under Wine)
 $(OUT)/bin/mechanism_probe: $(OBJ)/tests/mechanism_probe.o $(OBJ)/mechanism/mechanism.o $(OBJ)/mechanism/mechanism_cs.o
+	@mkdir -p $(dir $@)
+	$(CC) $^ -lm -o $@
+
+# the kernel's numbers through linkage.h only, for holding two kernels against each other
+$(OBJ)/tests/linkage_probe.o: MODEL_CPPFLAGS := -I$(PROBE_KERNEL)
+$(OUT)/bin/linkage_probe: $(OBJ)/tests/linkage_probe.o $(call objects,$(OBJ),$(PROBE_SOURCES))
 	@mkdir -p $(dir $@)
 	$(CC) $^ -lm -o $@
 

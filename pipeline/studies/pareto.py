@@ -44,7 +44,7 @@ import numpy as np
 
 from ..fmi.backends import Backend, DaskBackend
 from ..fmi.evaluate import Evaluation
-from ..report.front_page import write_front_page
+from ..report.front_page import UNITS, write_front_page
 from ..runner import StudyRun
 from ..search import decision
 from ..search.nsga2 import (  # noqa: F401 (CHECKPOINT_VERSION: the checkpoints' layout, tested)
@@ -214,6 +214,7 @@ def write_front_and_picks(
             out / "front.html",
             objectives=problem.objectives,
             design_variables=problem.names,
+            units=_fmu_units(problem),
         )
         study.add_files([page])
         if len(rows) < 2:
@@ -221,6 +222,13 @@ def write_front_and_picks(
         else:
             study.add_files(_figures(out, problem, s.state, front, reference, picks, config))
     return picks, reference
+
+
+def _fmu_units(problem: ProblemSpec) -> dict[str, str]:
+    """The units the FMU declares for columns the page's own table (front_page.UNITS, the
+    five-bar's) does not know: another mechanism's variables (N.m/rad -> N m/rad)."""
+    variables = problem.fmu.variables.items()
+    return {n: v.unit.replace(".", " ") for n, v in variables if v.unit and n not in UNITS}
 
 
 def summary_of(
