@@ -69,8 +69,8 @@ export ZIG_LOCAL_CACHE_DIR ?= $(abspath $(BUILD))/zig-cache
 mac_cc = $(ZIG) cc -target $(1)-macos.$(MACOS_MIN)
 mac_libs = $(call sundials_libs,$(SUNDIALS_MACOS_PREFIX)-$(1))
 
-HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h generic/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h) \
-  $(if $(GENERIC),$(GENERIC)/linkage_vars.h)
+HEADERS := $(wildcard core/*.h linkage/*.h mechanism/*.h control/*.h tests/*.h $(FMI_HEADERS)/*.h) \
+  $(if $(GENERIC),$(wildcard generic/*.h) $(GENERIC)/linkage_vars.h)
 OBJ := $(OUT)/obj
 WOBJ := $(OUT)/obj-win64
 MOBJ := $(OUT)/obj-macos
