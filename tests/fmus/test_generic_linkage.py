@@ -251,6 +251,33 @@ def test_generic_fivebar_meets_the_case_study_tables(spec):
         zd.close()
 
 
+def test_generic_fivebar_closed_loop_equals_todays():
+    """Plant + controller (the OrbitalStabilizer's orbit, Riccati solution and Floquet
+    multipliers from the kernel's complex-step derivatives) at the paper's 2-parameter design,
+    5 periods from a start 2 mm, 1 mm off the orbit: the same run on both kernels (measured:
+    the series within 2e-11 of their peaks, the design within 4e-10)."""
+    from pipeline.cosim.closed_loop import ClosedLoop
+
+    design = {"k_b": 0.1283, "k_t": 0.0}
+    runs = {}
+    for tag, folder in (("hand", HAND), ("generic", FIVEBAR)):
+        loop = ClosedLoop(
+            need(folder / "fmi2" / "Mechanism.fmu"), need(folder / "fmi2" / "OrbitalStabilizer.fmu")
+        )
+        try:
+            runs[tag] = loop.simulate(design, design, (-0.0215, 0.176, 0.0, 0.0), 5 * 0.4579, 1e-3)
+        finally:
+            loop.close()
+    a, b = runs["hand"], runs["generic"]
+    assert a.ok and b.ok
+    for name in ("x", "y", "xdot", "ydot", "u", "dist", "q1", "q2", "q3", "q4"):
+        peak = np.max(np.abs(a.series[name]))
+        assert np.max(np.abs(a.series[name] - b.series[name])) <= 1e-9 * peak, name
+    for name, value in a.design.items():
+        scale = abs(a.design["P0_22"]) if name == "riccati_residual" else abs(value)
+        assert abs(b.design[name] - value) <= 1e-8 * scale + 1e-15, name
+
+
 # ------------------------------------------------------------------ the pendubot: kernel level
 
 
