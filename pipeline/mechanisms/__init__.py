@@ -1,2 +1,4 @@
-"""Mechanisms from a description file: validate it (description.py) and write the generic
-kernel's C tables (codegen.py); `python -m pipeline.mechanisms <file.toml> <outdir>`."""
+"""Mechanisms from a description file (docs/mechanisms.md): `description.py` loads and
+validates one (the data in `model.py`, the fields read by `fields.py`, the checks at the
+defaults in `checks.py`), `codegen.py` writes the generic kernel's C tables;
+`python -m pipeline.mechanisms <file.toml> <outdir>`."""

@@ -12,7 +12,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from .description import Angle, Description, Expr, Parameter
+from .model import Angle, Description, Expr, Parameter
 
 
 def c_string(text: str) -> str:
