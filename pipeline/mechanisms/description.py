@@ -19,7 +19,7 @@ import tomllib
 from pathlib import Path
 
 from .checks import check_physics, with_rest_defaults
-from .fields import NAME, Reader, angle, expr, parameter
+from .fields import NAME, Reader, angle, expr, parameter, unit
 from .model import (
     CostTerm,
     Description,
@@ -43,24 +43,65 @@ RESERVED_NAMES = ("bin", "fmi2", "fmi3", "obj", "obj-win64", "obj-macos", "obj-m
 
 
 def load_description(path: str | Path) -> Description:
+    """The description in `path`, validated; `DescriptionError` on the first fault."""
     path = Path(path)
+    top = Reader(path, _read(path), "")
+    mech = top.sub("mechanism")
+    texts, gravity, singular_min = _mechanism(mech)
+    params, at_centre = _parameters(top)
+    names = {p.name for p in params}
+    links, dyads = _chain(top, names)
+    actuated = angle(mech, "actuated", len(links))
+    mech.no_unknown_keys()
+    springs = _springs(top, names, len(links))
+    cost_params, terms, cost_text = _structure_cost(top, names)
+    outputs = _structure_outputs(top, names, {p.name for p in cost_params})
+    task = _task(top)
+    top.no_unknown_keys()
+    desc = Description(
+        path=path,
+        name=path.stem,
+        actuated=actuated,
+        gravity=gravity,
+        singular_min=singular_min,
+        parameters=params,
+        links=links,
+        dyads=dyads,
+        springs=springs,
+        cost_parameters=cost_params,
+        cost_terms=terms,
+        cost_text=cost_text,
+        structure_outputs=outputs,
+        mass_text=texts.pop("mass_text") or " + ".join(_mass_terms(links)),
+        task=task,
+        **texts,
+    )
+    check_physics(desc, at_centre)
+    return with_rest_defaults(desc, at_centre)
+
+
+def _read(path: Path) -> dict:
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
         raise DescriptionError(f"{path}: not valid TOML: {exc}") from exc
     except OSError as exc:
         raise DescriptionError(f"{path}: cannot be read: {exc}") from exc
-    top = Reader(path, data, "")
     if not re.match(r"^[A-Za-z0-9_-]+$", path.stem) or path.stem in RESERVED_NAMES:
         raise DescriptionError(
             f"{path}: the file name {path.name!r} is not allowed: its stem names "
             "build/fmus/<stem>; expected letters, digits, '_' or '-', none of "
             f"{', '.join(RESERVED_NAMES)}"
         )
+    return data
 
-    mech = top.sub("mechanism")
+
+def _mechanism(mech: Reader) -> tuple[dict[str, str], tuple[float, float], float]:
+    """[mechanism]: its texts, gravity and singular_min (the actuated angle is read once the
+    links are known)."""
     title = mech.string("title", "the mechanism's name, e.g. 'spring pendubot'")
     texts = {
+        "title": title,
         "kernel_name": mech.string("kernel_name", default=title),
         "text": mech.string("description", "a sentence or two: what the mechanism is"),
         "effector": mech.string("effector", "the end-effector in words, e.g. 'tip D'"),
@@ -84,9 +125,11 @@ def load_description(path: str | Path) -> Description:
         raise mech.fail(
             "singular_min", f"= {singular_min!r} is not allowed; expected a number in (0, 1)"
         )
-    actuated_raw = mech  # read after the links are known
+    return texts, (float(gravity[0]), float(gravity[1])), singular_min
 
-    # parameters
+
+def _parameters(top: Reader) -> tuple[tuple[Parameter, ...], set[str]]:
+    """[[parameter]], in value-reference order, and those whose default is the stroke centre."""
     params: list[Parameter] = []
     at_centre: set[str] = set()
     for r in top.tables("parameter", "a list of [[parameter]] tables"):
@@ -96,9 +139,11 @@ def load_description(path: str | Path) -> Description:
         params.append(p)
         if centre:
             at_centre.add(p.name)
-    names = {p.name for p in params}
+    return tuple(params), at_centre
 
-    # links and dyads
+
+def _chain(top: Reader, names: set[str]) -> tuple[tuple[Link, ...], tuple[Dyad, ...]]:
+    """[[link]] along the chain, two per [[dyad]]."""
     link_tables = top.tables("link", "a list of 2 or 4 [[link]] tables, along the chain")
     dyad_tables = top.tables("dyad", "a list of 1 or 2 [[dyad]] tables")
     if len(dyad_tables) not in (1, 2):
@@ -111,76 +156,76 @@ def load_description(path: str | Path) -> Description:
             f"has {len(link_tables)} entries; expected {2 * len(dyad_tables)} "
             "(two per dyad, along the chain)",
         )
-    links = []
-    for r in link_tables:
-        pms = []
-        for pr in r.tables("point_mass", "a list of [[link.point_mass]] tables", []):
-            pms.append(
-                PointMass(
-                    expr(pr, "mass", names),
-                    expr(pr, "along", names),
-                    expr(pr, "across", names, 0.0),
-                )
-            )
-            pr.no_unknown_keys()
-        links.append(
-            Link(
-                name=r.string("name", "the link's name in texts, e.g. '1'"),
-                length=expr(r, "length", names),
-                mass=expr(r, "mass", names),
-                inertia=expr(r, "inertia", names),
-                along=expr(r, "com_along", names),
-                across=expr(r, "com_across", names, 0.0),
-                point_masses=tuple(pms),
-            )
-        )
-        r.no_unknown_keys()
-    dyads = []
-    for r in dyad_tables:
-        pivot = r.get("pivot", list, "a list of 2 numbers or parameter names [x, y]")
-        if len(pivot) != 2:
-            raise r.fail(
-                "pivot",
-                f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter "
-                "names [x, y]",
-            )
-        px = expr(Reader(path, {"x": pivot[0]}, f"{r.where}.pivot"), "x", names)
-        py = expr(Reader(path, {"y": pivot[1]}, f"{r.where}.pivot"), "y", names)
-        branch = r.get("branch", int, "-1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
-        if branch not in (-1, 1):
-            raise r.fail(
-                "branch",
-                f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle "
-                "< 0) or +1 (> 0)",
-            )
-        dyads.append(
-            Dyad(
-                (px, py),
-                r.string("pivot_name", "the pivot's point name, e.g. 'O'"),
-                r.string("elbow", "the elbow's point name, e.g. 'E'"),
-                branch,
-            )
-        )
-        r.no_unknown_keys()
-    n_links = len(links)
-    actuated = angle(actuated_raw, "actuated", n_links)
-    mech.no_unknown_keys()
+    return tuple(_link(r, names) for r in link_tables), tuple(_dyad(r, names) for r in dyad_tables)
 
-    springs = []
-    spring_tables = top.tables("spring", "a list of [[spring]] tables", [])
-    if len(spring_tables) > MAX_SPRINGS:
-        raise top.fail(
-            "spring", f"has {len(spring_tables)} entries; expected at most {MAX_SPRINGS}"
+
+def _link(r: Reader, names: set[str]) -> Link:
+    pms = []
+    for pr in r.tables("point_mass", "a list of [[link.point_mass]] tables", []):
+        pms.append(
+            PointMass(
+                expr(pr, "mass", names), expr(pr, "along", names), expr(pr, "across", names, 0.0)
+            )
         )
-    for r in spring_tables:
+        pr.no_unknown_keys()
+    link = Link(
+        name=r.string("name", "the link's name in texts, e.g. '1'"),
+        length=expr(r, "length", names),
+        mass=expr(r, "mass", names),
+        inertia=expr(r, "inertia", names),
+        along=expr(r, "com_along", names),
+        across=expr(r, "com_across", names, 0.0),
+        point_masses=tuple(pms),
+    )
+    r.no_unknown_keys()
+    return link
+
+
+def _dyad(r: Reader, names: set[str]) -> Dyad:
+    pivot = r.get("pivot", list, "a list of 2 numbers or parameter names [x, y]")
+    if len(pivot) != 2:
+        raise r.fail(
+            "pivot",
+            f"= {pivot!r} is not allowed; expected a list of 2 numbers or parameter names [x, y]",
+        )
+    px = expr(Reader(r.path, {"x": pivot[0]}, f"{r.where}.pivot"), "x", names)
+    py = expr(Reader(r.path, {"y": pivot[1]}, f"{r.where}.pivot"), "y", names)
+    branch = r.get("branch", int, "-1 (sin of the dyad's joint angle < 0) or +1 (> 0)")
+    if branch not in (-1, 1):
+        raise r.fail(
+            "branch",
+            f"= {branch!r} is not allowed; expected -1 (sin of the dyad's joint angle "
+            "< 0) or +1 (> 0)",
+        )
+    dyad = Dyad(
+        (px, py),
+        r.string("pivot_name", "the pivot's point name, e.g. 'O'"),
+        r.string("elbow", "the elbow's point name, e.g. 'E'"),
+        branch,
+    )
+    r.no_unknown_keys()
+    return dyad
+
+
+def _springs(top: Reader, names: set[str], n_links: int) -> tuple[Spring, ...]:
+    tables = top.tables("spring", "a list of [[spring]] tables", [])
+    if len(tables) > MAX_SPRINGS:
+        raise top.fail("spring", f"has {len(tables)} entries; expected at most {MAX_SPRINGS}")
+    springs = []
+    for r in tables:
         springs.append(
             Spring(angle(r, "angle", n_links), expr(r, "stiffness", names), expr(r, "rest", names))
         )
         r.no_unknown_keys()
+    return tuple(springs)
 
-    # J2's structure cost
+
+def _structure_cost(
+    top: Reader, names: set[str]
+) -> tuple[tuple[Parameter, ...], tuple[CostTerm, ...], str]:
+    """J2 = J1 + sum weight (parameter - offset)^2: its own parameters, terms and text."""
     sc = top.sub("structure_cost")
-    cost_params = []
+    cost_params: list[Parameter] = []
     for r in sc.tables(
         "parameter", "a list of [[structure_cost.parameter]] tables (weights, offsets)"
     ):
@@ -208,11 +253,15 @@ def load_description(path: str | Path) -> Description:
         raise sc.fail(
             "term", "is empty; expected at least one term weight * (parameter - offset)^2"
         )
-    cost_text = sc.string(
-        "text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'"
-    )
+    text = sc.string("text", "J2's structure cost in words, e.g. 'L_tip (m_tip - m_tip_min)^2'")
     sc.no_unknown_keys()
+    return tuple(cost_params), tuple(terms), text
 
+
+def _structure_outputs(
+    top: Reader, names: set[str], cost_names: set[str]
+) -> tuple[StructureOutput, ...]:
+    """[[structure_output]]: expressions of the FMU parameters, named like no parameter."""
     outputs = []
     for r in top.tables("structure_output", "a list of at least one [[structure_output]] table"):
         oname = r.string("name", "an output name, e.g. 'tip_mass'")
@@ -221,14 +270,8 @@ def load_description(path: str | Path) -> Description:
                 "name",
                 f"= {oname!r} is not allowed; expected a C identifier that is no parameter's name",
             )
-        outputs.append(
-            StructureOutput(
-                oname,
-                expr(r, "value", names),
-                r.string("unit", default=""),
-                r.string("description"),
-            )
-        )
+        value = expr(r, "value", names)
+        outputs.append(StructureOutput(oname, value, unit(r), r.string("description")))
         r.no_unknown_keys()
     if len(outputs) > MAX_STRUCTURE_OUTPUTS:
         raise top.fail(
@@ -239,7 +282,10 @@ def load_description(path: str | Path) -> Description:
         raise top.fail(
             "structure_output", "is empty; expected at least one output (e.g. a link mass)"
         )
+    return tuple(outputs)
 
+
+def _task(top: Reader) -> Task:
     tr = top.sub("task")
     task = Task(tr.number("x_c"), tr.number("amplitude"), tr.number("T_r"), tr.number("r_y"))
     if not task.T_r > 0:
@@ -247,33 +293,10 @@ def load_description(path: str | Path) -> Description:
     if task.amplitude == 0:
         raise tr.fail("amplitude", "= 0 is not allowed; expected a nonzero stroke amplitude in m")
     tr.no_unknown_keys()
-    top.no_unknown_keys()
-
-    mass_text = texts.pop("mass_text") or " + ".join(_mass_terms(links))
-    desc = Description(
-        path=path,
-        name=path.stem,
-        title=title,
-        actuated=actuated,
-        gravity=(float(gravity[0]), float(gravity[1])),
-        singular_min=singular_min,
-        parameters=tuple(params),
-        links=tuple(links),
-        dyads=tuple(dyads),
-        springs=tuple(springs),
-        cost_parameters=tuple(cost_params),
-        cost_terms=tuple(terms),
-        cost_text=cost_text,
-        structure_outputs=tuple(outputs),
-        mass_text=mass_text,
-        task=task,
-        **texts,
-    )
-    check_physics(desc, at_centre)
-    return with_rest_defaults(desc, at_centre)
+    return task
 
 
-def _mass_terms(links: list[Link]) -> list[str]:
+def _mass_terms(links: tuple[Link, ...]) -> list[str]:
     out = []
     for link in links:
         for e in (link.mass, *(pm.mass for pm in link.point_masses)):
