@@ -30,7 +30,8 @@ make when stale), and what that makes of the Pareto study.
                    (build/fmus/fivebar, make fmus MECHANISM=...) against the hand kernel's
                    FMU, side by side in the raw C loop: the default design and the median
                    of the 1000 random box designs, and whether their outputs are equal
-                   (the issue's bar for replacing the hand kernel: within 1.2x and equal)
+                   (the issue's bar for replacing the hand kernel: within 1.2x and equal);
+                   one call of lk_zd, lkcs_zd, lk_state on each kernel (linkage_probe --time)
 
   .venv/bin/python tools/bench.py [--quick]
 
@@ -66,6 +67,7 @@ import reference_model as rm  # noqa: E402
 
 from pipeline.files import provenance, write_json_atomic  # noqa: E402
 from pipeline.fmi.fmu import FMU, extracted  # noqa: E402
+from pipeline.mechanisms.description import load_description  # noqa: E402
 from pipeline.paths import CONFIGS, FMU_DIR, RESULTS, fmu_path  # noqa: E402
 from pipeline.studies import pareto  # noqa: E402
 from pipeline.toml_write import value as toml_value  # noqa: E402
@@ -296,6 +298,23 @@ GENERIC_FIVEBAR = FMU_DIR / "fivebar" / "fmi2" / "ZeroDynamics.fmu"
 GENERIC_RATIO_MAX = 1.2  # the issue's "as fast": the generic path within 1.2x of the hand one
 
 
+def kernel_calls(design: Sequence[float]) -> dict[str, dict[str, float]]:
+    """ns per call of lk_zd, lkcs_zd, lk_state on each kernel (fmus/tests/linkage_probe.c
+    --time) at the start of the paper's stroke, the five-bar's default parameters with the
+    design's springs and depths."""
+    base = [p.default for p in load_description(CONFIGS / "mechanisms" / "fivebar.toml").parameters]
+    row = [*design, *base[len(design) :], -0.0235, 0.175, 0.1, 0.2, -0.0125]
+    text = " ".join(repr(float(v)) for v in row) + "\n"
+    out = {}
+    for name, folder in (("hand kernel", FMU_DIR), ("generic kernel", FMU_DIR / "fivebar")):
+        run = subprocess.run(
+            [str(folder / "bin" / "linkage_probe"), "--time", "200000"],
+            input=text, capture_output=True, text=True, check=True,
+        )  # fmt: skip
+        out[name] = json.loads(run.stdout)
+    return out
+
+
 def generic_kernel(quick: bool) -> dict[str, Any] | None:
     """The hand kernel's ZeroDynamics FMU against the generic five-bar's, side by side."""
     if not GENERIC_FIVEBAR.exists():
@@ -340,6 +359,7 @@ def generic_kernel(quick: bool) -> dict[str, Any] | None:
         / out["random_median_s"]["hand kernel"],
     }
     out["ratio_generic_vs_hand"] = ratio
+    out["kernel_calls_ns"] = kernel_calls(default[0])
     fast = max(ratio.values()) <= GENERIC_RATIO_MAX
     equal = out["same_verdicts"] and out["costs_rel_diff_max"] <= 1e-7
     out["within_1.2x_and_equal"] = bool(fast and equal)
@@ -353,6 +373,10 @@ def generic_kernel(quick: bool) -> dict[str, Any] | None:
             f"{label:26s} {1e6 * t['hand kernel']:8.1f} {1e6 * t['generic kernel']:8.1f} "
             f"{ratio[rkey]:5.2f}"
         )
+    calls = out["kernel_calls_ns"]
+    for fn in ("lk_zd", "lkcs_zd", "lk_state"):
+        hand, gen = calls["hand kernel"][f"{fn}_ns"], calls["generic kernel"][f"{fn}_ns"]
+        print(f"{'one ' + fn + ', ns':26s} {hand:8.1f} {gen:8.1f} {gen / hand:5.2f}")
     print(
         f"outputs on the {out['designs_compared']} designs both accept: same verdicts "
         f"{out['same_verdicts']}, costs' relative difference median "

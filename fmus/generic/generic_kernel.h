@@ -77,9 +77,11 @@ static void GF(angle)(const MPOSE *pose, GenAngle an, MREAL *ca, MREAL *sa, MREA
 
 /* M_chi, n_chi (at chid), G_chi, B_chi and the potential energy, by Kane's equations on
  * every link: its centre's velocity J_c chi_d and velocity-product acceleration a_c, its
- * rate J_th chi_d and velocity-product angular acceleration omega. */
+ * rate J_th chi_d and velocity-product angular acceleration omega. Not full: M_chi's first
+ * column only (M[1][1] and the potential are left 0), all the zero dynamics needs. */
 static void GF(minimal_form)(const LinkageParams *p, const MPOSE *pose, const MREAL chid[2],
-                             MREAL M[2][2], MREAL n[2], MREAL G[2], MREAL B[2], MREAL *potential) {
+                             int full, MREAL M[2][2], MREAL n[2], MREAL G[2], MREAL B[2],
+                             MREAL *potential) {
     const MREAL *c = pose->c, *s = pose->s;
     const int nl = 2 * p->n_dyads;
     MREAL thd[GEN_MAX_LINKS], om[GEN_MAX_LINKS];
@@ -116,14 +118,14 @@ static void GF(minimal_form)(const LinkageParams *p, const MPOSE *pose, const MR
             const MREAL j0 = pose->Jth[i][0], j1 = pose->Jth[i][1];
             m00 += m * (Jc[0][0] * Jc[0][0] + Jc[1][0] * Jc[1][0]) + J * j0 * j0;
             m01 += m * (Jc[0][0] * Jc[0][1] + Jc[1][0] * Jc[1][1]) + J * j0 * j1;
-            m11 += m * (Jc[0][1] * Jc[0][1] + Jc[1][1] * Jc[1][1]) + J * j1 * j1;
+            if (full) m11 += m * (Jc[0][1] * Jc[0][1] + Jc[1][1] * Jc[1][1]) + J * j1 * j1;
             n0 += m * (Jc[0][0] * ac[0] + Jc[1][0] * ac[1]) + J * j0 * om[i];
             n1 += m * (Jc[0][1] * ac[0] + Jc[1][1] * ac[1]) + J * j1 * om[i];
             if (p->gravity[0] != 0.0 || p->gravity[1] != 0.0) {
                 const double *gv = p->gravity;
                 g0 -= m * (Jc[0][0] * gv[0] + Jc[1][0] * gv[1]);
                 g1 -= m * (Jc[0][1] * gv[0] + Jc[1][1] * gv[1]);
-                V -= m * ((pose->start[i][0] + ux) * gv[0] + (pose->start[i][1] + uy) * gv[1]);
+                if (full) V -= m * ((pose->start[i][0] + ux) * gv[0] + (pose->start[i][1] + uy) * gv[1]);
             }
             /* the next link starts at this one's end: v += l perp(e) th_d,
              * a += l (perp(e) omega - e th_d^2) */
@@ -143,7 +145,7 @@ static void GF(minimal_form)(const LinkageParams *p, const MPOSE *pose, const MR
         MREAL w = M_ATAN2(sa * p->cos_rest[j] - ca * p->sin_rest[j], ca * p->cos_rest[j] + sa * p->sin_rest[j]);
         g0 += p->k[j] * w * grad[0];
         g1 += p->k[j] * w * grad[1];
-        V += 0.5 * p->k[j] * w * w;
+        if (full) V += 0.5 * p->k[j] * w * w;
     }
     MREAL ca, sa;
     GF(angle)(pose, p->actuated, &ca, &sa, B);
@@ -157,7 +159,7 @@ LinkageStatus LF(state)(const LinkageParams *p, const MREAL chi[2], const MREAL 
     MPOSE pose;
     LinkageStatus st = GF(pose)(p, chi, &pose);
     if (LINKAGE_NO_POSE(st)) return st;
-    GF(minimal_form)(p, &pose, chid, s->M, s->n, s->G, s->B, &s->potential);
+    GF(minimal_form)(p, &pose, chid, 1, s->M, s->n, s->G, s->B, &s->potential);
     MREAL det = s->M[0][0] * s->M[1][1] - s->M[0][1] * s->M[1][0];
     MREAL Minv[2][2] = {{s->M[1][1] / det, -s->M[0][1] / det}, {-s->M[1][0] / det, s->M[0][0] / det}};
     for (int a = 0; a < 2; a++) {
@@ -183,7 +185,7 @@ LinkageStatus LF(zd)(const LinkageParams *p, MREAL x, double ry, MZD *zd) {
     LinkageStatus st = GF(pose)(p, chi, &pose);
     if (LINKAGE_NO_POSE(st)) return st;
     MREAL M[2][2], n[2], G[2], B[2], V;
-    GF(minimal_form)(p, &pose, e1, M, n, G, B, &V);
+    GF(minimal_form)(p, &pose, e1, 0, M, n, G, B, &V); /* M11 and V unused */
     zd->alpha = B[1] * M[0][0] - B[0] * M[1][0];
     zd->beta = B[1] * n[0] - B[0] * n[1];
     zd->gamma = B[1] * G[0] - B[0] * G[1];
