@@ -55,9 +55,6 @@ DESIGN_SCALARS = [
     "floquet_3_im",
     "floquet_max_abs",
 ]
-#: the five-bar's mechanism parameters the plant and the controller share (same names in
-#: both FMUs); another mechanism's designs name their own (controller_parameters)
-DESIGN_KEYS = ("k_b", "k_t", "delta_b", "delta_t")
 
 
 def closed_loop_system(
@@ -202,8 +199,9 @@ class ClosedLoop:
 def controller_parameters(
     design: Mapping[str, float], settings: Mapping[str, float]
 ) -> dict[str, float]:
-    """Controller FMU parameters from a design (the mechanism parameters it sets, e.g. the
-    five-bar's DESIGN_KEYS) and the [controller] settings."""
+    """Controller FMU parameters from a design (the mechanism parameters it sets, which the
+    plant and the controller share by name, e.g. the five-bar's k_b, k_t) and the
+    [controller] settings."""
     params = {k: float(v) for k, v in design.items()}
     params.update({k: float(v) for k, v in settings.items()})
     return params

@@ -3,9 +3,10 @@
 Every design of a robust search is run against the same scenarios (common random numbers:
 the draws depend only on the seed), so two designs differ by what they are, not by the luck
 of their plants. A scenario scales each perturbed plant parameter by a factor drawn
-uniformly from [1 - spread, 1 + spread]; parameters the design itself sets (the spring
-stiffnesses k_b, k_t) are scaled at the design's value, the others at the plant FMU's own
-default. The controller is never perturbed: it knows only the nominal model.
+uniformly from [1 - spread, 1 + spread]; parameters the design itself sets (e.g. the spring
+stiffnesses) are scaled at the design's value, the others at the plant FMU's own default.
+Which parameters are perturbed is the study's to say (a mechanism names its own); the
+controller is never perturbed: it knows only the nominal model.
 """
 
 from __future__ import annotations
@@ -15,7 +16,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-#: the Mechanism's masses, inertias and spring stiffnesses
+#: the five-bar Mechanism's masses, inertias and spring stiffnesses: the default of the
+#: studies' lists of perturbed parameters (codesign's `[scenarios] perturbed`, stabilize's
+#: `[robustness] perturbed`); another mechanism's config names its own
 PERTURBED = (
     "m_1",
     "m_2",

@@ -1,5 +1,11 @@
 """The closed-loop co-design's config: its schema, the checks against the FMUs before
-anything runs, and what the config becomes: the evaluation spec, the search space."""
+anything runs, and what the config becomes: the evaluation spec, the search space.
+
+Nothing here knows the mechanism: the structure is the design variables that are parameters
+of the plant FMU (the rest, the controller's weights, are the controller's alone), and the
+scenarios perturb the plant parameters `[scenarios] perturbed` names (by default the
+five-bar's masses, inertias and stiffnesses; another plant names its own).
+"""
 
 from __future__ import annotations
 
@@ -21,7 +27,6 @@ from ..config import (
     string_list,
     vector,
 )
-from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import RobustSpec
 from ..cosim.scenarios import PERTURBED, draw
 from ..files import config_hash
@@ -70,6 +75,9 @@ SCHEMA: dict[str, Any] = {
         "u_max": number(0.0, min=0.0, doc="actuator limit [N m] (0: none)"),
         "delay_compensation": boolean(True, doc="the controller predicts half a step"),
         "converged_distance": number(0.05, min=0.0, doc="max d over the last period below"),
+        "perturbed": string_list(
+            list(PERTURBED), doc="plant parameters the scenarios scale (default: the five-bar's)"
+        ),
     },
     "log_scale": vector(3, [1e-3, 1e-4, 0.0], doc="NSGA-II ranks log(1 + f/s) per objective"),
     "audit": {"count": integer(40, min=0, doc="open-loop front designs checked closed loop")},
@@ -103,6 +111,9 @@ SCHEMA: dict[str, Any] = {
     "figures": {
         "spreads": vector(None, [0.0, 0.025, 0.05, 0.1, 0.15], doc="robustness cost sweep"),
         "u_max": vector(None, [0.05], doc="actuator limits of the sweep [N m] (> 0)"),
+        "title_structure": string_list(
+            [], doc="structure variables the robustness-cost title names (default: every one)"
+        ),
     },
     "checkpoint": {
         "every": integer(5, min=0, doc="generations between checkpoints (0: never)"),
@@ -148,14 +159,20 @@ def check(config: dict[str, Any]) -> None:
     if not variables:
         raise ConfigError("variables: name at least one design variable")
     for name, (lo, hi) in variables.items():
-        owners = [f for f in (plant, ctrl) if name in f.parameters]
-        if not owners:
+        if name not in plant.parameters and name not in ctrl.parameters:
             raise ConfigError(
                 f"variables.{name}: neither {plant.name} nor {ctrl.name} has a parameter "
-                f"{name!r}; the controller's are: {', '.join(ctrl.parameters)}"
+                f"{name!r}; the plant's are: {', '.join(plant.parameters)}; the "
+                f"controller's: {', '.join(ctrl.parameters)}"
             )
-        if name in DESIGN_KEYS and name not in zd.parameters:
-            raise ConfigError(f"variables.{name}: {zd.name} has no parameter {name!r}")
+        # a structure variable: the controller designs from the nominal model and the
+        # ZeroDynamics FMU gives its open loop and its mass, so both must know it
+        for other in (ctrl, zd) if name in plant.parameters else ():
+            if name not in other.parameters:
+                raise ConfigError(
+                    f"variables.{name} is a parameter of the plant {plant.name}, so a part of "
+                    f"the structure, but {other.name} has no parameter {name!r}"
+                )
         if not lo < hi and not (lo == hi and name not in config["log10"]):
             raise ConfigError(f"variables.{name} = [{lo:g}, {hi:g}]: low must be < high")
     for name in config["log10"]:
@@ -167,9 +184,7 @@ def check(config: dict[str, Any]) -> None:
     for name in config["cost"]:
         if name not in zd.parameters:
             raise ConfigError(f"cost.{name}: {zd.name} has no parameter {name!r}")
-    missing = [p for p in PERTURBED if p not in plant.parameters]
-    if missing:
-        raise ConfigError(f"the plant has no parameter {missing[0]!r} the scenarios perturb")
+    _check_perturbed(config, plant, paths["plant"])
     if config["seeds"]["count"] > config["audit"]["count"]:
         raise ConfigError(
             f"seeds.count = {config['seeds']['count']} must be <= audit.count = "
@@ -181,9 +196,38 @@ def check(config: dict[str, Any]) -> None:
         raise ConfigError(f"figures.u_max = {config['figures']['u_max']}: limits > 0 [N m]")
     if any(not 0.0 <= x <= 0.5 for x in config["figures"]["spreads"]):
         raise ConfigError(f"figures.spreads = {config['figures']['spreads']}: in [0, 0.5]")
+    named = config["figures"]["title_structure"]
+    for name in named:
+        if name not in structure_names(config, plant):
+            raise ConfigError(
+                f"figures.title_structure names {name!r}, which is not a structure variable "
+                f"(the design variables that are plant parameters: "
+                f"{', '.join(structure_names(config, plant)) or 'none'})"
+            )
     name = config["checkpoint"]["file"]
     if Path(name).name != name or not name.endswith(".npz"):
         raise ConfigError(f"checkpoint.file = {name!r}: a file name ending in .npz")
+
+
+def _check_perturbed(config: Mapping[str, Any], plant: FMU, path: Path) -> None:
+    """Every perturbed name a parameter of the plant, none twice."""
+    perturbed = config["scenarios"]["perturbed"]
+    for name in perturbed:
+        if name not in plant.parameters:
+            raise ConfigError(
+                f"scenarios.perturbed names {name!r}, but the plant {plant.name} ({path}) has "
+                f"no parameter {name!r} (without [scenarios] perturbed the list is the "
+                f"five-bar's); the plant's parameters are: {', '.join(plant.parameters)}"
+            )
+    twice = [n for i, n in enumerate(perturbed) if n in perturbed[:i]]
+    if twice:
+        raise ConfigError(f"scenarios.perturbed names {twice[0]!r} twice")
+
+
+def structure_names(config: Mapping[str, Any], plant: FMU) -> tuple[str, ...]:
+    """The structure: the design variables that are parameters of the plant FMU, in the
+    config's order (the others are the controller's alone, e.g. its weights)."""
+    return tuple(n for n in config["variables"] if n in plant.parameters)
 
 
 def load(path: str | Path) -> dict[str, Any]:
@@ -211,10 +255,10 @@ def spec_of(
         zd_fmu=str(paths["zero_dynamics"]),
         names=names,
         log10=tuple(n in config["log10"] for n in names),
-        structure=tuple(n for n in names if n in DESIGN_KEYS),
+        structure=structure_names(config, extracted(paths["plant"])),
         controller_fixed=controller_fixed,
         zd_fixed=tuple((k, float(v)) for k, v in config["cost"].items()),
-        scenarios=draw(s["count"], seed, s["spread"], PERTURBED),
+        scenarios=draw(s["count"], seed, s["spread"], tuple(s["perturbed"])),
         start_offset=(float(s["start_offset"][0]), float(s["start_offset"][1])),
         step=s["step"],
         periods=s["periods"],

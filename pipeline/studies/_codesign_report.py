@@ -1,5 +1,7 @@
 """What the closed-loop co-design reports: front.csv, picks, the audit of the open-loop
-front, the compromise design's runs, what robustness costs, and the figures."""
+front, the compromise design's runs, what robustness costs, and the figures. The structure's
+names (`RobustSpec.structure`), their units (the plant FMU's) and the perturbed parameters
+come from the config and the FMUs: nothing here knows the mechanism."""
 
 from __future__ import annotations
 
@@ -12,9 +14,8 @@ from typing import Any
 import numpy as np
 from scipy.stats import spearmanr
 
-from ..cosim.closed_loop import DESIGN_KEYS
 from ..cosim.robust import OUTPUTS, RobustSpec, design_runs, evaluate_design
-from ..cosim.scenarios import PERTURBED, draw
+from ..cosim.scenarios import draw
 from ..fmi.evaluate import Evaluation
 from ..report import plots_codesign
 from ..report.front_page import read_front_csv
@@ -24,14 +25,12 @@ from ..search.nsga2 import State
 from ..search.problem import ProblemSpec
 from ._codesign_config import OBJECTIVES
 
+#: the controller's (OrbitalStabilizer's) Riccati weights
 WEIGHTS = ("Qc_I", "Qc_e", "Qc_edot", "Rc")
-#: front.csv's columns after the eight variables: every output but the run count
+#: front.csv's columns after the variables: every output but the run count
 FRONT_OUTPUTS = tuple(n for n in OUTPUTS if n != "closed_loop_runs")
+#: the outputs' units (the structure's are the plant FMU's)
 UNITS = {
-    "k_b": "N.m/rad",
-    "k_t": "N.m/rad",
-    "delta_b": "m",
-    "delta_t": "m",
     "energy_cl": "N2.m2.s",
     "mass": "kg",
     "worst_distance": "-",
@@ -99,7 +98,7 @@ def audit_columns(
 ) -> dict[str, np.ndarray]:
     cols: dict[str, np.ndarray] = {
         "open_loop_row": np.asarray(sample, dtype=float),
-        **{k: front[k][sample] for k in DESIGN_KEYS},
+        **{k: front[k][sample] for k in spec.structure},
         "accuracy_open_loop": front["accuracy"][sample],
         "energy_open_loop": front["energy"][sample],
         "mass": front["mass"][sample],
@@ -118,13 +117,14 @@ def audit_columns(
 
 
 def fmu_values(
-    rows: np.ndarray, problem: ProblemSpec, config: Mapping[str, Any]
+    rows: np.ndarray, problem: ProblemSpec, config: Mapping[str, Any], structure: Sequence[str]
 ) -> dict[str, np.ndarray]:
-    """The eight variables of front rows by their FMU names (10 ** x for log10 variables;
-    the weights the search does not vary at their [controller] values)."""
+    """The variables of front rows by their FMU names, the structure first (10 ** x for
+    log10 variables; the weights the search does not vary at their [controller] values)."""
     n = len(rows)
     out: dict[str, np.ndarray] = {}
-    for name in (*DESIGN_KEYS, *WEIGHTS):
+    others = [v for v in problem.names if v not in structure]
+    for name in dict.fromkeys((*structure, *others, *WEIGHTS)):
         if name in problem.names:
             v = rows[:, problem.names.index(name)]
             out[name] = 10.0**v if name in config["log10"] else v
@@ -154,7 +154,9 @@ def dominated_share(front: np.ndarray, points: np.ndarray) -> tuple[int, int]:
     return n, len(points)
 
 
-def trade_offs(values: Mapping[str, np.ndarray]) -> dict[str, dict[str, float]]:
+def trade_offs(
+    values: Mapping[str, np.ndarray], structure: Sequence[str]
+) -> dict[str, dict[str, float]]:
     """Spearman rank correlation of each searched weight with the structure and the
     objectives over the front (how the weights trade against the structure)."""
     out: dict[str, dict[str, float]] = {}
@@ -162,7 +164,7 @@ def trade_offs(values: Mapping[str, np.ndarray]) -> dict[str, dict[str, float]]:
         if w not in values or np.ptp(values[w]) == 0:
             continue
         out[w] = {}
-        for k in (*DESIGN_KEYS, *OBJECTIVES):
+        for k in (*structure, *OBJECTIVES):
             if k in values and np.ptp(values[k]) > 0 and len(values[k]) > 2:
                 out[w][k] = float(spearmanr(values[w], values[k]).statistic)
     return out
@@ -188,7 +190,9 @@ def write(
     cols = list(archive.columns)
     order = np.argsort(rows[:, k]) if len(rows) else np.empty(0, dtype=int)
     rows = rows[order]
-    values = {**fmu_values(rows, problem, config)}
+    values = {**fmu_values(rows, problem, config, spec.structure)}
+    units = {n: v.unit or "-" for n, v in problem.fmu.variables.items() if n in spec.structure}
+    units.update(UNITS)
     for name in FRONT_OUTPUTS:
         values[name] = rows[:, cols.index(name)]
     prov = run.provenance()
@@ -204,7 +208,7 @@ def write(
         f"config hash = {prov['config_hash']}, git commit = {prov['git_commit']}",
         *(f"{r} FMU SHA-256 = {s}" for r, s in prov["fmu_sha256"].items()),
         f"date = {prov['date']}",
-        "units: " + "; ".join(f"{n} [{UNITS.get(n, '-')}]" for n in values),
+        "units: " + "; ".join(f"{n} [{units.get(n, '-')}]" for n in values),
     ]
     run.write_csv("front.csv", values, header=header)
     summary: dict[str, Any] = {"front_size": len(rows), "fresh_scenarios": dict(fresh)}
@@ -224,7 +228,7 @@ def write(
         + (" Among the front designs with accuracy_cl <= max_accuracy (the task done)."
            if len(tracking) else " No front design meets max_accuracy: among all."),
     }  # fmt: skip
-    summary["trade_offs"] = trade_offs(values)
+    summary["trade_offs"] = trade_offs(values, spec.structure)
     summary["saturation"] = _saturation(values, spec)
     summary["versus_open_loop"] = _versus_open_loop(config, front, f, pick, spec)
     design = {n: pick[n] for n in problem.names}
@@ -241,11 +245,12 @@ def write(
 
 
 def _saturation(values: Mapping[str, np.ndarray], spec: RobustSpec) -> dict[str, Any]:
-    """Which part of the front the actuator limit binds for."""
+    """Which part of the front the actuator limit binds for (its ranges of the objectives,
+    of the first structure variable, e.g. the five-bar's k_b, and of the peak demand)."""
     sat = values["saturated"] > 0
     out: dict[str, Any] = {"u_max": spec.u_max, "designs": int(sat.sum()), "of": len(sat)}
     if sat.any():
-        for n in ("mass", "accuracy_cl", "energy_cl", "k_b", "u_peak"):
+        for n in ("mass", "accuracy_cl", "energy_cl", *spec.structure[:1], "u_peak"):
             out[f"{n}_range"] = [float(values[n][sat].min()), float(values[n][sat].max())]
     return out
 
@@ -262,10 +267,10 @@ def _versus_open_loop(
     of = np.column_stack([front["accuracy"], front["energy"], front["mass"]])
     i = compromise(of, config["log_scale"])
     ctrl = config["controller"]
-    structure = {n: float(front[n][i]) for n in DESIGN_KEYS}
+    structure = {n: float(front[n][i]) for n in spec.structure}
     point = []
     for n in spec.names:
-        v = structure[n] if n in DESIGN_KEYS else float(ctrl[n])
+        v = structure[n] if n in structure else float(ctrl[n])
         point.append(math.log10(v) if spec.log10[spec.names.index(n)] else v)
     e = evaluate_design(spec, point)
     ol = {**structure, **{w: float(ctrl[w]) for w in WEIGHTS}}
@@ -305,7 +310,8 @@ def _robustness_cost(
     out: dict[str, Any] = {"spread": [], "u_max": []}
     for spread in spreads:
         e = evaluate_design(
-            replace(spec, scenarios=draw(s["count"], s["seed"], spread, PERTURBED)), point
+            replace(spec, scenarios=draw(s["count"], s["seed"], spread, tuple(s["perturbed"]))),
+            point,
         )
         out["spread"].append(
             {
@@ -329,8 +335,9 @@ def _robustness_cost(
         [r["energy_cl"] for r in out["u_max"][:-1]],
         [r["converged"] for r in out["u_max"][:-1]],
         out["u_max"][-1]["energy_cl"],
-        f"what robustness costs, the compromise design (k_b = {pick['k_b']:.4g}, delta_b = "
-        f"{pick['delta_b']:.4g}, delta_t = {pick['delta_t']:.4g}): {s['count']} plants per point",
+        "what robustness costs, the compromise design ("
+        + ", ".join(f"{n} = {pick[n]:.4g}" for n in fig["title_structure"] or spec.structure)
+        + f"): {s['count']} plants per point",
     )
     run.add_files(paths)
     return out
@@ -371,7 +378,7 @@ def _figures(
         spec.converged_distance,
         spec.u_max,
         "the compromise design under every scenario:\n"
-        + ", ".join(f"{n} = {pick[n]:.4g}" for n in (*DESIGN_KEYS, *WEIGHTS)),
+        + ", ".join(f"{n} = {pick[n]:.4g}" for n in (*spec.structure, *WEIGHTS)),
     )
     run.add_files(paths)
 
@@ -382,7 +389,7 @@ def scenarios_summary(config: Mapping[str, Any], spec: RobustSpec) -> dict[str, 
         "count": s["count"],
         "seed": s["seed"],
         "spread": s["spread"],
-        "perturbed_parameters": list(PERTURBED),
+        "perturbed_parameters": list(s["perturbed"]),
         "start_offset": list(spec.start_offset),
         "step": spec.step,
         "periods": spec.periods,

@@ -3,10 +3,12 @@ uncertainty and an actuator limit.
 
 The Pareto study chooses the structure open loop (the ZeroDynamics FMU's accuracy, energy
 and mass); this one co-simulates the plant and controller FMUs for every design. A design
-is the structure (k_b, k_t, delta_b, delta_t) and the controller's weights (Qc_I, Qc_e,
-Qc_edot; log10-searched), and it is run against the nominal plant and `scenarios.count`
-perturbed plants (masses, inertias, stiffnesses uniform in +-spread, the same draws for
-every design), each from a start off the orbit, under the actuator limit `u_max`
+is the structure (the design variables that are parameters of the plant FMU: the
+five-bar's k_b, k_t, delta_b, delta_t, the pendubot's k_1, k_2, m_tip) and the controller's
+weights (Qc_I, Qc_e, Qc_edot; log10-searched), and it is run against the nominal plant and
+`scenarios.count` perturbed plants (the parameters `scenarios.perturbed` names, by default
+the five-bar's masses, inertias, stiffnesses, uniform in +-spread, the same draws for every
+design), each from a start off the orbit, under the actuator limit `u_max`
 (pipeline/cosim/robust.py says what is computed). NSGA-II minimises (accuracy_cl,
 energy_cl, mass) subject to every scenario converging (worst_distance <=
 converged_distance).
@@ -39,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from ..cosim.closed_loop import DESIGN_KEYS
+from ..config import ConfigError
 from ..cosim.robust import OUTPUTS, RobustSpec, evaluate_batch, evaluate_design
 from ..fmi.backends import Backend, DaskBackend, make_backend
 from ..fmi.evaluate import Counts, Evaluation, batch_size, chunks
@@ -117,8 +119,9 @@ def make_backend_of(config: Mapping[str, Any]) -> Backend:
 # ----------------------------------------------------------------------------- phases
 
 
-def open_loop_front(config: Mapping[str, Any]) -> dict[str, np.ndarray]:
-    """The open-loop front (made with the open-loop config if the file is missing)."""
+def open_loop_front(config: Mapping[str, Any], structure: Sequence[str]) -> dict[str, np.ndarray]:
+    """The open-loop front (made with the open-loop config if the file is missing); it must
+    have the structure's columns and the open-loop objectives."""
     path = Path(config["open_loop_front"])
     path = path if path.is_absolute() else RESULTS / path
     if not path.is_file():
@@ -127,7 +130,15 @@ def open_loop_front(config: Mapping[str, Any]) -> dict[str, np.ndarray]:
         print(f"{path} is missing: running the Pareto study ({config['open_loop_config']})")
         cfg = Path(config["open_loop_config"])
         pareto.run(in_repository(cfg))
-    return report.read_front(path)
+    front = report.read_front(path)
+    missing = [n for n in (*structure, "accuracy", "energy", "mass") if n not in front]
+    if missing:
+        raise ConfigError(
+            f"open_loop_front = {config['open_loop_front']!r} ({path}) has no column "
+            f"{missing[0]!r}: the co-design starts from an open-loop front over its structure "
+            f"({', '.join(structure)}) with accuracy, energy and mass"
+        )
+    return front
 
 
 def spread_sample(front: Mapping[str, np.ndarray], count: int) -> np.ndarray:
@@ -150,15 +161,18 @@ def spread_sample(front: Mapping[str, np.ndarray], count: int) -> np.ndarray:
 
 
 def nominal_points(
-    config: Mapping[str, Any], front: Mapping[str, np.ndarray], rows: np.ndarray
+    config: Mapping[str, Any],
+    front: Mapping[str, np.ndarray],
+    rows: np.ndarray,
+    structure: Sequence[str],
 ) -> np.ndarray:
-    """Search points of open-loop front rows with the nominal weights."""
+    """Search points of open-loop front rows (their structure) with the nominal weights."""
     ctrl = config["controller"]
     pts = []
     for i in rows:
         p = []
         for n, (lo, hi) in config["variables"].items():
-            v = float(front[n][i]) if n in DESIGN_KEYS else float(ctrl[n])
+            v = float(front[n][i]) if n in structure else float(ctrl[n])
             v = min(max(v, lo), hi)
             p.append(math.log10(v) if n in config["log10"] else v)
         pts.append(p)
@@ -203,7 +217,7 @@ def audit_phase(
     front: Mapping[str, np.ndarray], sample: np.ndarray,
 ) -> tuple[list[Evaluation], dict[str, Any]]:  # fmt: skip
     """The open-loop front's spread sample, nominal weights, in closed loop."""
-    points = nominal_points(config, front, sample)
+    points = nominal_points(config, front, sample, ev.spec.structure)
     results = ev.evaluate_many(points, backend=backend) if len(points) else []
     summary = report.audit_summary(results, front, sample, config)
     run.write_csv(
@@ -272,11 +286,10 @@ def search_phases(
 ) -> tuple[CodesignState, dict[str, np.ndarray], dict[str, Any]]:  # fmt: skip
     """The open-loop front, the audit, NSGA-II and the fresh scenarios, checkpointed."""
     with study.phase("open-loop front"):
-        front = open_loop_front(config)
+        front = open_loop_front(config, ev.spec.structure)
     sample = spread_sample(front, config["audit"]["count"])
-    state = start_state(
-        study, config, problem, nominal_points(config, front, sample[: config["seeds"]["count"]])
-    )
+    seeds = nominal_points(config, front, sample[: config["seeds"]["count"]], ev.spec.structure)
+    state = start_state(study, config, problem, seeds)
     ident = identity(config)
     tracker = RunCounter(problem, columns(problem), config["hypervolume"]["reference"], 1e4, 1.0)
 
