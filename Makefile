@@ -151,12 +151,14 @@ stabilize: fmus
 	$(PY) -m pipeline stabilize --config $(or $(CONFIG),configs/stabilize.toml)
 
 # the spring pendubot (docs/pendubot.md): its FMUs from its description, then its cost map and
-# J1 optimum, its Pareto front and the closed loop at the J1 optimum (results/pendubot_*)
-pendubot: setup
+# J1 optimum, its Pareto front, the closed loop at the J1 optimum and the closed-loop
+# co-design from that front (results/pendubot_*)
+pendubot: setup cosim
 	$(MAKE) fmus MECHANISM=configs/mechanisms/pendubot.toml
 	$(PY) -m pipeline stiffness --config configs/pendubot_stiffness.toml
 	$(PY) -m pipeline pareto --config configs/pendubot_pareto.toml $(RESUME_FLAG)
 	$(PY) -m pipeline stabilize --config configs/pendubot_stabilize.toml
+	$(PY) -m pipeline codesign --config configs/pendubot_codesign.toml $(RESUME_FLAG)
 
 crosscheck: fmus
 	$(PY) -m pipeline crosscheck --config $(or $(CONFIG),configs/crosscheck.toml)

@@ -219,3 +219,146 @@ def test_figure_labels_come_from_the_variable_names():
     assert axis_label("k_b", "N.m/rad") == "$k_b$ [Nm/rad]"  # the five-bar's, as before
     assert axis_label("m_tip", "kg") == "$m_{tip}$ [kg]"
     assert axis_label("x") == "$x$"
+
+
+# ----------------------------------------------------------------------------- the co-design
+
+#: configs/pendubot_codesign.toml's perturbed parameters and its plant settings
+PENDUBOT_PERTURBED = ["m_1", "m_2", "m_tip", "Jc_1", "Jc_2", "k_1", "k_2"]
+CODESIGN_U_MAX, CODESIGN_STEP, CODESIGN_PERIODS = 0.08, 1e-3, 3
+#: a few open-loop designs (k_1, k_2, m_tip) the co-design's audit and first population start
+#: from: the J1 optimum, the front's knee and pseudo-weight pick, a light and a stiff one
+OPEN_LOOP_DESIGNS = [(*OPTIMUM, 0.05), (1.718, 0.631, 0.0091), (0.620, 0.960, 0.0455),
+                     (1.0, 0.570, 0.0), (1.5, 2.0, 0.167)]  # fmt: skip
+
+
+def codesign_config(tmp: Path, **tables) -> dict:
+    """configs/pendubot_codesign.toml on a tiny budget, its open-loop front a few designs
+    the ZeroDynamics FMU evaluates here."""
+    from pipeline.fmi.fmu import FMU
+
+    front = tmp / "open_loop_front.csv"
+    if not front.is_file():
+        zd = FMU(fmu("ZeroDynamics")).instantiate()
+        lines = ["# a few open-loop designs", "k_1,k_2,m_tip,accuracy,energy,mass"]
+        for k_1, k_2, m_tip in OPEN_LOOP_DESIGNS:
+            out = zd.run({"k_1": k_1, "k_2": k_2, "m_tip": m_tip}, pm.TR,
+                         ["accuracy", "energy", "mass"])  # fmt: skip
+            lines.append(",".join(repr(float(v)) for v in (k_1, k_2, m_tip, *out)))
+        front.write_text("\n".join(lines) + "\n")
+    small = {
+        "scenarios": {"count": 2},
+        "audit": {"count": 4},
+        "seeds": {"count": 3},
+        "nsga2": {"pop_size": 6},
+        "termination": {"n_gen": 2},
+        "fresh": {"max_designs": 2},
+        "figures": {"spreads": [0.05], "u_max": [CODESIGN_U_MAX]},
+        "checkpoint": {"every": 0},
+    }
+    for table, values in tables.items():
+        small[table] = {**small.get(table, {}), **values} if isinstance(values, dict) else values
+    return config_of(
+        "pendubot_codesign",
+        tmp / "out",
+        open_loop_front=str(front),
+        plant_fmu=fmu("Mechanism"),
+        controller_fmu=fmu("OrbitalStabilizer"),
+        zero_dynamics_fmu=fmu("ZeroDynamics"),
+        **small,
+    )
+
+
+@pytest.fixture(scope="module")
+def codesign_run(tmp_path_factory):
+    from pipeline.studies import _codesign_report, codesign
+
+    tmp = tmp_path_factory.mktemp("pendubot_codesign")
+    summary = codesign.run(toml_write.write(tmp / "codesign.toml", codesign_config(tmp)))
+    return summary, _codesign_report.read_front(tmp / "out" / "front.csv")
+
+
+def test_codesign_front_converges_on_every_scenario(codesign_run):
+    """The structure is the pendubot's (k_1, k_2, m_tip), the scenarios perturb its names, and
+    every front design converges on every perturbed plant."""
+    summary, front = codesign_run
+    assert list(front)[:7] == ["k_1", "k_2", "m_tip", "Qc_I", "Qc_e", "Qc_edot", "Rc"]
+    assert summary["scenarios"]["perturbed_parameters"] == PENDUBOT_PERTURBED
+    assert summary["scenarios"]["u_max"] == CODESIGN_U_MAX
+    assert len(front["mass"]) >= 1
+    assert np.all(front["converged"] == 1.0)
+    assert np.all(front["worst_distance"] <= 0.05)
+    # the moving mass m_1 + m_2 + m_tip
+    assert front["mass"] == pytest.approx(pm.M1 + pm.M2 + front["m_tip"], rel=1e-15)
+    assert set(summary["compromise"]) >= {"k_1", "k_2", "m_tip"}
+
+
+def held_accuracy(t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> float:
+    """The accuracy functional of the samples written out: the trapezoid over the samples in
+    [0, T_r], the piece up to T_r and the terminal errors linearly interpolated."""
+    w = 2 * np.pi / pm.TR
+    e1 = x - pm.XC - pm.AMP * np.cos(w * t)
+    e2 = xdot + pm.AMP * w * np.sin(w * t)
+    f = 100.0 * e1**2 + 100.0 * e2**2
+    k = int(np.searchsorted(t, pm.TR, side="right")) - 1  # t[k] <= T_r < t[k + 1]
+    a = (pm.TR - t[k]) / (t[k + 1] - t[k])
+    f_end, e1_end, e2_end = (v[k] + a * (v[k + 1] - v[k]) for v in (f, e1, e2))
+    inside = float(np.sum(0.5 * (f[1 : k + 1] + f[:k]) * np.diff(t[: k + 1])))
+    return inside + 0.5 * (f[k] + f_end) * (pm.TR - t[k]) + 10.0 * e1_end**2 + 10.0 * e2_end**2
+
+
+def test_codesign_front_design_resimulated_by_the_closed_loop(codesign_run):
+    """A front design (the most accurate) run again through pipeline.cosim's ClosedLoop on the
+    Python Master (the study runs the C step loop), the controller started afresh for every
+    plant, the perturbation factors drawn here with numpy: accuracy_cl, energy_cl and
+    worst_distance as front.csv's to 1e-9."""
+    from pipeline.cosim.closed_loop import ClosedLoop, controller_parameters
+
+    _, front = codesign_run
+    row = {k: float(v[0]) for k, v in front.items()}
+    structure = {n: row[n] for n in ("k_1", "k_2", "m_tip")}
+    settings = {"r_y": pm.RY, "x_start": pm.XC + pm.AMP, "delay_compensation": CODESIGN_STEP / 2}
+    settings.update({n: row[n] for n in ("Qc_I", "Qc_e", "Qc_edot", "Rc")})
+    loop = ClosedLoop(fmu("Mechanism"), fmu("OrbitalStabilizer"))
+    defaults = loop.plant_fmu.parameters
+    factors = np.random.default_rng(2026).uniform(0.95, 1.05, (2, len(PENDUBOT_PERTURBED)))
+    t_end = CODESIGN_PERIODS * row["T_q"]
+    start = (pm.XC + pm.AMP + 0.002, pm.RY + 0.001, 0.0, 0.0)
+    acc, energy, dist = [], [], []
+    for f in factors:
+        plant = {**structure, "u_max": CODESIGN_U_MAX}
+        for name, fac in zip(PENDUBOT_PERTURBED, f, strict=True):
+            plant[name] = (structure[name] if name in structure else defaults[name]) * fac
+        r = loop.simulate(plant, controller_parameters(structure, settings), start, t_end,
+                          CODESIGN_STEP)  # fmt: skip
+        assert r.ok, r.failure
+        t, s = r.series["time"], r.series
+        acc.append(held_accuracy(t, s["x"], s["xdot"]))
+        u = np.clip(s["u"][:-1], -CODESIGN_U_MAX, CODESIGN_U_MAX)
+        energy.append(float(np.sum(u**2 * np.diff(t))))
+        dist.append(float(np.max(s["dist"][t >= t[-1] - row["T_q"] - 1e-12])))  # last period
+    loop.close()
+    assert np.mean(acc) == pytest.approx(row["accuracy_cl"], rel=1e-9)
+    assert np.mean(energy) == pytest.approx(row["energy_cl"], rel=1e-9)
+    assert max(dist) == pytest.approx(row["worst_distance"], rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "scenarios, name",
+    [
+        ({"perturbed": ["m_1", "m_9", "k_1"]}, "m_9"),
+        # without the list the scenarios perturb the five-bar's names
+        ({"perturbed": None}, "m_3_ref"),
+    ],
+)
+def test_codesign_refuses_a_perturbed_parameter_the_plant_lacks(tmp_path, scenarios, name):
+    from pipeline.studies import codesign
+
+    config = codesign_config(tmp_path)
+    config["scenarios"].update(scenarios)
+    if scenarios["perturbed"] is None:
+        del config["scenarios"]["perturbed"]
+    with pytest.raises(ConfigError, match=rf"scenarios\.perturbed names '{name}', but the plant "
+                       rf"Mechanism \(.*\) has no parameter '{name}'"):  # fmt: skip
+        codesign.load(toml_write.write(tmp_path / "bad.toml", config))
+    assert not (tmp_path / "out").exists()
