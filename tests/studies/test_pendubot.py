@@ -295,16 +295,17 @@ def test_codesign_front_converges_on_every_scenario(codesign_run):
 
 def held_accuracy(t: np.ndarray, x: np.ndarray, xdot: np.ndarray) -> float:
     """The accuracy functional of the samples written out: the trapezoid over the samples in
-    [0, T_r], the piece up to T_r and the terminal errors linearly interpolated."""
+    [0, T_r], the piece up to T_r linearly interpolated, the terminal errors from x and xdot
+    interpolated at T_r (where r_x = x_c + A, r_xdot = 0)."""
     w = 2 * np.pi / pm.TR
-    e1 = x - pm.XC - pm.AMP * np.cos(w * t)
-    e2 = xdot + pm.AMP * w * np.sin(w * t)
-    f = 100.0 * e1**2 + 100.0 * e2**2
+    f = 100.0 * (x - pm.XC - pm.AMP * np.cos(w * t)) ** 2
+    f += 100.0 * (xdot + pm.AMP * w * np.sin(w * t)) ** 2
     k = int(np.searchsorted(t, pm.TR, side="right")) - 1  # t[k] <= T_r < t[k + 1]
     a = (pm.TR - t[k]) / (t[k + 1] - t[k])
-    f_end, e1_end, e2_end = (v[k] + a * (v[k + 1] - v[k]) for v in (f, e1, e2))
+    f_end, x_end, xdot_end = (v[k] + a * (v[k + 1] - v[k]) for v in (f, x, xdot))
     inside = float(np.sum(0.5 * (f[1 : k + 1] + f[:k]) * np.diff(t[: k + 1])))
-    return inside + 0.5 * (f[k] + f_end) * (pm.TR - t[k]) + 10.0 * e1_end**2 + 10.0 * e2_end**2
+    terminal = 10.0 * (x_end - pm.XC - pm.AMP) ** 2 + 10.0 * xdot_end**2
+    return inside + 0.5 * (f[k] + f_end) * (pm.TR - t[k]) + terminal
 
 
 def test_codesign_front_design_resimulated_by_the_closed_loop(codesign_run):
