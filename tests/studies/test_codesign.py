@@ -477,6 +477,14 @@ def test_dask_gives_the_same_front(small):
         (("Qc_I = [1.0, 1e4]", "Qc_I = [0.0, 1e4]"), "log10-searched"),
         (("count = 5", "count = 2"), "seeds.count = 3 must be <= audit.count = 2"),
         (("u_max = 0.1\n[audit]", "u_max = -1.0\n[audit]"), "scenarios.u_max"),
+        (
+            ("u_max = 0.1\n[audit]", 'u_max = 0.1\nperturbed = ["m_1", "k_b", "m_1"]\n[audit]'),
+            "scenarios.perturbed names 'm_1' twice",
+        ),
+        (
+            ("[figures]", '[figures]\ntitle_structure = ["Qc_I"]'),
+            "figures.title_structure names 'Qc_I', which is not a structure variable",
+        ),
     ],
 )
 def test_a_bad_config_is_refused_before_anything_runs(tmp_path, edit, words):
