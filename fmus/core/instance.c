@@ -223,6 +223,7 @@ const VarInfo *model_var(int vr) { return vr == VR_TIME ? &TIME_VAR : &MODEL.var
 const double *inst_values(const Instance *inst) { return inst->values; }
 double *inst_out(Instance *inst) { return inst->out; }
 void *inst_data(Instance *inst) { return inst->data; }
+double inst_tolerance(const Instance *inst) { return inst->tolerance; }
 double inst_time(const Instance *inst) { return inst->time; }
 Mode inst_mode(const Instance *inst) { return inst->mode; }
 

@@ -147,6 +147,7 @@ const VarInfo *model_var(int vr);
 const double *inst_values(const Instance *inst); /* every variable, indexed by value reference */
 double *inst_out(Instance *inst);                /* the staging copy outputs are written to */
 void *inst_data(Instance *inst);                 /* model-private data */
+double inst_tolerance(const Instance *inst);     /* the relative tolerance of the integration */
 /* Record why the model failed (printf format); returns MODEL_ERROR for convenience. Where
  * one parameter or input is the cause, name it and its value. The core logs the message with
  * the category of the context (badParameter in initialize and retune, domainLeft in

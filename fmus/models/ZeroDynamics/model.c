@@ -6,12 +6,21 @@
  * (paper eqs. 13 and 14).
  *
  * Conditioning. tau_0 = (tau_a xd^2 + tau_b) / alpha and xdd = -(beta xd^2 + gamma) / alpha:
- * where |alpha| comes close to zero on the orbit (g_y -> 0) the torque spikes and the costs
- * depend on the step control, not on the design. A design is therefore rejected, with its
- * reason, when the orbit's alpha_margin = min |alpha| / max |alpha| over the x it sweeps falls
- * below alpha_margin_min, or its dyad_margin = min(|sin q2|, |sin q4|) below dyad_margin_min.
- * Both depend on x alone (y = r_y), so they are computed exactly over the swept interval
- * (turning points from a root function on xd, minimised by Brent's method), not sampled.
+ * where |alpha| comes close to zero on the orbit (g_y -> 0) the torque spikes and the error of
+ * the integration grows (the table's error and the step control's, amplified by 1 / alpha).
+ * So every output point estimates the relative error of its accuracy, energy, J1 and tau_peak
+ * (estimated_error) and the design is accepted when it is at most accept_error, else rejected
+ * (illConditioned, the estimate in the message): where alpha_margin = min |alpha| / max |alpha|
+ * over the x swept so far is at least CHECK_BELOW the estimate is the bound measured over the
+ * whole box; below it the costs are solved again from the start at a tolerance CHECK_TIGHTEN
+ * times tighter, from the integrator's own first step, and the difference is the estimate;
+ * where that is above accept_error the second solution is checked the same way by a third
+ * one, and its costs are the outputs. Added to either: the table's error amplified by
+ * 1 / alpha_margin (docs/accuracy.md sec. 2).
+ * A design whose alpha changes sign, or whose dyad_margin = min(|sin q2|, |sin q4|) falls below
+ * dyad_margin_min, is rejected. Both margins depend on x alone (y = r_y), so they are computed
+ * exactly over the swept interval (turning points from a root function on xd, minimised by
+ * Brent's method), not sampled; alpha_margin_min (default 0: off) still rejects below it.
  * tau_peak = max |tau| over [0, t]: the stages flag the steps near the running maximum,
  * Brent's method locates it on the dense output of that step, and an interior maximum takes
  * its value from the state there as accurate as the steps.
@@ -35,16 +44,15 @@ enum {
     VR_Q_X, VR_Q_V, VR_R, VR_S_X, VR_S_V,
     VR_STRUCTURE_COST, /* the kernel's parameters of J2's structure cost */
     VR_ALPHA_MARGIN_MIN = VR_STRUCTURE_COST + LINKAGE_N_STRUCTURE_COST, VR_DYAD_MARGIN_MIN,
+    VR_ACCEPT_ERROR,
     VR_X, VR_XDOT, VR_TAU, VR_R_X, VR_R_XDOT,
     VR_ACCURACY, VR_ENERGY, VR_J1, VR_J2, VR_MASS,
     VR_STRUCTURE_OUT, /* the kernel's structure outputs (link masses) */
     VR_OMEGA = VR_STRUCTURE_OUT + LINKAGE_N_STRUCTURE_OUTPUTS, VR_X0,
-    VR_TAU_PEAK, VR_ALPHA_MARGIN, VR_DYAD_MARGIN,
+    VR_TAU_PEAK, VR_ALPHA_MARGIN, VR_DYAD_MARGIN, VR_ESTIMATED_ERROR,
     N_VARS
 };
 
-/* below it the costs at the default tolerance drift past 1e-6 (docs/accuracy.md sec. 2) */
-#define ALPHA_MARGIN_DEFAULT 0.4
 
 static const VarInfo VARS[] = {
     LINKAGE_PARAM_VARS(VAR_FIXED),
@@ -59,10 +67,13 @@ static const VarInfo VARS[] = {
     {"S_x", CAUS_PARAMETER, VAR_FIXED, 10, 0, 1e12, "1/m2", "terminal weight of eps_1(t)^2"},
     {"S_v", CAUS_PARAMETER, VAR_FIXED, 10, 0, 1e12, "s2/m2", "terminal weight of eps_2(t)^2"},
     LINKAGE_STRUCTURE_COST_VARS,
-    {"alpha_margin_min", CAUS_PARAMETER, VAR_FIXED, ALPHA_MARGIN_DEFAULT, 1e-3, 1, "",
-     "reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this"},
+    {"alpha_margin_min", CAUS_PARAMETER, VAR_FIXED, 0, 0, 1, "",
+     "reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below "
+     "this (0: no minimum; accept_error decides)"},
     {"dyad_margin_min", CAUS_PARAMETER, VAR_FIXED, LINKAGE_SINGULAR_MIN, LINKAGE_SINGULAR_MIN, 1, "",
      "reject the design when " LINKAGE_SINGULAR_MIN_TEXT " on the orbit falls below this (" LINKAGE_SINGULAR_CAUSE ")"},
+    {"accept_error", CAUS_PARAMETER, VAR_FIXED, 1e-6, 1e-12, 1, "",
+     "reject the design (ill-conditioned) when estimated_error exceeds this"},
     {"x", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m", "zero-dynamics position xbar"},
     {"xdot", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "m/s", "zero-dynamics velocity xbar'"},
     {"tau", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "N.m", "feedforward torque tau_0 on the orbit (perfect tracking of y = r_y)"},
@@ -83,6 +94,8 @@ static const VarInfo VARS[] = {
      "min |alpha| / max |alpha| over the x the orbit has swept from 0 to t (1: uniform, 0: g_y = 0)"},
     {"dyad_margin", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
      LINKAGE_SINGULAR_TEXT " over the x the orbit has swept from 0 to t (0: " LINKAGE_SINGULAR_ZERO ")"},
+    {"estimated_error", CAUS_OUTPUT, VAR_CONTINUOUS, 0, -INF, INF, "",
+     "estimated relative error of accuracy, energy, J1 and tau_peak at t (the largest of the four)"},
 };
 _Static_assert(sizeof VARS / sizeof VARS[0] == N_VARS - VR_FIRST, "VARS and the value references disagree");
 
@@ -90,8 +103,9 @@ _Static_assert(sizeof VARS / sizeof VARS[0] == N_VARS - VR_FIRST, "VARS and the 
  * pipeline tells a rejected design's cause by them, not by the message's words. */
 enum { CAT_ILL_CONDITIONED = CAT_MODEL, CAT_DEAD_POINT };
 static const CategoryInfo CATEGORIES[] = {
-    {"illConditioned", "the design's zero dynamics come near g_y = 0: alpha_margin below "
-                       "alpha_margin_min (the costs are not resolved there)"},
+    {"illConditioned", "the design's zero dynamics come so near g_y = 0 that the costs are not "
+                       "resolved: estimated_error above accept_error (or alpha_margin below "
+                       "alpha_margin_min)"},
     {"deadPoint", "the orbit brings a dyad within dyad_margin_min of its dead point, or out "
                   "of reach"},
 };
@@ -107,6 +121,26 @@ typedef struct {
     double dyad_min;               /* of min(|sin q2|, |sin q4|), negative out of reach */
     double x_dyad_min;
 } Extremes;
+
+/* A second solution of the same run (the error estimate's): from the start to each output
+ * point at its own tighter tolerance, from the integrator's own first step (the FMU's first
+ * step, sized for the box, can pass the error test wrongly where |alpha| is smallest at the
+ * start: measured, a 10 % error in energy that no tolerance removes); its peak |tau| over its
+ * steps as the FMU's (step ends, interior maxima from the state as accurate as the steps). */
+#define CHECK_RUNGS 2
+typedef struct {
+    Stepper *stepper;         /* created when first needed, kept across Reset */
+    Instance *inst;
+    int started;              /* since the last initialize */
+    double t, rtol;           /* where it is, its tolerance */
+    double tau_peak, tau_last;
+} Check;
+
+/* The outputs the estimate is about, and the state's, at one output point of one solution. */
+typedef struct {
+    double accuracy, energy, J1, tau_peak;
+    double x, xdot, tau;
+} Costs;
 
 typedef struct {
     LinkageParams p;
@@ -124,6 +158,8 @@ typedef struct {
     ChebTable table;          /* alpha, beta, gamma, tau_a, tau_b over the expected stroke */
     /* stage samples since the last accepted step: they say which steps to look at */
     double stage_tau_max, stage_alpha_min, stage_alpha_max;
+    double y0[4], tau_start;  /* the start, for the checks */
+    Check check[CHECK_RUNGS];
 } ZDData;
 
 /* ---------------------------------------------------------------- zero dynamics in x */
@@ -327,7 +363,9 @@ static int initialize(Instance *inst, double t0, double *y0) {
                          "the domain N: %s", y0[0], d->ry, lk_status_text(st));
     d->alpha_sign = zd.alpha > 0.0 ? 1.0 : -1.0;
     d->stage_alpha_max = fabs(zd.alpha);
-    d->tau_peak = d->tau_last = fabs(tau_of(&zd, 0.0));
+    d->tau_peak = d->tau_last = d->tau_start = fabs(tau_of(&zd, 0.0));
+    for (int i = 0; i < 4; i++) d->y0[i] = y0[i];
+    for (int r = 0; r < CHECK_RUNGS; r++) d->check[r].started = 0;
     d->step_end = d->step_ts = NAN;
     d->x_lo = d->x_hi = y0[0];
     d->lo_turn = d->hi_turn = 1; /* the start is a turning point */
@@ -346,41 +384,63 @@ static int initialize(Instance *inst, double t0, double *y0) {
  * there. A first step too long is only rejected and shortened. */
 static double first_step(Instance *inst) { return 4e-3 * inst_values(inst)[VR_T_R]; }
 
-static int rhs(Instance *inst, double t, const double *y, double *ydot) {
+/* y' from the terms at x = y[0]; |tau| there. */
+static double derivatives(const Instance *inst, const ZDData *d, const LinkageZD *zd, double t,
+                          const double *y, double *ydot) {
     const double *v = inst_values(inst);
-    ZDData *d = inst_data(inst);
-    LinkageZD zd;
-    if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_RECOVERABLE;
     double xd2 = y[1] * y[1];
-    double tau = (zd.tau_a * xd2 + zd.tau_b) / zd.alpha;
+    double tau = (zd->tau_a * xd2 + zd->tau_b) / zd->alpha;
     double r, rd;
     reference(inst, d, t, &r, &rd);
     double e1 = y[0] - r, e2 = y[1] - rd;
     ydot[0] = y[1];
-    ydot[1] = -(zd.beta * xd2 + zd.gamma) / zd.alpha;
+    ydot[1] = -(zd->beta * xd2 + zd->gamma) / zd->alpha;
     ydot[2] = v[VR_Q_X] * e1 * e1 + v[VR_Q_V] * e2 * e2;
     ydot[3] = tau * tau;
+    return fabs(tau);
+}
+
+static int rhs(Instance *inst, double t, const double *y, double *ydot) {
+    ZDData *d = inst_data(inst);
+    LinkageZD zd;
+    if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_RECOVERABLE;
     /* comparisons, not fmax/fmin (library calls at -O2; the values are finite here) */
-    const double at = fabs(tau), aa = fabs(zd.alpha);
+    const double at = derivatives(inst, d, &zd, t, y, ydot), aa = fabs(zd.alpha);
     if (at > d->stage_tau_max) d->stage_tau_max = at;
     if (aa < d->stage_alpha_min) d->stage_alpha_min = aa;
     if (aa > d->stage_alpha_max) d->stage_alpha_max = aa;
     return MODEL_OK;
 }
 
-/* -|tau| on the dense output of the last step (for Brent's method). */
+/* One solution's last internal step: the FMU's own (stepper NULL: the instance's) or a
+ * check's (its stepper). */
 typedef struct {
     Instance *inst;
     const ZDData *d;
-} DenseCtx;
+    Stepper *stepper;
+} Traj;
 
-static double neg_abs_tau(void *ctx, double t) {
-    DenseCtx *c = ctx;
-    double y[4];
+static int traj_dense(const Traj *c, double t, double *y) {
+    return c->stepper ? stepper_dky(c->stepper, t, 0, y) : inst_dense(c->inst, t, y);
+}
+
+static int traj_state_at(const Traj *c, double t, double *y) {
+    return c->stepper ? stepper_state_at(c->stepper, t, y) : inst_state_at(c->inst, t, y);
+}
+
+/* |tau| at the state y of that solution; -1 where it cannot be evaluated. */
+static double traj_abs_tau(const Traj *c, const double *y) {
     LinkageZD zd;
-    if (inst_dense(c->inst, t, y) != 0) return 0.0;
-    if (LINKAGE_NO_POSE(zd_terms(c->d, y[0], &zd)) || zd.alpha == 0.0) return 0.0;
-    return -fabs(tau_of(&zd, y[1]));
+    if (LINKAGE_NO_POSE(zd_terms(c->d, y[0], &zd)) || zd.alpha == 0.0) return -1.0;
+    return fabs(tau_of(&zd, y[1]));
+}
+
+/* -|tau| on the dense output of the last step (for Brent's method). */
+static double neg_abs_tau(void *ctx, double t) {
+    const Traj *c = ctx;
+    double y[4];
+    if (traj_dense(c, t, y) != 0) return 0.0;
+    return -fmax(traj_abs_tau(c, y), 0.0);
 }
 
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
@@ -390,32 +450,30 @@ static double neg_abs_tau(void *ctx, double t) {
                          * off it changes |tau| by ~(1e-7 omega)^2 / 2, < 1e-8 for omega < 1e3
                          * rad/s; a maximum at a step's end is that end's value, exact) */
 
-/* The interior maximum of |tau| over the internal step [t0, t1] (|tau| = tau_last at t0, tau1
- * at t1), into step_ts and step_tau; step_ts = NAN if there is none above its ends or none that
- * may come near `peak` (the running peak up to where the piece that asks ends). */
-static void interior_maximum(Instance *inst, ZDData *d, double t0, double t1, double tau1,
-                             double peak) {
-    DenseCtx ctx = {inst, d};
-    d->step_ts = NAN;
+/* The interior maximum of |tau| over the internal step [t0, t1] of a solution (|tau| = tau0 at
+ * t0, tau1 at t1), into *ts and *tau_ts; *ts = NAN if there is none above its ends or none that
+ * may come near `peak` (the running peak up to where the piece that asks ends), or if the
+ * step's stages did not come near it (stages_near: 0). */
+static void interior_maximum(const Traj *c, double t0, double t1, double tau0, double tau1,
+                             double peak, int stages_near, double *ts, double *tau_ts) {
+    *ts = NAN;
     /* an interior maximum only where |tau| rises into the step from both ends (the dense output
      * has the ends' slopes exactly; on a step |tau| is smooth and has at most one turning
      * point of each kind), else the larger end is the step's maximum */
     const double dt = ENDS_PROBE * (t1 - t0);
-    if (!(d->stage_tau_max >= TAU_REFINE * peak && -neg_abs_tau(&ctx, t0 + dt) > d->tau_last &&
-          -neg_abs_tau(&ctx, t1 - dt) > tau1))
+    if (!(stages_near && -neg_abs_tau((void *)c, t0 + dt) > tau0 &&
+          -neg_abs_tau((void *)c, t1 - dt) > tau1))
         return;
-    double f, ts = minimize1d(neg_abs_tau, &ctx, t0, t1, T_TOL, 60, &f);
+    double f, t_max = minimize1d(neg_abs_tau, (void *)c, t0, t1, T_TOL, 60, &f);
     /* an interior maximum above both ends that may be the peak: the cubic dense output
      * locates it, and its value comes from the state there as accurate as the steps
      * (|tau| is flat at a maximum, so the location's error hardly matters; the dense
      * output's error in the value would: up to ~1e-6 on long steps) */
     double ye[4];
-    LinkageZD ze;
-    if (-f > fmax(d->tau_last, tau1) && -f > (1.0 - DENSE_REL_ERROR) * peak &&
-        inst_state_at(inst, ts, ye) == 0 && !LINKAGE_NO_POSE(zd_terms(d, ye[0], &ze)) &&
-        ze.alpha != 0.0) {
-        d->step_ts = ts;
-        d->step_tau = fabs(tau_of(&ze, ye[1]));
+    if (-f > fmax(tau0, tau1) && -f > (1.0 - DENSE_REL_ERROR) * peak &&
+        traj_state_at(c, t_max, ye) == 0) {
+        const double v = traj_abs_tau(c, ye);
+        if (v >= 0.0) *ts = t_max, *tau_ts = v;
     }
 }
 
@@ -449,7 +507,10 @@ static int on_step(Instance *inst, double t_prev, double t, const double *y) {
         d->step_end = t1;
         /* the peak with the piece's end: a step's own end when the piece is the whole step
          * (never one past the communication point) */
-        interior_maximum(inst, d, t0, t1, tau1, fmax(d->tau_peak, tau_end));
+        const Traj traj = {inst, d, NULL};
+        const double peak = fmax(d->tau_peak, tau_end);
+        interior_maximum(&traj, t0, t1, d->tau_last, tau1, peak,
+                         d->stage_tau_max >= TAU_REFINE * peak, &d->step_ts, &d->step_tau);
         reset_stage_samples(d);
     }
     d->tau_peak = fmax(d->tau_peak, tau_end);
@@ -484,6 +545,151 @@ static int on_root(Instance *inst, double t, const double *y, int i) {
     return MODEL_OK;
 }
 
+/* ---------------------------------------------------------------- the error estimate */
+
+#define CHECK_BELOW 0.4      /* alpha_margin below which the costs are checked by solving again
+                              * (above it every design of the box is within the bound below) */
+#define BOX_ERROR_PER_TOL 2.5e3 /* the relative error of the costs per unit of tolerance at
+                              * alpha_margin >= CHECK_BELOW: worst 4.7e-7 at 2e-10 over the box
+                              * (tests/fmus/test_zd_box_accuracy.py), with room */
+#define CHECK_TIGHTEN 10.0   /* each check's tolerance against the solution it checks */
+#define CHECK_RTOL_MIN 1e-14 /* tighter, the rounding of the steps would dominate */
+#define CHECK_MAX_STEPS 400000L
+#define CHECK_MAX_RHS 6000000L
+
+/* The costs at t of a solution whose state is y. */
+static void costs_at(const Instance *inst, const LinkageZD *zd, double t, const double *y,
+                     Costs *c) {
+    const double *v = inst_values(inst);
+    double r, rd;
+    reference(inst, inst_data((Instance *)inst), t, &r, &rd);
+    double e1 = y[0] - r, e2 = y[1] - rd;
+    c->accuracy = y[2] + v[VR_S_X] * e1 * e1 + v[VR_S_V] * e2 * e2;
+    c->energy = y[3];
+    c->J1 = c->accuracy + v[VR_R] * y[3];
+    c->x = y[0], c->xdot = y[1];
+    c->tau = tau_of(zd, y[1]);
+}
+
+static const char *const COST_NAMES[4] = {"accuracy", "energy", "J1", "tau_peak"};
+
+/* The largest relative difference of the four costs of a from those of b (which: its name). */
+static double rel_difference(const Costs *a, const Costs *b, int *which) {
+    const double pa[4] = {a->accuracy, a->energy, a->J1, a->tau_peak};
+    const double pb[4] = {b->accuracy, b->energy, b->J1, b->tau_peak};
+    double worst = 0.0;
+    *which = 0;
+    for (int i = 0; i < 4; i++) {
+        const double e = fabs(pa[i] - pb[i]);
+        double rel = e > 0.0 ? (pb[i] != 0.0 ? e / fabs(pb[i]) : HUGE_VAL) : 0.0;
+        if (!(e == e)) rel = HUGE_VAL; /* NaN */
+        if (rel > worst) worst = rel, *which = i;
+    }
+    return worst;
+}
+
+static int check_rhs(void *user, double t, const double *y, double *ydot) {
+    Check *c = user;
+    const ZDData *d = inst_data(c->inst);
+    LinkageZD zd;
+    if (LINKAGE_NO_POSE(zd_terms(d, y[0], &zd)) || zd.alpha * d->alpha_sign <= 0.0)
+        return STEPPER_CB_RECOVERABLE; /* a stage past the border: a shorter step */
+    derivatives(c->inst, d, &zd, t, y, ydot);
+    return STEPPER_CB_OK;
+}
+
+/* A check's step (it stops at every output point, so a piece is a whole step): its peak. */
+static int check_step(void *user, double t_prev, double t, const double *y) {
+    Check *c = user;
+    const Traj traj = {c->inst, inst_data(c->inst), c->stepper};
+    const double tau_end = traj_abs_tau(&traj, y);
+    if (tau_end < 0.0) return STEPPER_CB_FAIL;
+    double ts, tau_ts;
+    const double peak = fmax(c->tau_peak, tau_end);
+    interior_maximum(&traj, t_prev, t, c->tau_last, tau_end, peak, 1, &ts, &tau_ts);
+    c->tau_peak = peak;
+    if (ts == ts) c->tau_peak = fmax(c->tau_peak, tau_ts);
+    c->tau_last = tau_end;
+    return STEPPER_CB_OK;
+}
+
+/* Check `rung` from the start to t (started where first needed, then kept in step): its
+ * costs at t; nonzero if it failed (stepper_message says why). */
+static int check_costs(Instance *inst, ZDData *d, int rung, double t, Costs *out) {
+    Check *c = &d->check[rung];
+    if (!c->stepper) {
+        const StepperConfig config = {
+            .method = STEP_ERK, .n = 4, .erk_table = STEPPER_ERK_PD87, .erk_safety = 0.8,
+            .max_steps = CHECK_MAX_STEPS, .max_rhs = CHECK_MAX_RHS,
+        };
+        const StepperCallbacks callbacks = {.rhs = check_rhs, .on_step = check_step};
+        c->stepper = stepper_new(&config, &callbacks, c);
+        if (!c->stepper) return -1;
+    }
+    c->inst = inst;
+    if (!c->started) {
+        c->rtol = fmax(inst_tolerance(inst) / pow(CHECK_TIGHTEN, rung + 1), CHECK_RTOL_MIN);
+        double atol[4];
+        for (int i = 0; i < 4; i++) stepper_y(c->stepper)[i] = d->y0[i], atol[i] = c->rtol * SCALE[i];
+        stepper_first_step(c->stepper, 0.0); /* SUNDIALS estimate: independent of the first_step guess */
+        if (stepper_start(c->stepper, d->t0, c->rtol, atol) != 0) return -1;
+        c->t = d->t0;
+        c->tau_peak = c->tau_last = d->tau_start;
+        c->started = 1;
+    }
+    if (t > c->t) {
+        double reached;
+        if (stepper_advance(c->stepper, t, t, &reached, NULL) != STEPPER_REACHED) return -1;
+        c->t = t;
+    }
+    const double *y = stepper_y(c->stepper);
+    LinkageZD zd;
+    if (LINKAGE_NO_POSE(zd_terms(d, y[0], &zd)) || zd.alpha == 0.0) return -1;
+    costs_at(inst, &zd, t, y, out);
+    out->tau_peak = fmax(c->tau_peak, fabs(out->tau));
+    return 0;
+}
+
+/* The estimate of got's relative error at t (into *estimate); got becomes the costs of the
+ * solution the estimate is about. MODEL_ERROR (illConditioned) where it exceeds accept_error. */
+static int verify(Instance *inst, ZDData *d, double t, Costs *got, double *estimate) {
+    const double *v = inst_values(inst);
+    const double accept = v[VR_ACCEPT_ERROR];
+    const double margin = d->ext.alpha_min / d->ext.alpha_max;
+    /* the table's error, relative to the largest |f|, in tau ~ 1 / alpha and in tau^2: every
+     * solution shares it (outside the table's interval the terms are exact) */
+    const double table = d->table.n ? 2.0 * d->table.max_error / margin : 0.0;
+    const double bound = BOX_ERROR_PER_TOL * inst_tolerance(inst) + table;
+    *estimate = 0.0;
+    if (t == d->t0) return MODEL_OK; /* nothing integrated yet */
+    if (margin >= CHECK_BELOW && bound <= accept) {
+        *estimate = bound;
+        return MODEL_OK;
+    }
+    Costs cur = *got;
+    int which = 0;
+    for (int r = 0; r < CHECK_RUNGS; r++) {
+        Costs next;
+        if (check_costs(inst, d, r, t, &next) != 0)
+            return inst_fail_as(inst, CAT_ILL_CONDITIONED, "ill-conditioned design: the costs "
+                                "cannot be verified (alpha_margin = %.4g): their check at rtol %g "
+                                "failed: %s", margin, d->check[r].rtol,
+                                stepper_message(d->check[r].stepper));
+        *estimate = rel_difference(&cur, &next, &which) + table;
+        if (*estimate <= accept) {
+            *got = cur;
+            return MODEL_OK;
+        }
+        cur = next;
+    }
+    return inst_fail_as(inst, CAT_ILL_CONDITIONED, "ill-conditioned design: the costs are not "
+                        "resolved: estimated relative error %.3g (of %s) > accept_error = %g at t "
+                        "= %.9g (alpha_margin = %.4g: |alpha| falls to %.3g %% of its largest value on "
+                        "the orbit at x = %.9g; g_y -> 0, the feedforward torque spikes to %.4g "
+                        "N m)", *estimate, COST_NAMES[which], accept, t, margin, 100.0 * margin, d->ext.x_alpha_min,
+                        cur.tau_peak);
+}
+
 static int outputs(Instance *inst, double t, const double *y) {
     const double *v = inst_values(inst);
     ZDData *d = inst_data(inst);
@@ -494,26 +700,39 @@ static int outputs(Instance *inst, double t, const double *y) {
     if (zd_at(inst, d, y[0], &zd) != MODEL_OK) return MODEL_ERROR;
     sweep(d, y[0]);
     if (check_margins(inst, d) != MODEL_OK) return MODEL_ERROR;
+    Costs got;
+    costs_at(inst, &zd, t, y, &got);
+    got.tau_peak = fmax(d->tau_peak, fabs(got.tau));
+    double estimate;
+    if (verify(inst, d, t, &got, &estimate) != MODEL_OK) return MODEL_ERROR;
     double r, rd;
     reference(inst, d, t, &r, &rd);
-    double e1 = y[0] - r, e2 = y[1] - rd;
-    out[VR_X] = y[0];
-    out[VR_XDOT] = y[1];
-    out[VR_TAU] = tau_of(&zd, y[1]);
+    out[VR_X] = got.x;
+    out[VR_XDOT] = got.xdot;
+    out[VR_TAU] = got.tau;
     out[VR_R_X] = r;
     out[VR_R_XDOT] = rd;
-    out[VR_ACCURACY] = y[2] + v[VR_S_X] * e1 * e1 + v[VR_S_V] * e2 * e2;
-    out[VR_ENERGY] = y[3];
-    out[VR_J1] = out[VR_ACCURACY] + v[VR_R] * y[3];
+    out[VR_ACCURACY] = got.accuracy;
+    out[VR_ENERGY] = got.energy;
+    out[VR_J1] = got.J1;
     out[VR_J2] = lk_structure_cost(out[VR_J1], v, v + VR_STRUCTURE_COST);
     out[VR_MASS] = lk_mass(&d->p);
     lk_structure_outputs(&d->p, out + VR_STRUCTURE_OUT);
     out[VR_OMEGA] = d->Omega;
     out[VR_X0] = d->x0;
-    out[VR_TAU_PEAK] = fmax(d->tau_peak, fabs(out[VR_TAU]));
+    out[VR_TAU_PEAK] = got.tau_peak;
     out[VR_ALPHA_MARGIN] = d->ext.alpha_min / d->ext.alpha_max;
     out[VR_DYAD_MARGIN] = d->ext.dyad_min;
+    out[VR_ESTIMATED_ERROR] = estimate;
     return MODEL_OK;
+}
+
+static void release(Instance *inst) {
+    ZDData *d = inst_data(inst);
+    for (int r = 0; r < CHECK_RUNGS; r++) {
+        stepper_free(d->check[r].stepper);
+        d->check[r].stepper = NULL;
+    }
 }
 
 #ifndef ZD_METHOD /* the benchmark builds a CVODE variant: -DZD_METHOD=STEP_CVODE_ADAMS */
@@ -526,8 +745,10 @@ const ModelSpec MODEL = {
     .description = "Zero dynamics of the " LINKAGE_NAME " under the virtual constraint y = r_y "
                    "(alpha xdd + beta xd^2 + gamma = 0), from (x_c + amplitude, 0), with the "
                    "feedforward torque and the costs J1, J2 of Tilli et al. integrated inside "
-                   "(ARKODE, explicit 8th-order Runge-Kutta pair). Ill-conditioned designs "
-                   "(alpha near zero or " LINKAGE_SINGULAR_CAUSE " on the orbit) are rejected.",
+                   "(ARKODE, explicit 8th-order Runge-Kutta pair), with an estimate of their error. "
+                   "Designs whose costs are not resolved to accept_error (alpha near zero on the "
+                   "orbit), whose alpha changes sign, or with " LINKAGE_SINGULAR_CAUSE " on the "
+                   "orbit are rejected.",
     .vars = VARS,
     .n_vars = N_VARS - VR_FIRST,
     .n_states = 4,
@@ -556,6 +777,7 @@ const ModelSpec MODEL = {
     .roots = roots,
     .on_root = on_root,
     .on_step = on_step,
+    .release = release,
     .categories = CATEGORIES,
     .n_categories = (int)(sizeof CATEGORIES / sizeof CATEGORIES[0]),
 };
