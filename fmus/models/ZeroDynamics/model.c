@@ -554,8 +554,8 @@ static int on_root(Instance *inst, double t, const double *y, int i) {
                               * (tests/fmus/test_zd_box_accuracy.py), with room */
 #define CHECK_TIGHTEN 10.0   /* each check's tolerance against the solution it checks */
 #define CHECK_RTOL_MIN 1e-14 /* tighter, the rounding of the steps would dominate */
-#define CHECK_MAX_STEPS 400000L
-#define CHECK_MAX_RHS 6000000L
+#define CHECK_MAX_STEPS 200000L
+#define CHECK_MAX_RHS 2000000L
 
 /* The costs at t of a solution whose state is y. */
 static void costs_at(const Instance *inst, const LinkageZD *zd, double t, const double *y,
