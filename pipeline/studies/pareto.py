@@ -480,7 +480,9 @@ def verify_and_measure_front(
     verification["time_s"] = time.perf_counter() - started
     verification["search_tolerance"] = base
     kept = checked.keep
-    columns: dict[str, np.ndarray] = {"estimated_error": checked.error[kept]}
+    # the FMU's own estimate is the estimated_error column (an output, [front] columns); this
+    # one is the difference to the run at the tighter tolerance
+    columns: dict[str, np.ndarray] = {"reverified_error": checked.error[kept]}
     crit = config["criticality"]
     criticality_summary: dict[str, Any] = {"enabled": crit["enabled"]}
     if crit["enabled"] and np.any(kept):
