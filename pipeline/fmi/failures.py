@@ -20,8 +20,8 @@ WORDS: dict[str, str] = {
     "outOfMemory": "out of memory",
     "logStatusError": "an error of no more specific class",
     # ZeroDynamics
-    "illConditioned": "ill-conditioned: alpha comes near zero on the orbit (alpha_margin below "
-    "alpha_margin_min)",
+    "illConditioned": "ill-conditioned: alpha comes so near zero on the orbit that the costs are "
+    "not resolved (estimated_error above accept_error)",
     "deadPoint": "a dyad comes near its dead point on the orbit (dyad_margin below "
     "dyad_margin_min)",
     # OrbitalStabilizer

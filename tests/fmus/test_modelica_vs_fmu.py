@@ -160,7 +160,7 @@ def test_plant_driven_into_the_dead_point_stops_both_at_the_same_point(model):
     [
         (
             {"k_b": 0.3, "delta_b": 0.009, "delta_t": 0.03, "amplitude": 0.005},
-            "ill-conditioned design: |alpha| falls to",
+            "ill-conditioned design: the orbit runs away",
         ),
         ({"amplitude": -0.2}, "outside the domain N: end-effector out of reach of links 1-2"),
         ({"x_c": 0.3, "amplitude": 0.0, **FMU_REST}, "out of reach"),

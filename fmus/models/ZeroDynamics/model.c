@@ -443,6 +443,15 @@ static double neg_abs_tau(void *ctx, double t) {
     return -fmax(traj_abs_tau(c, y), 0.0);
 }
 
+/* a step this short (of T_r) after the first: the orbit runs into a singularity in finite time
+ * (xdd ~ -beta xd^2 / alpha grows without bound), where the steps only shrink further */
+#define STALL_STEP 1e-11
+
+static double tau_of_state(const ZDData *d, const double *y) {
+    LinkageZD zd;
+    return LINKAGE_NO_POSE(zd_terms(d, y[0], &zd)) || zd.alpha == 0.0 ? NAN : tau_of(&zd, y[1]);
+}
+
 #define TAU_REFINE 0.99 /* refine a step whose stages came within 1 % of the running peak */
 #define DENSE_REL_ERROR 1e-5 /* bound on the cubic dense output's relative error in |tau| */
 #define ENDS_PROBE 1e-4 /* of the step: where the slope of |tau| at its ends is sampled */
@@ -487,6 +496,11 @@ static int on_step(Instance *inst, double t_prev, double t, const double *y) {
     double t0, t1;
     inst_step(inst, &t0, &t1);
     const int first_piece = !(t1 == d->step_end); /* then t_prev = t0 */
+    if (first_piece && t1 - t0 < STALL_STEP * v[VR_T_R] && t1 > d->t0 + STALL_STEP * v[VR_T_R])
+        return inst_fail_as(inst, CAT_ILL_CONDITIONED, "ill-conditioned design: the orbit runs "
+                            "away at t = %.9g (x = %.9g, xdot = %.4g m/s, tau = %.4g N m): the "
+                            "steps shrink to %.3g s, no integrator resolves it", t, y[0], y[1],
+                            tau_of_state(d, y), t1 - t0);
     /* the dyad at new ground only (where the orbit comes back, the exact check at the end
      * covers it: the verdict is the same, only found later) */
     const int new_ground = sweep(d, y[0]);
