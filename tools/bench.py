@@ -8,7 +8,11 @@ make when stale), and what that makes of the Pareto study.
   1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, every
                    build: the FMU's default design, the 1000 random designs of
                    tests/support/data/zd_box_reference.json, and each build's worst relative errors
-                   against its SciPy references (rtol 1e-12) on the designs all accept
+                   against its SciPy references (rtol 1e-12) on the designs all accept; among
+                   the builds the FMU before acceptance by error (ACCEPT_REV, issue 20, built
+                   from git into build/bench/accept-<rev>): today's cost at most 10 % above
+                   it; and today's cost per alpha_margin band over the box and the border
+                   designs of tests/support/data/zd_border_reference.json
   2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, every
                    build on the fork pool of 2 (tools/bench_pareto.py)
   3. study         `make pareto` as shipped (configs/pareto.toml: NSGA-II, the refinement, the
@@ -68,6 +72,12 @@ from tools import bench_pareto  # noqa: E402
 T_R = 0.4579
 TOLERANCE = float(pareto.load(CONFIGS / "pareto.toml")["problem"]["tolerance"])  # 2e-10
 BOX = ROOT / "tests" / "support" / "data" / "zd_box_reference.json"
+BORDER = ROOT / "tests" / "support" / "data" / "zd_border_reference.json"
+# the FMU before acceptance by its error estimate (issue 20 items 1-2): its alpha_margin >= 0.4
+ACCEPT_REV = "a8a2bed90a52d21e4e1f9eaf1e07d59a4d257d9e"
+ACCEPT_DIR = ROOT / "build" / "bench" / f"accept-{ACCEPT_REV[:7]}"
+ACCEPT_LABEL = f"before ({ACCEPT_REV[:7]})"
+BANDS = (0.0, 0.01, 0.1, 0.2, 0.4, math.inf)  # alpha_margin bands of the cost per band
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 OUTPUTS = ("accuracy", "energy", "J1", "tau_peak", "alpha_margin", "dyad_margin")  # zd_designs
 COMPARED = ("accuracy", "energy", "J1", "tau_peak")
@@ -79,6 +89,8 @@ TARGETS: dict[str, tuple[str, float]] = {
     "random_median_us": ("<=", 150.0),
     "ratio_default": (">=", 3.0),
     "ratio_random_median": (">=", 3.0),
+    "vs_before_default": ("<=", 1.10),
+    "vs_before_random_median": ("<=", 1.10),
     "nsga2_ratio": (">=", bench_pareto.TARGET_RATIO),
     "study_evaluations": ("<=", 60_000.0),
     "study_search_s": ("<=", 20.0),
@@ -166,7 +178,45 @@ def accuracy_against(
     }
 
 
-def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[str, Any]:
+def margin_bands(
+    today_dir: Path, box_margin: np.ndarray, box: tuple[np.ndarray, np.ndarray], quick: bool
+) -> dict[str, Any]:
+    """Today's cost per alpha_margin band: the box's random designs (timed already; margin:
+    today's output, NaN where rejected) and the border designs (margin: the table's, from a
+    run with every estimate accepted)."""
+    rows = json.loads(BORDER.read_text())["designs"]
+    if quick:
+        rows = rows[:12]
+    sec_b, status_b, _ = timed_rounds({"today": today_dir}, [r["p"] for r in rows], 5, 3)["today"]
+    sec = np.concatenate([box[0], sec_b])
+    status = np.concatenate([box[1], status_b])
+    margin = np.concatenate([box_margin, [r["alpha_margin"] for r in rows]])
+    border = np.concatenate([np.zeros(len(box_margin), bool), np.ones(len(rows), bool)])
+    out: dict[str, Any] = {}
+    print(f"{'alpha_margin band':18s} {'designs':>8s} {'border':>7s} {'rejected':>9s} "
+          f"{'median us':>10s} {'p90 us':>8s}")  # fmt: skip
+    for lo, hi in zip(BANDS[:-1], BANDS[1:], strict=True):
+        inside = (margin >= lo) & (margin < hi)
+        label = f"[{lo:g}, {hi:g})"
+        if not np.any(inside):
+            out[label] = {"designs": 0}
+            continue
+        b = out[label] = {
+            "designs": int(inside.sum()),
+            "border_designs": int(np.sum(inside & border)),
+            "rejected": int(np.sum(status[inside] != 0)),
+            "median_s": float(np.median(sec[inside])),
+            "p90_s": float(np.quantile(sec[inside], 0.9)),
+        }
+        print(f"{label:18s} {b['designs']:8d} {b['border_designs']:7d} {b['rejected']:9d} "
+              f"{1e6 * b['median_s']:10.1f} {1e6 * b['p90_s']:8.1f}")  # fmt: skip
+    out["without_a_margin"] = int(np.sum(~np.isfinite(margin)))  # rejected box designs
+    return out
+
+
+def integrators(
+    quick: bool, cvode_fmu: Path, issue_fmu: Path | None, accept_fmu: Path | None = None
+) -> dict[str, Any]:
     data = json.loads(BOX.read_text())
     rows: list[dict[str, Any]] = data["designs"]
     if quick:
@@ -175,6 +225,8 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
     builds = {"today (ERK)": fmu_path("ZeroDynamics"), "previous (CVODE Adams)": cvode_fmu}
     if issue_fmu:
         builds[bench_pareto.ISSUE_LABEL] = issue_fmu
+    if accept_fmu:
+        builds[ACCEPT_LABEL] = accept_fmu
     dirs = {k: extracted(p).unzip_dir for k, p in builds.items()}
     today_fmu = extracted(builds["today (ERK)"])
     default = [[today_fmu.parameters[n] for n in NAMES]]  # the model description's starts
@@ -252,6 +304,20 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
         (f"{who}/today, random median", "ratio_random_median", ratios[against]["random_median"]),
     ):
         print(f"  {label:30s} {value:8.2f}  {verdict(key, value)}")
+    vs_before: dict[str, float] = {}
+    if accept_fmu:  # today's cost against the FMU before acceptance by error (at most 1.10)
+        vs_before = {k: 1.0 / ratios[ACCEPT_LABEL][k] for k in ("default", "random_median")}
+        for label, key, value in (
+            ("today/before, default", "vs_before_default", vs_before["default"]),
+            ("today/before, random median", "vs_before_random_median",
+             vs_before["random_median"]),
+        ):  # fmt: skip
+            print(f"  {label:30s} {value:8.2f}  {verdict(key, value)}")
+    print("cost per alpha_margin band, today:")
+    sec_t, status_t, values_t = box["today (ERK)"]
+    box_margin = np.where(status_t == 0, values_t[:, OUTPUTS.index("alpha_margin")], np.nan)
+    bands = margin_bands(dirs["today (ERK)"], box_margin[random],
+                         (sec_t[random], status_t[random]), quick)  # fmt: skip
     print(
         f"worst relative error vs SciPy (rtol 1e-12) over the {int(both.sum())} designs every "
         "build accepts (the issue's FMU has no tau_peak):"
@@ -281,6 +347,8 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
         "ratio_previous_vs_today": ratios["previous (CVODE Adams)"],
         "ratios_vs_today": ratios,
         "targets_against": against,
+        "today_vs_before": vs_before,
+        "cost_per_margin_band": bands,
     }
 
 
@@ -617,10 +685,13 @@ def main(argv: Sequence[str] | None = None) -> None:
     started = time.perf_counter()
     cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
     issue_fmu = bench_pareto.issue_variant()  # built once from git, None without the history
+    accept = bench_pareto.fmus_at(ACCEPT_REV, ACCEPT_DIR, ("ZeroDynamics",))
     loop_fmus = bench_pareto.fmus_at(CLOSED_LOOP_REV, CLOSED_LOOP_DIR, LOOP_MODELS)
 
     result: dict[str, Any] = {"quick": args.quick}
-    result["integrators"] = integrators(args.quick, cvode_fmu, issue_fmu)
+    result["integrators"] = integrators(
+        args.quick, cvode_fmu, issue_fmu, accept["ZeroDynamics"] if accept else None
+    )
     print("\n2. NSGA-II alone on the fork pool of 2, today vs previous ...", end="", flush=True)
     nsga2 = bench_pareto.compare(20 if args.quick else bench_pareto.N_GEN)
     result["nsga2"] = nsga2
@@ -642,6 +713,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
         (f"{who}/today, default", base["default"], "ratio_default"),
         (f"{who}/today, random median", base["random_median"], "ratio_random_median"),
+        *(
+            [("today/before, default", i["today_vs_before"]["default"], "vs_before_default"),
+             ("today/before, random median", i["today_vs_before"]["random_median"],
+              "vs_before_random_median")]
+            if i["today_vs_before"] else []
+        ),
         (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
          nsga2["target_ratio_value"], "nsga2_ratio"),
     ]  # fmt: skip

@@ -115,6 +115,34 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
     assert ev4.counts.reasons.get("constraint Omega >= 1e-09 violated", 0) >= 1
 
 
+def test_a_minimum_margin_is_the_studys_constraint():
+    """issue 20 item 2: the FMU accepts designs by their error estimate whatever their margin;
+    a study that wants margin says "alpha_margin >= 0.2" in [problem] constraints. Two designs
+    on one line of delta_b (tests/support/data/zd_border_reference.json's first line): the one
+    at margin ~0.15 is feasible without the constraint and out with it, the one at ~0.3 in."""
+    import json
+
+    data = json.loads(
+        (Path(__file__).parents[1] / "support" / "data" / "zd_border_reference.json").read_text()
+    )
+    line = {r["target"]: r["p"] for r in data["designs"] if r["line"] == 0}
+    margin = Rule(RULE.objectives, (*RULE.constraints, Constraint.parse("alpha_margin >= 0.2")))
+    with (
+        Evaluator(
+            fmu_path("ZeroDynamics"), NAMES4, rule=RULE, outputs=["J1", "alpha_margin"]
+        ) as plain,
+        Evaluator(fmu_path("ZeroDynamics"), NAMES4, rule=margin) as wants,
+    ):
+        low, high = plain(line[0.15]), plain(line[0.3])
+        assert low.feasible and high.feasible
+        assert 0.14 < low.values["alpha_margin"] < 0.16 < 0.29 < high.values["alpha_margin"]
+        out = wants(line[0.15])
+        assert not out.feasible and out.ran
+        assert out.reason.startswith("constraint alpha_margin >= 0.2 violated: alpha_margin = 0.1")
+        assert out.values["J1"] == low.values["J1"]  # the same run, only the rule differs
+        assert wants(line[0.3]).feasible
+
+
 def _designs(n: int) -> np.ndarray:
     rng = np.random.default_rng(7)
     lo = np.array([0.0, 0.0, 0.01, 0.01])

@@ -1,0 +1,149 @@
+"""The ZeroDynamics FMU's acceptance by its own error estimate (issue 20, items 1-2), near the
+singular border, against the independent SciPy model.
+
+tests/support/data/zd_border_reference.json (tools/make_border_reference.py) holds designs of
+the Pareto box with delta_b bisected onto alpha_margin = 0.3, 0.15, 0.07, 0.03, 0.01, 0.003
+on seeded random lines (k_b, k_t, delta_t), and for each the SciPy model's costs by DOP853 at
+rtol 1e-13 with the reference's own error (the difference to rtol 1e-12).
+
+Asserted at the FMU's defaults (tolerance 2e-10, accept_error 1e-6):
+* every design the FMU accepts whose reference is resolved to 1e-8 has accuracy, energy, J1
+  and tau_peak within 1e-6 relative of it, and the true error is within the estimate (plus
+  the reference's own error and a floor of 1e-8 for the estimate's own error);
+* of the designs the reference resolves to 1e-8, at most 10 % are rejected;
+* a rejection is illConditioned (or a dead point), with the estimate above accept_error in
+  its message;
+* accept_error and alpha_margin_min decide as they say.
+The box-wide accuracy is tests/fmus/test_zd_box_accuracy.py's.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.fmi.fmu import FMU, FMUError
+from pipeline.paths import fmu_path
+
+DATA = json.loads(
+    (Path(__file__).parents[1] / "support" / "data" / "zd_border_reference.json").read_text()
+)
+NAMES = ("k_b", "k_t", "delta_b", "delta_t")
+COSTS = ("accuracy", "energy", "J1", "tau_peak")
+OUTPUTS = [*COSTS, "alpha_margin", "estimated_error"]
+REL = 1e-6  # the case study's precision for integrated quantities
+RESOLVED = 1e-8  # a reference this accurate decides what the FMU should accept
+ESTIMATE_FLOOR = 1e-8
+T_R = 0.4579
+
+
+@pytest.fixture(scope="module")
+def zd():
+    inst = FMU(fmu_path("ZeroDynamics")).instantiate()
+    yield inst
+    inst.close()
+
+
+@pytest.fixture(scope="module")
+def runs(zd):
+    out = []
+    for row in DATA["designs"]:
+        try:
+            values = zd.run(dict(zip(NAMES, row["p"], strict=True)), T_R, OUTPUTS)
+            out.append((row, dict(zip(OUTPUTS, values, strict=True)), None))
+        except FMUError as err:
+            out.append((row, None, err))
+    return out
+
+
+def resolved(row) -> bool:
+    ref = row["ref"]
+    return "infeasible" not in ref and ref["self_error"] <= RESOLVED
+
+
+def true_error(values, ref) -> float:
+    return max(abs(values[n] - ref[n]) / abs(ref[n]) for n in COSTS)
+
+
+def test_the_table_reaches_down_to_the_border():
+    margins = [r["alpha_margin"] for r in DATA["designs"]]
+    assert len(DATA["designs"]) >= 30 and min(margins) < 0.005
+    for t in DATA["targets"]:  # every band has designs
+        assert sum(abs(m / t - 1) < 0.05 for m in margins) >= 5, t
+    p = np.array([r["p"] for r in DATA["designs"]])
+    assert np.all(p >= [0, 0, 0.01, 0.01]) and np.all(p <= [1, 1, 0.03, 0.03])
+
+
+def test_accepted_designs_are_right_to_1e6_and_within_their_estimate(runs):
+    checked, worst, worst_ratio = 0, 0.0, 0.0
+    for row, values, _ in runs:
+        if values is None or not resolved(row):
+            continue
+        err = true_error(values, row["ref"])
+        assert err <= REL, (row["p"], values, row["ref"])
+        bound = values["estimated_error"] + row["ref"]["self_error"] + ESTIMATE_FLOOR
+        assert err <= bound, (row["p"], err, values["estimated_error"])
+        assert values["estimated_error"] <= REL
+        worst = max(worst, err)
+        worst_ratio = max(worst_ratio, err / max(values["estimated_error"], ESTIMATE_FLOOR))
+        checked += 1
+    assert checked >= 0.6 * len(runs)
+    print(f"{checked} accepted, worst error {worst:.1e}, worst error/estimate {worst_ratio:.2f}")
+
+
+def test_few_resolvable_designs_are_rejected(runs):
+    resolvable = [(row, values) for row, values, _ in runs if resolved(row)]
+    rejected = [row["p"] for row, values in resolvable if values is None]
+    print(f"rejected {len(rejected)} of {len(resolvable)} designs resolved to {RESOLVED:g}")
+    assert len(resolvable) >= 0.5 * len(runs)
+    assert len(rejected) <= 0.1 * len(resolvable), rejected
+
+
+def test_rejections_say_why_with_the_estimate(runs):
+    for row, values, err in runs:
+        if values is not None:
+            continue
+        assert err.category in ("illConditioned", "deadPoint"), (row["p"], str(err))
+        m = re.search(r"estimated relative error ([0-9.e+-]+)", str(err))
+        if err.category == "illConditioned" and m:
+            assert float(m.group(1)) > REL, str(err)
+
+
+def test_accept_error_decides(zd, runs):
+    """A border design accepted with estimate e: accepted again at accept_error = 2 e with the
+    same outputs, rejected (illConditioned, e in the message) at e / 2; accept_error out of
+    range is refused by name."""
+    row, values = next(
+        (r, v) for r, v, _ in runs if v is not None and r["target"] == 0.03 and resolved(r)
+    )
+    e = values["estimated_error"]
+    params = dict(zip(NAMES, row["p"], strict=True))
+    again = zd.run({**params, "accept_error": 2 * e}, T_R, OUTPUTS)
+    np.testing.assert_array_equal(again, [values[n] for n in OUTPUTS])
+    with pytest.raises(FMUError) as err:
+        zd.run({**params, "accept_error": e / 2}, T_R, OUTPUTS)
+    assert err.value.category == "illConditioned"
+    assert f"> accept_error = {e / 2:g}" in str(err.value)
+    with pytest.raises(FMUError, match=r"accept_error = 0 is outside the allowed range"):
+        zd.start({**params, "accept_error": 0.0})
+
+
+def test_far_from_the_border_the_estimate_is_the_box_bound(zd):
+    """alpha_margin >= 0.4: the estimate is the bound measured over the box (2.5e3 x the
+    tolerance, plus the table's share), with no second solution."""
+    for tol in (2e-10, 1e-11):
+        margin, est = zd.run({}, T_R, ["alpha_margin", "estimated_error"], tol)
+        assert margin > 0.4
+        assert est == pytest.approx(2.5e3 * tol, rel=1e-3)
+
+
+def test_alpha_margin_min_still_cuts_when_set(zd, runs):
+    row, values = next((r, v) for r, v, _ in runs if v is not None and r["target"] == 0.15)
+    params = dict(zip(NAMES, row["p"], strict=True))
+    with pytest.raises(FMUError, match=r"alpha_margin = 0.1\d+ < alpha_margin_min = 0.2"):
+        zd.run({**params, "alpha_margin_min": 0.2}, T_R, ["J1"])
+    assert zd.run({**params, "alpha_margin_min": 0.1}, T_R, ["J1"])[0] == values["J1"]
