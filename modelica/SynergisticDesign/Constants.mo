@@ -16,8 +16,8 @@ reject is rejected here too:</p>
 <li>the domain N of the minimal form: both dyads reachable and |sin q2|, |sin q4| &ge; sinMin
 (a dyad at its dead point makes the Jacobian d th/d chi singular);</li>
 <li>on the zero dynamics, alpha keeps the sign it has at the start and |alpha| stays above
-ZeroDynamics.alpha_margin_min times its start value (alpha = 0 is g_y = 0: the input cannot
-hold y = r_y), and the dyads above ZeroDynamics.dyad_margin_min (&ge; sinMin);</li>
+ZeroDynamics.alpha_margin_min times its start value, 0 by default (alpha = 0 is g_y = 0: the
+input cannot hold y = r_y), and the dyads above ZeroDynamics.dyad_margin_min (&ge; sinMin);</li>
 <li>the equilibrium x0 of the zero dynamics: at most newtonIterations Newton steps, stopped
 at a step below newtonStep, accepted if |gamma(x0)| &le; equilibriumRelTol |gamma'(x0)| +
 equilibriumAbsTol.</li>

@@ -26,8 +26,9 @@ and ranges: a model can replace the FMU, and the test suite compares the two.</l
 <p>The minimal form (and so the zero dynamics) is valid in the domain N where both dyads reach
 the end-effector and neither is near its dead point: |sin q2| &ge; 0.02 and |sin q4| &ge; 0.02
 (<a href=\"modelica://SynergisticDesign.Constants\">Constants.sinMin</a>). On the zero dynamics
-alpha (the input's authority on y, up to a positive factor) must keep its sign and stay above
-ZeroDynamics.alpha_margin_min (0.4) times its start value. The models assert these conditions with the thresholds of the C FMUs;
+alpha (the input's authority on y, up to a positive factor) must keep its sign (and stay above
+ZeroDynamics.alpha_margin_min times its start value, 0 by default: the FMU accepts a design by
+the estimated error of its costs instead). The models assert these conditions with the thresholds of the C FMUs;
 a run that leaves N stops with the assert's message, as the FMU's run does.</p>
 </html>"));
   end Domain;

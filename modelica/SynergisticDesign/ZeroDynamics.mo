@@ -14,7 +14,7 @@ model ZeroDynamics "Zero dynamics on y = r_y, alpha(x) xdd + beta(x) xd^2 + gamm
   parameter Units.PositionCostWeight L_b(max = 1e12) = 200 "Mass penalty weight on (delta_b - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter Units.PositionCostWeight L_t(max = 1e12) = 200 "Mass penalty weight on (delta_t - delta_min)^2 in J2" annotation(Dialog(group = "Cost weights"));
   parameter SI.Length delta_min(min = 0, max = 1) = 0.01 "Depth at which the mass penalty of J2 vanishes" annotation(Dialog(group = "Cost weights"));
-  parameter Real alpha_margin_min(min = 1e-3, max = 1) = 0.4 "Reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this" annotation(Dialog(group = "Conditioning"));
+  parameter Real alpha_margin_min(min = 0, max = 1) = 0 "Reject the design (ill-conditioned) when min |alpha| / max |alpha| over the orbit falls below this (0: no minimum; accept_error decides)" annotation(Dialog(group = "Conditioning"));
   parameter Real dyad_margin_min(min = Constants.sinMin, max = 1) = Constants.sinMin "Reject the design when |sin q2| or |sin q4| on the orbit falls below this (a dyad near its dead point)" annotation(Dialog(group = "Conditioning"));
   output SI.Position x(start = x_c + amplitude, fixed = true) "Zero-dynamics position xbar";
   output SI.Velocity xdot(start = 0, fixed = true) "Zero-dynamics velocity xbar'";
@@ -104,12 +104,13 @@ weights.</p>
 x_c, <a href=\"modelica://SynergisticDesign.Functions.zeroDynamicsCentre\">Functions.zeroDynamicsCentre</a>)
 and Omega = d/dx(gamma/alpha) at x0: Omega &gt; 0 means a centre, i.e. periodic orbits.</p>
 <p>Domain and conditioning: the orbit must keep both dyads away from their dead points
-(|sin q2|, |sin q4| &ge; dyad_margin_min, at least 0.02 on y = r_y) and |alpha| away from zero
-(|alpha| &ge; alpha_margin_min |alpha(start)|: near alpha = 0, i.e. g_y = 0, the feedforward
-torque spikes and the costs are not resolved). The model asserts both; the FMU rejects the
+(|sin q2|, |sin q4| &ge; dyad_margin_min, at least 0.02 on y = r_y) and alpha its sign
+(|alpha| &ge; alpha_margin_min |alpha(start)|, alpha_margin_min = 0 by default: near alpha = 0,
+i.e. g_y = 0, the feedforward torque spikes). The model asserts both; the FMU rejects the
 design with the same thresholds, measuring alpha against its largest value on the orbit, and
-reports the margins it reached (alpha_margin, dyad_margin) and the peak torque tau_peak: these
-diagnostics of its integration have no counterpart here.</p>
+also where the estimated error of its costs exceeds accept_error; it reports the margins it
+reached (alpha_margin, dyad_margin), the peak torque tau_peak and that estimate
+(estimated_error): these diagnostics of its integration have no counterpart here.</p>
 <p>By default the spring rest angles follow x_c and r_y: both springs are unloaded at the
 stroke centre (x_c, r_y), so x0 = x_c. The FMU's defaults are the same numbers for the default
 x_c, r_y; after changing x_c or r_y, set theta4_rest and q4_rest explicitly to keep the

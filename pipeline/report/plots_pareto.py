@@ -233,3 +233,39 @@ def hypervolume_figure(
     ax2.set_title("Size of the nondominated archive")
     ax2.grid(True, alpha=0.3)
     return save(fig, base)
+
+
+def margin_figure(
+    base: Path,
+    accuracy: np.ndarray,
+    energy: np.ndarray,
+    tau_peak: np.ndarray,
+    alpha_margin: np.ndarray,
+) -> list[Path]:
+    """What a small alpha_margin means on the front: the accuracy-energy projection coloured
+    by alpha_margin (log), and tau_peak against alpha_margin (log-log)."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11.5, 4.8), layout="constrained")
+    norm = LogNorm(max(alpha_margin.min(), 1e-3), 1.0)
+    order = np.argsort(-alpha_margin)  # the small margins drawn last, on top
+    floor = _floor(energy)  # designs that hardly move (energy ~1e-20) drawn at the floor
+    sc = left.scatter(
+        accuracy[order], np.maximum(energy[order], floor), c=alpha_margin[order], cmap="plasma",
+        norm=norm, s=5, rasterized=True,
+    )  # fmt: skip
+    fig.colorbar(sc, ax=left, label="alpha_margin")
+    left.set_xscale("log")
+    left.set_yscale("log")
+    left.set_xlabel(PRETTY["accuracy"])
+    left.set_ylabel(PRETTY["energy"] + f" [N$^2$m$^2$s] (from {floor:.0e})")
+    left.set_title(f"front coloured by alpha_margin ({len(accuracy)} designs)")
+    right.scatter(alpha_margin, tau_peak, c=alpha_margin, cmap="plasma", norm=norm, s=5,
+                  rasterized=True)  # fmt: skip
+    right.set_xscale("log")
+    right.set_yscale("log")
+    right.axvline(0.4, color="grey", lw=0.8, ls="--", label="the former cut (0.4)")
+    right.set_xlabel("alpha_margin = min |alpha| / max |alpha| on the orbit")
+    right.set_ylabel("tau_peak [N m]")
+    right.set_title("peak feedforward torque against the margin")
+    right.legend(loc="upper right", fontsize=8)
+    right.grid(True, which="major", alpha=0.3)
+    return save(fig, base)

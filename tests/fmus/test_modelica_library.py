@@ -57,8 +57,11 @@ FMU_ONLY = {
     # over the swept x interval) and the peak torque (refined on its dense output)
     **{
         ("ZeroDynamics", name): "integration diagnostic"
-        for name in ["tau_peak", "alpha_margin", "dyad_margin"]
+        for name in ["tau_peak", "alpha_margin", "dyad_margin", "estimated_error"]
     },
+    # the FMU accepts a design by its own estimate of its error (issue 20); a Modelica tool
+    # runs the model under its own error control
+    ("ZeroDynamics", "accept_error"): "acceptance by the FMU's error estimate",
 }  # fmt: skip
 
 
