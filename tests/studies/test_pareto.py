@@ -48,7 +48,8 @@ from pipeline.studies import pareto
 NAMES = ["k_b", "k_t", "delta_b", "delta_t"]
 OBJ = ["accuracy", "energy", "mass"]
 OUTPUTS = ["J1", "J2", "m3", "m4", "Omega", "tau_peak", "alpha_margin", "dyad_margin"]
-COLUMNS = [*NAMES, *OBJ, *OUTPUTS, "estimated_error", "criticality"]
+OUTPUTS += ["estimated_error"]  # the FMU's own estimate of its costs' error
+COLUMNS = [*NAMES, *OBJ, *OUTPUTS, "reverified_error", "criticality"]
 M12 = 0.071 + 0.195  # links 1 and 2 [kg]: mass = M12 + m3 + m4
 TOLERANCE = tomllib.loads((CONFIGS / "pareto.toml").read_text())["problem"]["tolerance"]
 # what the reduced run reaches of the J2 design: a front design within this relative margin
@@ -495,11 +496,18 @@ def test_figures_and_summary(local_run):
 
 
 def test_every_front_design_is_reverified_and_its_error_is_a_column(local_run):
+    """Two error columns: the FMU's own estimate (estimated_error, <= its accept_error 1e-6),
+    and the difference to the run at the tighter tolerance (reverified_error), within it:
+    the FMU's estimate bounds what the re-verification measures (plus a floor of 1e-8 for
+    the tighter run's own error)."""
     s, front = local_run["summary"], local_run["front"]
     v = s["verification"]
     assert v["tolerance"] == pytest.approx(TOLERANCE / 100, rel=1e-12)
     assert v["designs"] - v["dropped"] == len(front) == s["front_size"]
-    err = front["estimated_error"].to_numpy()
+    own = front["estimated_error"].to_numpy()
+    assert np.all((own > 0) & (own <= 1e-6))
+    err = front["reverified_error"].to_numpy()
+    assert np.all(err <= own + 1e-8)
     assert v["max_error_allowed"] == 1e-6
     assert np.all(np.isfinite(err)) and np.all(err <= 1e-6)
     assert v["error_worst"] == pytest.approx(err.max(), rel=1e-12)

@@ -45,7 +45,10 @@ def test_the_config_poses_six_variables_and_four_objectives(run):
     s, front = run["summary"], run["front"]
     assert s["design_variables"] == NAMES and s["objectives"] == OBJ
     assert list(front.columns[:10]) == [*NAMES, *OBJ]
-    assert {"estimated_error", "criticality", "alpha_margin"} <= set(front.columns)
+    assert {"estimated_error", "reverified_error", "criticality", "alpha_margin"} <= set(
+        front.columns
+    )
+    assert front["estimated_error"].between(0, 1e-6, inclusive="right").all()
     assert len(front) >= 10
     bounds = run["config"]["problem"]["variables"]
     for n in NAMES:

@@ -13,7 +13,7 @@
  * (illConditioned, the estimate in the message): where alpha_margin = min |alpha| / max |alpha|
  * over the x swept so far is at least CHECK_BELOW the estimate is the bound measured over the
  * whole box; below it the costs are solved again from the start at a tolerance CHECK_TIGHTEN
- * times tighter, from the integrator's own first step, and the difference is the estimate;
+ * times tighter, from the integrator's own first step, and 1.5 x the difference is the estimate;
  * where that is above accept_error the second solution is checked the same way by a third
  * one, and its costs are the outputs. Added to either: the table's error amplified by
  * 1 / alpha_margin (docs/accuracy.md sec. 2).
@@ -567,6 +567,9 @@ static int on_root(Instance *inst, double t, const double *y, int i) {
                               * alpha_margin >= CHECK_BELOW: worst 4.7e-7 at 2e-10 over the box
                               * (tests/fmus/test_zd_box_accuracy.py), with room */
 #define CHECK_TIGHTEN 10.0   /* each check's tolerance against the solution it checks */
+#define CHECK_SAFETY 1.5     /* the difference to the check, times this, is the estimate: an
+                              * error in proportion to the tolerance makes the difference
+                              * 1 - 1 / CHECK_TIGHTEN of the error (measured: 0.89-0.93) */
 #define CHECK_RTOL_MIN 1e-14 /* tighter, the rounding of the steps would dominate */
 #define CHECK_MAX_STEPS 200000L
 #define CHECK_MAX_RHS 2000000L
@@ -689,7 +692,7 @@ static int verify(Instance *inst, ZDData *d, double t, Costs *got, double *estim
                                 "cannot be verified (alpha_margin = %.4g): their check at rtol %g "
                                 "failed: %s", margin, d->check[r].rtol,
                                 stepper_message(d->check[r].stepper));
-        *estimate = rel_difference(&cur, &next, &which) + table;
+        *estimate = CHECK_SAFETY * rel_difference(&cur, &next, &which) + table;
         if (*estimate <= accept) {
             *got = cur;
             return MODEL_OK;
