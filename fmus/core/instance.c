@@ -224,6 +224,9 @@ const double *inst_values(const Instance *inst) { return inst->values; }
 double *inst_out(Instance *inst) { return inst->out; }
 void *inst_data(Instance *inst) { return inst->data; }
 double inst_tolerance(const Instance *inst) { return inst->tolerance; }
+double inst_step_limit(const Instance *inst) {
+    return inst->free_running && inst->stop_defined ? inst->stop_time : -HUGE_VAL;
+}
 double inst_time(const Instance *inst) { return inst->time; }
 Mode inst_mode(const Instance *inst) { return inst->mode; }
 

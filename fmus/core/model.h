@@ -148,6 +148,11 @@ const double *inst_values(const Instance *inst); /* every variable, indexed by v
 double *inst_out(Instance *inst);                /* the staging copy outputs are written to */
 void *inst_data(Instance *inst);                 /* model-private data */
 double inst_tolerance(const Instance *inst);     /* the relative tolerance of the integration */
+/* How far the integration may step past the communication point it is stepping to: the
+ * defined stop time for a model without inputs (what the core's own stepper does), else
+ * -HUGE_VAL (not past it). A second integration in the model that does the same gets internal
+ * steps that do not depend on where the communication points fall. */
+double inst_step_limit(const Instance *inst);
 /* Record why the model failed (printf format); returns MODEL_ERROR for convenience. Where
  * one parameter or input is the cause, name it and its value. The core logs the message with
  * the category of the context (badParameter in initialize and retune, domainLeft in

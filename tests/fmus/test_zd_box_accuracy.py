@@ -2,8 +2,9 @@
 
 tests/support/data/zd_box_reference.json (tools/make_zd_reference.py) holds 1000 seeded random
 designs of [0, 1]^2 x [0.01, 0.03]^2, the four corners of the delta box (each with two
-stiffnesses), and 24 designs bisected to the border of what the FMU accepts (alpha_margin at
-alpha_margin_min), with the SciPy model's costs at rtol 1e-12 for every accepted design.
+stiffnesses), and 24 designs bisected along delta_b to the border of what the FMU accepts
+(its estimated error at accept_error, or a dyad at its dead point), with the SciPy model's
+costs at rtol 1e-12 for every accepted design.
 
 Asserted at the FMU's default tolerance: accuracy, energy, J1, J2 within 1e-6 relative
 (energy: or 1e-12 absolute) and tau_peak within 1e-6 on every accepted design; every design
@@ -127,11 +128,20 @@ def test_a_stage_outside_the_domain_is_retried_with_a_shorter_step(zd):
     assert "dyad A-C-D near its dead point at x = -0.0370" in str(err.value)
 
 
-def test_border_designs_sit_at_the_margin(runs):
+def test_border_designs_sit_at_the_border(zd, runs):
+    """Each border design is accepted and 1e-9 further along delta_b (towards the rejected
+    side; the bisection ends within 2e-11) it is rejected, as ill-conditioned or at a dead
+    point: acceptance has an edge there, and the accepted side is accurate (the test above)."""
     border = [(row, v) for row, v, _ in runs if row["kind"] == "border" and v is not None]
     assert len(border) >= 20
-    for row, v in border:
-        assert 0.4 <= v["alpha_margin"] < 0.4 * (1 + 1e-6), row["p"]
+    kinds = set()
+    for row, _ in border:
+        p = dict(zip(NAMES, row["p"], strict=True))
+        with pytest.raises(FMUError) as err:
+            zd.run({**p, "delta_b": p["delta_b"] - 1e-9}, T_R, ["J1"])
+        assert err.value.category in ("illConditioned", "deadPoint"), str(err.value)
+        kinds.add(err.value.category)
+    print("border designs rejected beyond the border as:", sorted(kinds))
 
 
 def test_the_table_is_the_reference_models_today():

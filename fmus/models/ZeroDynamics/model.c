@@ -123,7 +123,7 @@ typedef struct {
 } Extremes;
 
 /* A second solution of the same run (the error estimate's): from the start to each output
- * point at its own tighter tolerance, from the integrator's own first step (the FMU's first
+ * point (stepping on to the stop time as the FMU's own does) at its own tighter tolerance, from the integrator's own first step (the FMU's first
  * step, sized for the box, can pass the error test wrongly where |alpha| is smallest at the
  * start: measured, a 10 % error in energy that no tolerance removes); its peak |tau| over its
  * steps as the FMU's (step ends, interior maxima from the state as accurate as the steps). */
@@ -134,6 +134,7 @@ typedef struct {
     int started;              /* since the last initialize */
     double t, rtol;           /* where it is, its tolerance */
     double tau_peak, tau_last;
+    double step_end, step_ts, step_tau; /* as ZDData's: the step on_step's pieces lie in */
 } Check;
 
 /* The outputs the estimate is about, and the state's, at one output point of one solution. */
@@ -615,17 +616,24 @@ static int check_rhs(void *user, double t, const double *y, double *ydot) {
     return STEPPER_CB_OK;
 }
 
-/* A check's step (it stops at every output point, so a piece is a whole step): its peak. */
+/* A piece [t_prev, t] of a check's trajectory: its peak |tau|, as on_step's for the FMU's own
+ * (a piece that starts an internal step looks at the whole step once). */
 static int check_step(void *user, double t_prev, double t, const double *y) {
     Check *c = user;
     const Traj traj = {c->inst, inst_data(c->inst), c->stepper};
     const double tau_end = traj_abs_tau(&traj, y);
     if (tau_end < 0.0) return STEPPER_CB_FAIL;
-    double ts, tau_ts;
-    const double peak = fmax(c->tau_peak, tau_end);
-    interior_maximum(&traj, t_prev, t, c->tau_last, tau_end, peak, 1, &ts, &tau_ts);
-    c->tau_peak = peak;
-    if (ts == ts) c->tau_peak = fmax(c->tau_peak, tau_ts);
+    double t0, t1;
+    stepper_step(c->stepper, &t0, &t1);
+    if (!(t1 == c->step_end)) { /* the first piece of the step: t_prev = t0 */
+        double tau1 = tau_end, y1[4];
+        if (t < t1 && stepper_dky(c->stepper, t1, 0, y1) == 0) tau1 = fmax(traj_abs_tau(&traj, y1), 0.0);
+        c->step_end = t1;
+        interior_maximum(&traj, t0, t1, c->tau_last, tau1, fmax(c->tau_peak, tau_end), 1,
+                         &c->step_ts, &c->step_tau);
+    }
+    c->tau_peak = fmax(c->tau_peak, tau_end);
+    if (c->step_ts >= t_prev && c->step_ts <= t) c->tau_peak = fmax(c->tau_peak, c->step_tau);
     c->tau_last = tau_end;
     return STEPPER_CB_OK;
 }
@@ -652,11 +660,15 @@ static int check_costs(Instance *inst, ZDData *d, int rung, double t, Costs *out
         if (stepper_start(c->stepper, d->t0, c->rtol, atol) != 0) return -1;
         c->t = d->t0;
         c->tau_peak = c->tau_last = d->tau_start;
+        c->step_end = c->step_ts = NAN;
         c->started = 1;
     }
     if (t > c->t) {
         double reached;
-        if (stepper_advance(c->stepper, t, t, &reached, NULL) != STEPPER_REACHED) return -1;
+        /* stepping on to the stop time as the FMU's own integration does: the same steps
+         * whatever the communication points */
+        const double t_stop = fmax(t, inst_step_limit(inst));
+        if (stepper_advance(c->stepper, t, t_stop, &reached, NULL) != STEPPER_REACHED) return -1;
         c->t = t;
     }
     const double *y = stepper_y(c->stepper);
