@@ -7,8 +7,8 @@ Designs (seeded):
 * 1000 uniform in [0, 1]^2 x [0.01, 0.03]^2,
 * the four corners of the delta box, each with the paper's k = (0.1283, 0) and with (0.5, 0.5),
 * designs at the border of what the FMU accepts: bisection in delta_b between an accepted and
-  a rejected design (alpha_margin -> alpha_margin_min, or a dyad -> its dead point), the last
-  accepted point kept.
+  a rejected design (the estimated error -> accept_error, or a dyad -> its dead point), the
+  last accepted point kept.
 
 For every design the FMU's verdict (accepted, or the reason) is stored; the reference is
 computed for the accepted ones: solve_ivp(DOP853, rtol 1e-12) on (x, xd, running costs),
