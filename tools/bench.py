@@ -30,7 +30,7 @@ make when stale), and what that makes of the Pareto study.
                    of CLOSED_LOOP_REV (issue 21's "today"; built from git into
                    build/bench/issue-<rev>, skipped without that history)
 
-  .venv/bin/python tools/bench.py [--quick]
+  .venv/bin/python tools/bench.py [--quick] [--part 1]
 
 --quick: 50 random designs, NSGA-II 100 x 20, no study, fewer repeats: a smoke test. Per
 design the median of repeats, the least over rounds that alternate the builds (a shared
@@ -681,6 +681,10 @@ def closed_loop(
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes: a smoke test")
+    parser.add_argument(
+        "--part", type=int, choices=[1], help="only part 1 (the integrators, their cost per "
+        "margin band); results/bench/bench_part1.json"
+    )  # fmt: skip
     args = parser.parse_args(argv)
     started = time.perf_counter()
     cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
@@ -692,6 +696,11 @@ def main(argv: Sequence[str] | None = None) -> None:
     result["integrators"] = integrators(
         args.quick, cvode_fmu, issue_fmu, accept["ZeroDynamics"] if accept else None
     )
+    if args.part == 1:
+        result["bench_time_s"] = time.perf_counter() - started
+        write_json_atomic(RESULTS / "bench" / "bench_part1.json", result)
+        print(f"wrote {RESULTS / 'bench' / 'bench_part1.json'} ({result['bench_time_s']:.0f} s)")
+        return
     print("\n2. NSGA-II alone on the fork pool of 2, today vs previous ...", end="", flush=True)
     nsga2 = bench_pareto.compare(20 if args.quick else bench_pareto.N_GEN)
     result["nsga2"] = nsga2
