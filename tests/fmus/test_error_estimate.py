@@ -3,13 +3,16 @@ singular border, against the independent SciPy model.
 
 tests/support/data/zd_border_reference.json (tools/make_border_reference.py) holds designs of
 the Pareto box with delta_b bisected onto alpha_margin = 0.3, 0.15, 0.07, 0.03, 0.01, 0.003
-on seeded random lines (k_b, k_t, delta_t), and for each the SciPy model's costs by DOP853 at
-rtol 1e-13 with the reference's own error (the difference to rtol 1e-12).
+on seeded random lines (k_b, k_t, delta_t), and best-known front designs with alpha_margin
+below 0.4; for each the SciPy model's costs by DOP853 at rtol 1e-13 with the reference's own
+error (self_error: the difference to rtol 1e-12, about ten times the error of the 1e-13 run).
+Along the lines, below alpha_margin ~0.1 the reference itself does not resolve the costs
+(self_error 1e-5 to 0.2) and below ~0.01 it finds the orbit leaving the domain.
 
 Asserted at the FMU's defaults (tolerance 2e-10, accept_error 1e-6):
-* every design the FMU accepts whose reference is resolved to 1e-8 has accuracy, energy, J1
-  and tau_peak within 1e-6 relative of it, and the true error is within the estimate (plus
-  the reference's own error and a floor of 1e-8 for the estimate's own error);
+* every design the FMU accepts has a reference that resolves it (self_error <= 1e-6), is
+  within 1e-6 of it in accuracy, energy, J1 and tau_peak, and within its own estimate (plus
+  the reference's error and a floor of 1e-8 for the estimate's own error);
 * of the designs the reference resolves to 1e-8, at most 10 % are rejected;
 * a rejection is illConditioned (or a dead point), with the estimate above accept_error in
   its message;
@@ -60,9 +63,9 @@ def runs(zd):
     return out
 
 
-def resolved(row) -> bool:
+def resolved(row, to: float = RESOLVED) -> bool:
     ref = row["ref"]
-    return "infeasible" not in ref and ref["self_error"] <= RESOLVED
+    return "infeasible" not in ref and ref["self_error"] <= to
 
 
 def true_error(values, ref) -> float:
@@ -70,8 +73,8 @@ def true_error(values, ref) -> float:
 
 
 def test_the_table_reaches_down_to_the_border():
-    margins = [r["alpha_margin"] for r in DATA["designs"]]
-    assert len(DATA["designs"]) >= 30 and min(margins) < 0.005
+    margins = [r["alpha_margin"] for r in DATA["designs"] if r["kind"] == "line"]
+    assert len(margins) >= 30 and min(margins) < 0.005
     for t in DATA["targets"]:  # every band has designs
         assert sum(abs(m / t - 1) < 0.05 for m in margins) >= 5, t
     p = np.array([r["p"] for r in DATA["designs"]])
@@ -81,8 +84,9 @@ def test_the_table_reaches_down_to_the_border():
 def test_accepted_designs_are_right_to_1e6_and_within_their_estimate(runs):
     checked, worst, worst_ratio = 0, 0.0, 0.0
     for row, values, _ in runs:
-        if values is None or not resolved(row):
+        if values is None:
             continue
+        assert resolved(row, REL), ("accepted, but the reference does not resolve it", row)
         err = true_error(values, row["ref"])
         assert err <= REL, (row["p"], values, row["ref"])
         bound = values["estimated_error"] + row["ref"]["self_error"] + ESTIMATE_FLOOR
@@ -91,7 +95,7 @@ def test_accepted_designs_are_right_to_1e6_and_within_their_estimate(runs):
         worst = max(worst, err)
         worst_ratio = max(worst_ratio, err / max(values["estimated_error"], ESTIMATE_FLOOR))
         checked += 1
-    assert checked >= 0.6 * len(runs)
+    assert checked >= 8
     print(f"{checked} accepted, worst error {worst:.1e}, worst error/estimate {worst_ratio:.2f}")
 
 
@@ -99,7 +103,7 @@ def test_few_resolvable_designs_are_rejected(runs):
     resolvable = [(row, values) for row, values, _ in runs if resolved(row)]
     rejected = [row["p"] for row, values in resolvable if values is None]
     print(f"rejected {len(rejected)} of {len(resolvable)} designs resolved to {RESOLVED:g}")
-    assert len(resolvable) >= 0.5 * len(runs)
+    assert len(resolvable) >= 4
     assert len(rejected) <= 0.1 * len(resolvable), rejected
 
 
@@ -118,8 +122,9 @@ def test_accept_error_decides(zd, runs):
     same outputs, rejected (illConditioned, e in the message) at e / 2; accept_error out of
     range is refused by name."""
     row, values = next(
-        (r, v) for r, v, _ in runs if v is not None and r["target"] == 0.03 and resolved(r)
-    )
+        (r, v) for r, v, _ in runs if v is not None and 1e-9 < v["estimated_error"] < 5e-7
+        and v["alpha_margin"] < 0.4
+    )  # fmt: skip
     e = values["estimated_error"]
     params = dict(zip(NAMES, row["p"], strict=True))
     again = zd.run({**params, "accept_error": 2 * e}, T_R, OUTPUTS)
@@ -142,7 +147,9 @@ def test_far_from_the_border_the_estimate_is_the_box_bound(zd):
 
 
 def test_alpha_margin_min_still_cuts_when_set(zd, runs):
-    row, values = next((r, v) for r, v, _ in runs if v is not None and r["target"] == 0.15)
+    row, values = next(
+        (r, v) for r, v, _ in runs if v is not None and 0.1 < v["alpha_margin"] < 0.2
+    )
     params = dict(zip(NAMES, row["p"], strict=True))
     with pytest.raises(FMUError, match=r"alpha_margin = 0.1\d+ < alpha_margin_min = 0.2"):
         zd.run({**params, "alpha_margin_min": 0.2}, T_R, ["J1"])

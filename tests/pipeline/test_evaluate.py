@@ -118,14 +118,14 @@ def test_infeasible_designs_come_back_with_their_reason(ev4):
 def test_a_minimum_margin_is_the_studys_constraint():
     """issue 20 item 2: the FMU accepts designs by their error estimate whatever their margin;
     a study that wants margin says "alpha_margin >= 0.2" in [problem] constraints. Two designs
-    on one line of delta_b (tests/support/data/zd_border_reference.json's first line): the one
+    on one line of delta_b (tests/support/data/zd_border_reference.json's line 3): the one
     at margin ~0.15 is feasible without the constraint and out with it, the one at ~0.3 in."""
     import json
 
     data = json.loads(
         (Path(__file__).parents[1] / "support" / "data" / "zd_border_reference.json").read_text()
     )
-    line = {r["target"]: r["p"] for r in data["designs"] if r["line"] == 0}
+    line = {r["target"]: r["p"] for r in data["designs"] if r["line"] == 3}
     margin = Rule(RULE.objectives, (*RULE.constraints, Constraint.parse("alpha_margin >= 0.2")))
     with (
         Evaluator(
