@@ -11,7 +11,8 @@ Designs (seeded):
   last accepted point kept.
 
 For every design the FMU's verdict (accepted, or the reason) is stored; the reference is
-computed for the accepted ones: solve_ivp(DOP853, rtol 1e-12) on (x, xd, running costs),
+computed for the accepted ones: solve_ivp(DOP853, rtol 1e-12; 1e-13 where the FMU's
+alpha_margin is below 0.4, where 1e-12 is off by up to ~1e-6) on (x, xd, running costs),
 tau_peak from its 7th-order dense output (sampled, then refined by a bounded scalar search).
 References already in the file are kept (a design's reference does not depend on the FMU),
 so after an FMU change only the verdicts and the new border designs are computed.
@@ -48,6 +49,7 @@ LO = np.array([0.0, 0.0, 0.01, 0.01])
 HI = np.array([1.0, 1.0, 0.03, 0.03])
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 RTOL = 1e-12
+RTOL_BORDER, BORDER_MARGIN = 1e-13, 0.4
 OUTPUTS = ("accuracy", "energy", "J1", "J2", "tau_peak", "alpha_margin", "dyad_margin")
 
 
@@ -72,11 +74,12 @@ def tau_peak(design: rm.Design, sol: object) -> float:
     return float(max(values[k], -res.fun))
 
 
-def reference(p: list[float]) -> dict:
+def reference(job: tuple[list[float], float]) -> dict:
+    p, rtol = job
     design = rm.Design(*p)
     start = time.perf_counter()
     try:
-        r = rm.simulate_zero_dynamics(design, rtol=RTOL, atol=RTOL * 1e-3)
+        r = rm.simulate_zero_dynamics(design, rtol=rtol, atol=rtol * 1e-3)
     except rm.InfeasibleDesign as err:
         return {"infeasible": str(err)}
     return {
@@ -85,6 +88,7 @@ def reference(p: list[float]) -> dict:
         "J1": r["J1"],
         "J2": r["J2"],
         "tau_peak": tau_peak(design, r["sol"]),
+        "rtol": rtol,
         "seconds": time.perf_counter() - start,
     }
 
@@ -132,14 +136,23 @@ def main() -> None:
             if row["ref"]:
                 known[tuple(row["p"])] = row["ref"]
     accepted = [i for i, v in enumerate(verdicts) if v["accepted"]]
-    todo = [i for i in accepted if tuple(map(float, designs[i][1])) not in known]
+
+    def rtol_of(i: int) -> float:
+        return RTOL_BORDER if verdicts[i]["alpha_margin"] < BORDER_MARGIN else RTOL
+
+    def have(i: int) -> bool:
+        ref = known.get(tuple(map(float, designs[i][1])))
+        return ref is not None and ref.get("rtol", RTOL) == rtol_of(i)
+
+    todo = [i for i in accepted if not have(i)]
     print(
         f"{len(designs)} designs, {len(accepted)} accepted by the FMU, {len(todo)} without a "
         "reference yet: computing them ..."
     )
     start = time.perf_counter()
     with multiprocessing.get_context("fork").Pool(args.workers) as pool:
-        refs = pool.map(reference, [list(map(float, designs[i][1])) for i in todo], chunksize=4)
+        jobs = [(list(map(float, designs[i][1])), rtol_of(i)) for i in todo]
+        refs = pool.map(reference, jobs, chunksize=1)
     by_index = dict(zip(todo, refs, strict=True))
     for i in accepted:
         by_index.setdefault(i, known.get(tuple(map(float, designs[i][1]))))
@@ -152,7 +165,8 @@ def main() -> None:
             "about": "ZeroDynamics costs over the 4-parameter box: the FMU's verdict and the "
             "independent SciPy model's values (tools/make_zd_reference.py)",
             "seed": SEED,
-            "reference": f"solve_ivp DOP853 rtol {RTOL:g}, atol {RTOL * 1e-3:g}",
+            "reference": f"solve_ivp DOP853 rtol {RTOL:g}, atol {RTOL * 1e-3:g} ({RTOL_BORDER:g}, "
+            f"{RTOL_BORDER * 1e-3:g} where the FMU's alpha_margin < {BORDER_MARGIN:g})",
             "built_s": round(time.perf_counter() - start, 1),
             "designs": rows,
         },

@@ -680,7 +680,10 @@ static int check_costs(Instance *inst, ZDData *d, int rung, double t, Costs *out
 }
 
 /* The estimate of got's relative error at t (into *estimate); got becomes the costs of the
- * solution the estimate is about. MODEL_ERROR (illConditioned) where it exceeds accept_error. */
+ * solution the estimate is about. MODEL_ERROR (illConditioned) where it exceeds accept_error
+ * at a point that decides: from T_r on (the costs are those over [0, T_r]) or at the defined
+ * stop time; before, the estimate is only reported (a partial integral may be less accurate
+ * than the whole), so that one doStep and many decide alike. */
 static int verify(Instance *inst, ZDData *d, double t, Costs *got, double *estimate) {
     const double *v = inst_values(inst);
     const double accept = v[VR_ACCEPT_ERROR];
@@ -695,6 +698,7 @@ static int verify(Instance *inst, ZDData *d, double t, Costs *got, double *estim
         *estimate = bound;
         return MODEL_OK;
     }
+    const int decides = t >= v[VR_T_R] * (1.0 - 1e-12) || t >= inst_step_limit(inst);
     Costs cur = *got;
     int which = 0;
     for (int r = 0; r < CHECK_RUNGS; r++) {
@@ -710,6 +714,10 @@ static int verify(Instance *inst, ZDData *d, double t, Costs *got, double *estim
             return MODEL_OK;
         }
         cur = next;
+    }
+    if (!decides) {
+        *got = cur;
+        return MODEL_OK;
     }
     return inst_fail_as(inst, CAT_ILL_CONDITIONED, "ill-conditioned design: the costs are not "
                         "resolved: estimated relative error %.3g (of %s) > accept_error = %g at t "
