@@ -118,9 +118,10 @@ def test_rejections_say_why_with_the_estimate(runs):
 
 
 def test_accept_error_decides(zd, runs):
-    """A border design accepted with estimate e: accepted again at accept_error = 2 e with the
-    same outputs, rejected (illConditioned, e in the message) at e / 2; accept_error out of
-    range is refused by name."""
+    """A border design accepted with estimate e: the same outputs at accept_error = 2 e; at
+    e / 2 either rejected (illConditioned, e / 2 in the message) or accepted with the third
+    solution's costs, whose estimate is <= e / 2 and which lie within 2 e of the first ones;
+    accept_error out of range is refused by name."""
     row, values = next(
         (r, v) for r, v, _ in runs if v is not None and 1e-9 < v["estimated_error"] < 5e-7
         and v["alpha_margin"] < 0.4
@@ -129,10 +130,16 @@ def test_accept_error_decides(zd, runs):
     params = dict(zip(NAMES, row["p"], strict=True))
     again = zd.run({**params, "accept_error": 2 * e}, T_R, OUTPUTS)
     np.testing.assert_array_equal(again, [values[n] for n in OUTPUTS])
-    with pytest.raises(FMUError) as err:
-        zd.run({**params, "accept_error": e / 2}, T_R, OUTPUTS)
-    assert err.value.category == "illConditioned"
-    assert f"> accept_error = {e / 2:g}" in str(err.value)
+    try:
+        got = zd.run({**params, "accept_error": e / 2}, T_R, OUTPUTS)
+        tight = dict(zip(OUTPUTS, got, strict=True))
+    except FMUError as err:
+        assert err.category == "illConditioned"
+        assert f"> accept_error = {e / 2:g}" in str(err)
+    else:
+        assert tight["estimated_error"] <= e / 2
+        for n in COSTS:
+            assert tight[n] == pytest.approx(values[n], rel=2 * e), n
     with pytest.raises(FMUError, match=r"accept_error = 0 is outside the allowed range"):
         zd.start({**params, "accept_error": 0.0})
 
