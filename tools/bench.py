@@ -8,7 +8,11 @@ make when stale), and what that makes of the Pareto study.
   1. integrators   the raw C loop (fmus/tests/zd_designs.c) at the study tolerance, every
                    build: the FMU's default design, the 1000 random designs of
                    tests/support/data/zd_box_reference.json, and each build's worst relative errors
-                   against its SciPy references (rtol 1e-12) on the designs all accept
+                   against its SciPy references (rtol 1e-12) on the designs all accept; among
+                   the builds the FMU before acceptance by error (ACCEPT_REV, issue 20, built
+                   from git into build/bench/accept-<rev>): today's cost at most 10 % above
+                   it; and today's cost per alpha_margin band over the box and the border
+                   designs of tests/support/data/zd_border_reference.json (bench_margins.py)
   2. NSGA-II       configs/pareto.toml as NSGA-II alone, 100 x 200 = 20 000 evaluations, every
                    build on the fork pool of 2 (tools/bench_pareto.py)
   3. study         `make pareto` as shipped (configs/pareto.toml: NSGA-II, the refinement, the
@@ -30,7 +34,7 @@ make when stale), and what that makes of the Pareto study.
                    default design, the median of the random box designs, whether they are
                    equal, and one call of each kernel (tools/bench_generic.py)
 
-  .venv/bin/python tools/bench.py [--quick]
+  .venv/bin/python tools/bench.py [--quick] [--part 1]
 
 --quick: 50 random designs, NSGA-II 100 x 20, no study, fewer repeats: a smoke test. Per
 design the median of repeats, the least over rounds that alternate the builds (a shared
@@ -71,7 +75,7 @@ from tools.bench_closed_loop import (  # noqa: E402
 )
 from tools.bench_common import TARGETS, verdict  # noqa: E402
 from tools.bench_generic import generic_kernel  # noqa: E402
-from tools.bench_integrators import integrators  # noqa: E402
+from tools.bench_integrators import ACCEPT_DIR, ACCEPT_REV, integrators  # noqa: E402
 from tools.bench_ways import evaluation_ways  # noqa: E402
 
 # ----------------------------------------------------------------------------- 3. study
@@ -125,14 +129,26 @@ def default_study() -> dict[str, Any]:
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes: a smoke test")
+    parser.add_argument(
+        "--part", type=int, choices=[1], help="only part 1 (the integrators, their cost per "
+        "margin band); results/bench/bench_part1.json"
+    )  # fmt: skip
     args = parser.parse_args(argv)
     started = time.perf_counter()
     cvode_fmu = bench_pareto.cvode_variant()  # make: a no-op when up to date
     issue_fmu = bench_pareto.issue_variant()  # built once from git, None without the history
+    accept = bench_pareto.fmus_at(ACCEPT_REV, ACCEPT_DIR, ("ZeroDynamics",))
     loop_fmus = bench_pareto.fmus_at(CLOSED_LOOP_REV, CLOSED_LOOP_DIR, LOOP_MODELS)
 
     result: dict[str, Any] = {"quick": args.quick}
-    result["integrators"] = integrators(args.quick, cvode_fmu, issue_fmu)
+    result["integrators"] = integrators(
+        args.quick, cvode_fmu, issue_fmu, accept["ZeroDynamics"] if accept else None
+    )
+    if args.part == 1:
+        result["bench_time_s"] = time.perf_counter() - started
+        write_json_atomic(RESULTS / "bench" / "bench_part1.json", result)
+        print(f"wrote {RESULTS / 'bench' / 'bench_part1.json'} ({result['bench_time_s']:.0f} s)")
+        return
     print("\n2. NSGA-II alone on the fork pool of 2, today vs previous ...", end="", flush=True)
     nsga2 = bench_pareto.compare(20 if args.quick else bench_pareto.N_GEN)
     result["nsga2"] = nsga2
@@ -155,6 +171,12 @@ def main(argv: Sequence[str] | None = None) -> None:
         ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
         (f"{who}/today, default", base["default"], "ratio_default"),
         (f"{who}/today, random median", base["random_median"], "ratio_random_median"),
+        *(
+            [("today/before, default", i["today_vs_before"]["default"], "vs_before_default"),
+             ("today/before, random median", i["today_vs_before"]["random_median"],
+              "vs_before_random_median")]
+            if i["today_vs_before"] else []
+        ),
         (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
          nsga2["target_ratio_value"], "nsga2_ratio"),
     ]  # fmt: skip

@@ -1,7 +1,10 @@
 """`make bench` part 1: the ZeroDynamics raw C loop (fmus/tests/zd_designs.c) at the study
 tolerance, every build (today's, the CVODE variant, the issue's): the FMU's default design,
 the random designs of tests/support/data/zd_box_reference.json, and each build's worst
-relative errors against its SciPy references (rtol 1e-12) on the designs all accept."""
+relative errors against its SciPy references (rtol 1e-12) on the designs all accept; among
+the builds the FMU before acceptance by error (ACCEPT_REV, issue 20, built from git into
+build/bench/accept-<rev>): today's cost at most 10 % above it; and today's cost per
+alpha_margin band (tools/bench_margins.py)."""
 
 from __future__ import annotations
 
@@ -18,6 +21,7 @@ from pipeline.fmi.fmu import extracted
 from pipeline.paths import FMU_DIR, ROOT, fmu_path
 from tools import bench_pareto
 from tools.bench_common import TOLERANCE, verdict
+from tools.bench_margins import margin_bands
 
 BOX = ROOT / "tests" / "support" / "data" / "zd_box_reference.json"
 NAMES = ("k_b", "k_t", "delta_b", "delta_t")
@@ -27,6 +31,10 @@ COMPARED = ("accuracy", "energy", "J1", "tau_peak")
 # |v - ref| <= 1e-12), tau_peak within 1e-6 relative
 REL, ENERGY_ABS = 1e-6, 1e-12
 TODAY, PREVIOUS = "today (ERK)", "previous (CVODE Adams)"
+# the FMU before acceptance by its error estimate (issue 20 items 1-2): its alpha_margin >= 0.4
+ACCEPT_REV = "a8a2bed90a52d21e4e1f9eaf1e07d59a4d257d9e"
+ACCEPT_DIR = ROOT / "build" / "bench" / f"accept-{ACCEPT_REV[:7]}"
+ACCEPT_LABEL = f"before ({ACCEPT_REV[:7]})"
 # the timings per design a build reports, by the name of its ratio to today's
 TIME_KEYS = {"default": "default_design_s", "random_median": "random_median_s",
              "random_p90": "random_p90_s"}  # fmt: skip
@@ -191,7 +199,20 @@ def print_accuracy(per_build: Mapping[str, Any], compared: int, issue: bool) -> 
     )
 
 
-def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[str, Any]:
+def print_vs_before(ratios: Mapping[str, Mapping[str, float]]) -> dict[str, float]:
+    """Today's cost against the FMU before acceptance by error (the issue: at most 1.10)."""
+    vs_before = {k: 1.0 / ratios[ACCEPT_LABEL][k] for k in ("default", "random_median")}
+    for label, key, value in (
+        ("today/before, default", "vs_before_default", vs_before["default"]),
+        ("today/before, random median", "vs_before_random_median", vs_before["random_median"]),
+    ):
+        print(f"  {label:30s} {value:8.2f}  {verdict(key, value)}")
+    return vs_before
+
+
+def integrators(
+    quick: bool, cvode_fmu: Path, issue_fmu: Path | None, accept_fmu: Path | None = None
+) -> dict[str, Any]:
     data = json.loads(BOX.read_text())
     rows: list[dict[str, Any]] = data["designs"]
     if quick:
@@ -200,6 +221,8 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
     builds = {TODAY: fmu_path("ZeroDynamics"), PREVIOUS: cvode_fmu}
     if issue_fmu:
         builds[bench_pareto.ISSUE_LABEL] = issue_fmu
+    if accept_fmu:
+        builds[ACCEPT_LABEL] = accept_fmu
     dirs = {k: extracted(p).unzip_dir for k, p in builds.items()}
     today_fmu = extracted(builds[TODAY])
     default = [[today_fmu.parameters[n] for n in NAMES]]  # the model description's starts
@@ -225,6 +248,13 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
     # the targets' "today's path": the FMU as the issue found it, else the CVODE variant
     against = bench_pareto.ISSUE_LABEL if issue_fmu else PREVIOUS
     print_timings(per_build, ratios, against, issue_fmu is not None)
+    vs_before = print_vs_before(ratios) if accept_fmu else {}
+    print("cost per alpha_margin band, today:")
+    sec_t, status_t, values_t = box[TODAY]
+    box_margin = np.where(status_t == 0, values_t[:, OUTPUTS.index("alpha_margin")], np.nan)
+    bands = margin_bands(
+        timed_rounds, dirs[TODAY], box_margin[random], (sec_t[random], status_t[random]), quick
+    )
     print_accuracy(per_build, int(both.sum()), issue_fmu is not None)
     return {
         "tolerance": TOLERANCE,
@@ -238,4 +268,6 @@ def integrators(quick: bool, cvode_fmu: Path, issue_fmu: Path | None) -> dict[st
         "ratio_previous_vs_today": ratios[PREVIOUS],
         "ratios_vs_today": ratios,
         "targets_against": against,
+        "today_vs_before": vs_before,
+        "cost_per_margin_band": bands,
     }

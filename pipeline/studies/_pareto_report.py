@@ -21,7 +21,7 @@ from ..search.problem import ProblemSpec
 def _accuracy_line(v: Mapping[str, Any]) -> str:
     return (
         f"accuracy: every design re-evaluated at tolerance {v['tolerance']:.3g} (search: "
-        f"{v['search_tolerance']:.3g}); estimated_error = {v['error_definition']}: median "
+        f"{v['search_tolerance']:.3g}); reverified_error = {v['error_definition']}: median "
         f"{v['error_median']:.2g}, worst {v['error_worst']:.2g}; {v['dropped']} designs above "
         f"{v['max_error_allowed']:g} or failing there were dropped"
     )

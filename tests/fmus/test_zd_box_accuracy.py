@@ -2,8 +2,9 @@
 
 tests/support/data/zd_box_reference.json (tools/make_zd_reference.py) holds 1000 seeded random
 designs of [0, 1]^2 x [0.01, 0.03]^2, the four corners of the delta box (each with two
-stiffnesses), and 24 designs bisected to the border of what the FMU accepts (alpha_margin at
-alpha_margin_min), with the SciPy model's costs at rtol 1e-12 for every accepted design.
+stiffnesses), and 24 designs bisected along delta_b to the border of what the FMU accepts
+(its estimated error at accept_error, or a dyad at its dead point), with the SciPy model's
+costs at rtol 1e-12 for every accepted design.
 
 Asserted at the FMU's default tolerance: accuracy, energy, J1, J2 within 1e-6 relative
 (energy: or 1e-12 absolute) and tau_peak within 1e-6 on every accepted design; every design
@@ -127,11 +128,29 @@ def test_a_stage_outside_the_domain_is_retried_with_a_shorter_step(zd):
     assert "dyad A-C-D near its dead point at x = -0.0370" in str(err.value)
 
 
-def test_border_designs_sit_at_the_margin(runs):
+def test_border_designs_sit_at_the_border(zd, runs):
+    """The border designs are accepted with an estimate at most accept_error, and within 1e-6
+    of delta_b towards the rejected side (1e-9, 1e-8, 1e-7, 1e-6 further) almost every one
+    has a rejected neighbour (ill-conditioned or at a dead point). The edge is not sharp: the
+    estimate there is the difference of two solutions near their accuracy, and moves between
+    ~1e-7 and 1e-6 with delta_b changes of 1e-9."""
     border = [(row, v) for row, v, _ in runs if row["kind"] == "border" and v is not None]
     assert len(border) >= 20
-    for row, v in border:
-        assert 0.4 <= v["alpha_margin"] < 0.4 * (1 + 1e-6), row["p"]
+    kinds, edged = set(), 0
+    for row, _ in border:
+        p = dict(zip(NAMES, row["p"], strict=True))
+        est = zd.run(p, T_R, ["estimated_error"])[0]
+        assert 0 < est <= 1e-6, (row["p"], est)
+        for step in (1e-9, 1e-8, 1e-7, 1e-6):
+            try:
+                zd.run({**p, "delta_b": p["delta_b"] - step}, T_R, ["J1"])
+            except FMUError as err:
+                assert err.category in ("illConditioned", "deadPoint"), str(err)
+                kinds.add(err.category)
+                edged += 1
+                break
+    print(f"{edged} of {len(border)} border designs with a rejected neighbour:", sorted(kinds))
+    assert edged >= 0.8 * len(border)
 
 
 def test_the_table_is_the_reference_models_today():
