@@ -53,7 +53,7 @@ import re
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -126,6 +126,62 @@ def default_study() -> dict[str, Any]:
 # ----------------------------------------------------------------------------- main
 
 
+def target_lines(result: Mapping[str, Any]) -> list[tuple[str, float, str]]:
+    """The measured values that have targets (bench_common.TARGETS): label, value, key."""
+    i, nsga2 = result["integrators"], result["nsga2"]
+    t = i["builds"]["today (ERK)"]
+    base = i["ratios_vs_today"][i["targets_against"]]
+    who = bench_pareto.short(i["targets_against"])
+    lines = [
+        ("today, default design [us]", 1e6 * t["default_design_s"], "default_design_us"),
+        ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
+        (f"{who}/today, default", base["default"], "ratio_default"),
+        (f"{who}/today, random median", base["random_median"], "ratio_random_median"),
+        *(
+            [("today/before, default", i["today_vs_before"]["default"], "vs_before_default"),
+             ("today/before, random median", i["today_vs_before"]["random_median"],
+              "vs_before_random_median")]
+            if i["today_vs_before"] else []
+        ),
+        (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
+         nsga2["target_ratio_value"], "nsga2_ratio"),
+    ]  # fmt: skip
+    loop = result["closed_loop_codesign"]  # the issue's target: the co-design's run
+    full = result["closed_loop"]
+    lines.append(
+        (f"closed loop, 18 signals, {full['target_against'].split(',')[0]}/fast",
+         full["target_ratio_value"], "closed_loop_full_ratio")
+    )  # fmt: skip
+    lines.append(
+        (f"co-design run {loop['target_against'].split(',')[0]}/fast",
+         loop["target_ratio_value"], "closed_loop_ratio")
+    )  # fmt: skip
+    if "study" in result:
+        s = result["study"]
+        lines += [
+            ("study evaluations", s["evaluations"], "study_evaluations"),
+            ("study search [s]", s["optimization_time_s"], "study_search_s"),
+        ]
+    return lines
+
+
+def report_targets(result: dict[str, Any], quick: bool) -> None:
+    """Print the targets' verdicts and keep them in the result."""
+    lines = target_lines(result)
+    print(f"\ntargets{' (quick run: small sizes)' if quick else ''}:")
+    for label, value, key in lines:
+        shown = f"{value:10d}" if isinstance(value, int) else f"{value:10.2f}"
+        print(f"  {label:32s} {shown}  {verdict(key, value)}")
+    result["targets"] = {
+        key: {
+            "value": value,
+            "target": " ".join(map(str, TARGETS[key])) if key in TARGETS else None,
+            "met": verdict(key, value).endswith("PASS"),
+        }
+        for _, value, key in lines
+    }
+
+
 def main(argv: Sequence[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="small sizes: a smoke test")
@@ -161,53 +217,7 @@ def main(argv: Sequence[str] | None = None) -> None:
 
     result["closed_loop_codesign"] = closed_loop(args.quick, loop_fmus, RECORD)
     result["generic_kernel"] = generic_kernel(args.quick)
-
-    i = result["integrators"]
-    t = i["builds"]["today (ERK)"]
-    base = i["ratios_vs_today"][i["targets_against"]]
-    who = bench_pareto.short(i["targets_against"])
-    lines = [
-        ("today, default design [us]", 1e6 * t["default_design_s"], "default_design_us"),
-        ("today, random median [us]", 1e6 * t["random_median_s"], "random_median_us"),
-        (f"{who}/today, default", base["default"], "ratio_default"),
-        (f"{who}/today, random median", base["random_median"], "ratio_random_median"),
-        *(
-            [("today/before, default", i["today_vs_before"]["default"], "vs_before_default"),
-             ("today/before, random median", i["today_vs_before"]["random_median"],
-              "vs_before_random_median")]
-            if i["today_vs_before"] else []
-        ),
-        (f"NSGA-II {bench_pareto.short(nsga2['target_against'])}/today (pool)",
-         nsga2["target_ratio_value"], "nsga2_ratio"),
-    ]  # fmt: skip
-    loop = result["closed_loop_codesign"]  # the issue's target: the co-design's run
-    full = result["closed_loop"]
-    lines.append(
-        (f"closed loop, 18 signals, {full['target_against'].split(',')[0]}/fast",
-         full["target_ratio_value"], "closed_loop_full_ratio")
-    )  # fmt: skip
-    lines.append(
-        (f"co-design run {loop['target_against'].split(',')[0]}/fast",
-         loop["target_ratio_value"], "closed_loop_ratio")
-    )  # fmt: skip
-    if "study" in result:
-        s = result["study"]
-        lines += [
-            ("study evaluations", s["evaluations"], "study_evaluations"),
-            ("study search [s]", s["optimization_time_s"], "study_search_s"),
-        ]
-    print(f"\ntargets{' (quick run: small sizes)' if args.quick else ''}:")
-    for label, value, key in lines:
-        shown = f"{value:10d}" if isinstance(value, int) else f"{value:10.2f}"
-        print(f"  {label:32s} {shown}  {verdict(key, value)}")
-    result["targets"] = {
-        key: {
-            "value": value,
-            "target": " ".join(map(str, TARGETS[key])) if key in TARGETS else None,
-            "met": verdict(key, value).endswith("PASS"),
-        }
-        for _, value, key in lines
-    }
+    report_targets(result, args.quick)
     result["bench_time_s"] = time.perf_counter() - started
     result["provenance"] = provenance(
         {},
