@@ -154,32 +154,54 @@ def box_runs(path: Path, names: list[str]) -> list[list[float] | str]:
 
 INTEGRATED = ["J1", "J2", "accuracy", "energy", "tau_peak"]
 CLOSED_FORM = ["mass", "m3", "m4", "Omega", "x0", "alpha_margin", "dyad_margin"]
+ACCEPT_ERROR = 1e-6  # the ZeroDynamics FMU's default accept_error
+# where the two kernels may decide differently: the accepting one's estimate within this
+# factor of accept_error (near it the estimate moves with the last bits of the solution)
+EDGE = 10.0
+
+
+def same_verdict(a: list[float] | str, b: list[float] | str) -> bool:
+    """Both rejected alike or both accepted; or one rejected as illConditioned where the other's
+    estimated_error (the last output) is at the acceptance edge."""
+    if isinstance(a, str) and isinstance(b, str):
+        return a == b
+    if not isinstance(a, str) and not isinstance(b, str):
+        return True
+    rejected, accepted = (a, b) if isinstance(a, str) else (b, a)
+    return rejected == "illConditioned" and accepted[-1] > ACCEPT_ERROR / EDGE
 
 
 def test_generic_fivebar_zero_dynamics_over_the_design_box():
-    """At the same (default) tolerance: the same verdicts on all 1032 designs; the closed-form
-    outputs to 1e-12; the integrated costs at the hand kernel's rounding floor: median 1e-12,
-    97 % within 1e-9, all within 1e-7 relative. (The floor: the hand kernel compiled with
-    fused multiply-adds, a rounding-only change, differs from itself by up to 5.7e-8 on the
-    same box, 22 of 915 designs above 1e-9: an adaptive step accepted or rejected on a
-    rounding difference. docs/mechanisms.md sec. 5.)"""
-    names = INTEGRATED + CLOSED_FORM
+    """At the same (default) tolerance, on all 1032 designs: the same verdicts, but at the edge
+    of acceptance by the error estimate (one kernel accepts with an estimate within 10x of
+    accept_error, the other rejects: at most 2 % of the designs); the closed-form outputs to
+    1e-12; the integrated costs, where alpha_margin >= 0.4 (one solution), at the hand kernel's
+    rounding floor: median 1e-12, 97 % within 1e-9, all within 1e-7 relative (the floor: the
+    hand kernel compiled with fused multiply-adds, a rounding-only change, differs from itself
+    by up to 5.7e-8 on the same box: an adaptive step accepted or rejected on a rounding
+    difference; docs/mechanisms.md sec. 5); below 0.4, where the costs come from the check
+    solutions, within the sum of the two FMUs' own estimates."""
+    names = INTEGRATED + CLOSED_FORM + ["estimated_error"]
+    margin = len(INTEGRATED) + CLOSED_FORM.index("alpha_margin")
     hand = box_runs(need(HAND / "fmi2" / "ZeroDynamics.fmu"), names)
     generic = box_runs(need(FIVEBAR / "fmi2" / "ZeroDynamics.fmu"), names)
-    integrated, closed = [], []
+    integrated, closed, at_edge, border = [], [], 0, 0
     for a, b in zip(hand, generic, strict=True):
-        assert isinstance(a, str) == isinstance(b, str) and (not isinstance(a, str) or a == b), (
-            a,
-            b,
-        )
+        assert same_verdict(a, b), (a, b)
         if isinstance(a, str) or isinstance(b, str):
+            at_edge += isinstance(a, str) != isinstance(b, str)
             continue
-        va, vb = np.array(a), np.array(b)
+        va, vb = np.array(a[:-1]), np.array(b[:-1])
         rel = np.abs(va - vb) / np.maximum(np.abs(va), 1e-300)
-        integrated.append(rel[: len(INTEGRATED)].max())
         closed.append(rel[len(INTEGRATED) :].max())
+        if a[margin] >= 0.4:
+            integrated.append(rel[: len(INTEGRATED)].max())
+        else:
+            border += 1
+            assert rel[: len(INTEGRATED)].max() <= a[-1] + b[-1], (a, b)
     integrated_arr = np.array(integrated)
-    assert len(integrated) > 900
+    assert at_edge <= 0.02 * len(hand)
+    assert len(integrated) > 850 and border > 10
     assert max(closed) < 1e-12
     assert np.median(integrated_arr) < 1e-12
     assert np.mean(integrated_arr < 1e-9) > 0.97
