@@ -6,7 +6,8 @@ column, a hover with the design and every other column, a min/max box per object
 per listed filterable column front.csv has, e.g. tau_peak) with a live count, the knee
 points, the pseudo-weight design and the paper's weighted-sum optima marked in every view,
 and for the selected design (click a point) a TOML snippet in the format of
-configs/stabilize.toml's [design_4p] table, downloaded as a file, for `make stabilize`.
+configs/stabilize.toml's [design_4p] table (or another config's table: `config_file`,
+`config_table`), downloaded as a file, for `make stabilize`.
 
 front.csv is read as a user would read it: `# ` lines are comments (shown on the page as
 its provenance), then a header row, then one row per design; any column beyond the design
@@ -48,6 +49,7 @@ LOG_SPAN = 1e2
 #: filter boxes offered, besides the objectives, when front.csv has the column
 FILTERABLE = ("tau_peak",)
 STABILIZE_TABLE = "design_4p"
+STABILIZE_CONFIG = "configs/stabilize.toml"
 
 
 class FrontPageError(ValueError):
@@ -177,6 +179,7 @@ def page_data(
     colour: str | None = None,
     units: Mapping[str, str] | None = None,
     config_table: str = STABILIZE_TABLE,
+    config_file: str = STABILIZE_CONFIG,
     title: str | None = None,
 ) -> dict[str, Any]:
     """Everything the page shows, as plain data (embedded in the page as JSON)."""
@@ -232,8 +235,9 @@ def page_data(
         "references": refs,
         "snippet": {
             "table": config_table,
-            "config": "configs/stabilize.toml",
-            "command": "make stabilize",
+            "config": config_file,
+            "command": "make stabilize"
+            + ("" if config_file == STABILIZE_CONFIG else f" CONFIG={config_file}"),
         },
     }
 
@@ -287,6 +291,7 @@ def write_front_page(
     colour: str | None = None,
     units: Mapping[str, str] | None = None,
     config_table: str = STABILIZE_TABLE,
+    config_file: str = STABILIZE_CONFIG,
     title: str | None = None,
 ) -> Path:
     """Write the page for `front_csv` (and `picks_json`, may be None) to `out_html`, atomically.
@@ -294,7 +299,8 @@ def write_front_page(
     `objectives`: the front's objectives (the first three are the 3-D view's axes; every
     pair is a projection); `design_variables`: the columns the config snippet sets;
     `filterable`: further columns with min/max boxes, where front.csv has them; `colour`:
-    the column colouring the points at first (default: the last objective)."""
+    the column colouring the points at first (default: the last objective); `config_file`,
+    `config_table`: the stabilize config and its design table the snippet replaces."""
     data = page_data(
         Path(front_csv),
         Path(picks_json) if picks_json is not None else None,
@@ -304,6 +310,7 @@ def write_front_page(
         colour=colour,
         units=units,
         config_table=config_table,
+        config_file=config_file,
         title=title,
     )
     out_html = Path(out_html)

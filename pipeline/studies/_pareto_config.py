@@ -38,6 +38,10 @@ SCHEMA: dict[str, Any] = {
     },
     "front": {
         "columns": string_list([], doc="further outputs in front.csv (default: every output)"),
+        "stabilize_config": string(
+            "configs/stabilize.toml", doc="the stabilize config the front page's snippet is for"
+        ),
+        "stabilize_table": string("design_4p", doc="the design table the snippet replaces"),
     },
     "nsga2": {
         "pop_size": integer(100, min=4),

@@ -215,6 +215,8 @@ def write_front_and_picks(
             objectives=problem.objectives,
             design_variables=problem.names,
             units=_fmu_units(problem),
+            config_file=config["front"]["stabilize_config"],
+            config_table=config["front"]["stabilize_table"],
         )
         study.add_files([page])
         if len(rows) < 2:

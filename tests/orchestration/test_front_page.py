@@ -238,6 +238,31 @@ def test_page_data_takes_any_columns_and_names_what_is_missing(extended, tmp_pat
         )
 
 
+def test_the_snippet_names_the_stabilize_config_it_is_for(extended):
+    """Another mechanism's front (configs/pendubot_pareto.toml's [front] stabilize_config,
+    stabilize_table) points its snippet at that mechanism's stabilize config and table, and
+    at the command that runs it; the default stays configs/stabilize.toml's [design_4p]."""
+    default = front_page.page_data(extended["csv"], None, objectives=OBJ, design_variables=NAMES)
+    assert default["snippet"] == {
+        "table": "design_4p",
+        "config": "configs/stabilize.toml",
+        "command": "make stabilize",
+    }
+    other = front_page.page_data(
+        extended["csv"],
+        None,
+        objectives=OBJ,
+        design_variables=NAMES,
+        config_file="configs/pendubot_stabilize.toml",
+        config_table="design_J1",
+    )
+    assert other["snippet"] == {
+        "table": "design_J1",
+        "config": "configs/pendubot_stabilize.toml",
+        "command": "make stabilize CONFIG=configs/pendubot_stabilize.toml",
+    }
+
+
 # ----------------------------------------------------------------------------- the browser
 
 
