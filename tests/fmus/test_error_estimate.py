@@ -29,8 +29,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.fmi.fmu import FMU, FMUError
-from pipeline.paths import fmu_path
+from pipeline.fmi.fmu import FMUError
 
 DATA = json.loads(
     (Path(__file__).parents[1] / "support" / "data" / "zd_border_reference.json").read_text()
@@ -42,13 +41,6 @@ REL = 1e-6  # the case study's precision for integrated quantities
 RESOLVED = 1e-8  # a reference this accurate decides what the FMU should accept
 ESTIMATE_FLOOR = 1e-8
 T_R = 0.4579
-
-
-@pytest.fixture(scope="module")
-def zd():
-    inst = FMU(fmu_path("ZeroDynamics")).instantiate()
-    yield inst
-    inst.close()
 
 
 @pytest.fixture(scope="module")

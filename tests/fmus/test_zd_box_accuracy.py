@@ -21,8 +21,7 @@ import numpy as np
 import pytest
 import reference_model as rm
 
-from pipeline.fmi.fmu import FMU, FMUError
-from pipeline.paths import fmu_path
+from pipeline.fmi.fmu import FMUError
 
 DATA = json.loads(
     (Path(__file__).parents[1] / "support" / "data" / "zd_box_reference.json").read_text()
@@ -31,13 +30,6 @@ NAMES = ("k_b", "k_t", "delta_b", "delta_t")
 COSTS = ("accuracy", "energy", "J1", "J2")
 REL, ENERGY_ABS, TAU_REL = 1e-6, 1e-12, 1e-6
 T_R = 0.4579
-
-
-@pytest.fixture(scope="module")
-def zd():
-    inst = FMU(fmu_path("ZeroDynamics")).instantiate()
-    yield inst
-    inst.close()
 
 
 @pytest.fixture(scope="module")
